@@ -1,0 +1,31 @@
+cmake_minimum_required(VERSION 3.25)
+project(ave VERSION 0.1.0 DESCRIPTION "Augmented Virtual Environment" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(AVE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
+option(AVE_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(AVE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+set(AVE_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list, e.g. address,undefined")
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(AveTargets)
+include(AveDependencies)
+
+# Libraries depend downward only: core (types, time, errors) and geo at the bottom,
+# the GL-free world model above them, the command-line program on top.
+add_subdirectory(ave/core)
+add_subdirectory(ave/geo)
+add_subdirectory(ave/world)
+add_subdirectory(ave/cli)
+
+if(AVE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(AVE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

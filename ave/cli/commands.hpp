@@ -1,0 +1,16 @@
+#pragma once
+// Subcommand registration for the `ave` program. Each register_* adds its subcommands to the
+// app and sets their callbacks; a callback returns through CommandExit to give its exit code.
+#include "ave/core/error.hpp"
+
+#include <CLI/CLI.hpp>
+
+namespace ave::cli {
+
+// Thrown by a subcommand's callback to end the program with a specific code (after it has
+// already printed what went wrong).
+struct CommandExit {
+  ExitCode code;
+};
+
+} // namespace ave::cli

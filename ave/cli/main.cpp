@@ -1,0 +1,54 @@
+#include "commands.hpp"
+
+#include "ave/core/error.hpp"
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <exception>
+#include <string>
+
+namespace {
+
+int to_int(ave::ExitCode c) { return static_cast<int>(c); }
+
+void configure_logging(const std::string& level) {
+  // Logs go to stderr so that --json output on stdout stays machine-readable.
+  auto logger = spdlog::stderr_color_mt("ave");
+  logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  logger->set_level(spdlog::level::from_str(level));
+  spdlog::set_default_logger(logger);
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"AVE: an Augmented Virtual Environment from phones, rigs, OpenStreetMap and terrain"};
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical or off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  app.add_subcommand("version", "Print the AVE version")->callback([] { std::puts("ave 0.1.0"); });
+
+  app.parse_complete_callback([&] { configure_logging(log_level); });
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : to_int(ave::ExitCode::usage);
+  } catch (const ave::cli::CommandExit& e) {
+    return to_int(e.code);
+  } catch (const ave::InputError& e) {
+    spdlog::error("{}", e.what());
+    return to_int(ave::ExitCode::bad_input);
+  } catch (const ave::OutputError& e) {
+    spdlog::error("{}", e.what());
+    return to_int(ave::ExitCode::output_failed);
+  } catch (const std::exception& e) {
+    spdlog::critical("internal error: {}", e.what());
+    return to_int(ave::ExitCode::failure);
+  }
+  return 0;
+}

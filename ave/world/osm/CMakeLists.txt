@@ -1,0 +1,1 @@
+# ave_world_osm: filled in by its module's author

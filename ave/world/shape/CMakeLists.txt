@@ -1,0 +1,1 @@
+# ave_world_shape

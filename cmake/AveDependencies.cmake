@@ -1,0 +1,35 @@
+# Every third-party dependency is found here, once, from Debian 12 packages (tools/setup.sh).
+find_package(Threads REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(GDAL REQUIRED)
+find_package(GEOS 3.11 REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(EXPAT REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(BZip2 REQUIRED)
+find_package(CURL REQUIRED)
+
+# GeographicLib ships only a find module on Debian.
+list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
+find_package(GeographicLib REQUIRED)
+add_library(ave_dep_geographiclib INTERFACE)
+target_include_directories(ave_dep_geographiclib SYSTEM INTERFACE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(ave_dep_geographiclib INTERFACE ${GeographicLib_LIBRARIES})
+
+# libosmium and protozero are header-only; osmium's readers need expat, zlib, bzip2 and threads.
+find_path(OSMIUM_INCLUDE_DIR osmium/version.hpp REQUIRED)
+find_path(PROTOZERO_INCLUDE_DIR protozero/version.hpp REQUIRED)
+add_library(ave_dep_osmium INTERFACE)
+target_include_directories(ave_dep_osmium SYSTEM INTERFACE ${OSMIUM_INCLUDE_DIR} ${PROTOZERO_INCLUDE_DIR})
+target_link_libraries(ave_dep_osmium INTERFACE EXPAT::EXPAT ZLIB::ZLIB BZip2::BZip2 Threads::Threads)
+
+if(AVE_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(AVE_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

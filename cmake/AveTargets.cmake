@@ -1,0 +1,31 @@
+# Shared compile settings for every AVE target.
+
+set(AVE_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference
+    -Wimplicit-fallthrough)
+
+if(AVE_SANITIZERS)
+  add_compile_options(-fsanitize=${AVE_SANITIZERS} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${AVE_SANITIZERS})
+endif()
+
+# ave_target_defaults(<target>): warnings (as errors when asked) for AVE's own code only;
+# third-party headers are included as SYSTEM so their warnings never fail our build.
+function(ave_target_defaults target)
+  target_compile_options(${target} PRIVATE ${AVE_WARNING_FLAGS})
+  if(AVE_WARNINGS_AS_ERRORS)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# ave_library(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# A module library with its public headers under <dir>/include/ave/<module>/.
+function(ave_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  ave_target_defaults(${name})
+endfunction()

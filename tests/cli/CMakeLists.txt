@@ -1,0 +1,1 @@
+# tests of the ave command-line program

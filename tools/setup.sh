@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package AVE needs to build, run and test.
+# Non-interactive and idempotent: packages already present are left alone.
+set -euo pipefail
+
+packages=(
+  # toolchain and test frameworks
+  build-essential cmake ninja-build pkg-config git clang libclang-rt-14-dev
+  libgtest-dev libgmock-dev googletest libbenchmark-dev
+  # bottom layer: geodesy, logging, CLI, JSON
+  libgeographiclib-dev geographiclib-tools proj-data
+  libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev libeigen3-dev
+  # world model: OSM, terrain, geometry, glTF
+  libosmium2-dev libprotozero-dev libexpat1-dev zlib1g-dev libbz2-dev
+  libgdal-dev gdal-bin libgeos-dev libtinygltf-dev libstb-dev
+  libcurl4-openssl-dev
+  # reference tools the tests compare against
+  osmium-tool nodejs
+  # store
+  libsqlite3-dev sqlite3
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+# Some images ship a nodejs that bundles npm; Debian's separate npm package conflicts with it.
+command -v npm >/dev/null 2>&1 || missing+=(npm)
+
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo_cmd=()
+  [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+  echo "setup: installing ${#missing[@]} packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo_cmd[@]}" apt-get update -qq
+  "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all ${#packages[@]} packages already installed"
+fi
