@@ -1,0 +1,2 @@
+// Implemented by the geodesy module's author (see tests/geo).
+#include "ave/geo/geoid.hpp"

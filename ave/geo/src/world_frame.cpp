@@ -1,0 +1,77 @@
+#include "ave/geo/world_frame.hpp"
+
+#include <GeographicLib/UTMUPS.hpp>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace ave::geo {
+
+UtmProjection::UtmProjection(UtmZone zone) : zone_(zone) {
+  if (zone.zone < GeographicLib::UTMUPS::MINZONE || zone.zone > GeographicLib::UTMUPS::MAXZONE)
+    throw std::invalid_argument("UTM zone out of range [0, 60]: " + std::to_string(zone.zone));
+}
+
+UtmZone UtmProjection::standard_zone(const Geodetic& p) {
+  if (!(std::abs(p.lat_deg) <= 90.0) || !std::isfinite(p.lon_deg))
+    throw std::invalid_argument("latitude outside [-90, 90] or longitude not finite");
+  return UtmZone{GeographicLib::UTMUPS::StandardZone(p.lat_deg, p.lon_deg), p.lat_deg >= 0.0};
+}
+
+UtmCoordinates UtmProjection::forward(const Geodetic& p) const {
+  UtmCoordinates out;
+  int zone_out = 0;
+  bool northp_out = false;
+  try {
+    GeographicLib::UTMUPS::Forward(p.lat_deg, p.lon_deg, zone_out, northp_out, out.easting_m, out.northing_m,
+                                   out.convergence_deg, out.scale, zone_.zone);
+  } catch (const GeographicLib::GeographicErr& e) {
+    throw std::invalid_argument(e.what());
+  }
+  // Forward picks the hemisphere from the latitude; a world keeps its own, so shift the
+  // false northing when a point lies across the equator from the anchor.
+  if (zone_.zone != GeographicLib::UTMUPS::UPS && northp_out != zone_.northern)
+    out.northing_m += zone_.northern ? -10'000'000.0 : 10'000'000.0;
+  return out;
+}
+
+Geodetic UtmProjection::reverse(double easting_m, double northing_m) const {
+  Geodetic g;
+  try {
+    GeographicLib::UTMUPS::Reverse(zone_.zone, zone_.northern, easting_m, northing_m, g.lat_deg, g.lon_deg);
+  } catch (const GeographicLib::GeographicErr& e) {
+    throw std::invalid_argument(e.what());
+  }
+  return g;
+}
+
+WorldFrame::WorldFrame(const Geodetic& anchor, std::optional<UtmZone> forced_zone)
+    : anchor_(anchor), projection_(forced_zone ? *forced_zone : UtmProjection::standard_zone(anchor)) {
+  const UtmCoordinates origin = projection_.forward(anchor);
+  origin_easting_m_ = origin.easting_m;
+  origin_northing_m_ = origin.northing_m;
+}
+
+Eigen::Vector2d WorldFrame::to_local_m(const Geodetic& p) const {
+  const UtmCoordinates c = projection_.forward(p);
+  return {c.easting_m - origin_easting_m_, c.northing_m - origin_northing_m_};
+}
+
+Geodetic WorldFrame::to_geodetic(const Eigen::Vector2d& local_m) const {
+  return projection_.reverse(local_m.x() + origin_easting_m_, local_m.y() + origin_northing_m_);
+}
+
+double WorldFrame::grid_convergence_rad(const Geodetic& p) const {
+  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+  return projection_.forward(p).convergence_deg * kDegToRad;
+}
+
+Eigen::Vector3f float_offset(const Eigen::Vector3d& p_W_m, const Eigen::Vector3d& origin_W_m, double max_offset_m) {
+  const Eigen::Vector3d d = p_W_m - origin_W_m;
+  if (!(d.cwiseAbs().maxCoeff() <= max_offset_m))
+    throw std::out_of_range("offset from the render origin exceeds the float-safe range");
+  return d.cast<float>();
+}
+
+} // namespace ave::geo
