@@ -13,4 +13,6 @@ struct CommandExit {
   ExitCode code;
 };
 
+void register_world_commands(CLI::App& app);
+
 } // namespace ave::cli

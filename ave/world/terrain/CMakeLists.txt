@@ -1,1 +1,4 @@
-# ave_world_terrain: filled in by its module's author
+ave_library(ave_world_terrain
+  SOURCES src/terrain.cpp src/terrain_grid.cpp src/terrain_mesh.cpp
+  PUBLIC_DEPS ave_world_model ave_geo
+  PRIVATE_DEPS GDAL::GDAL)

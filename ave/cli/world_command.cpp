@@ -1,0 +1,127 @@
+// `ave world build` and `ave world fetch-overpass`.
+#include "commands.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/world/gltf_export.hpp"
+#include "ave/world/osm_reader.hpp"
+#include "ave/world/world_builder.hpp"
+#include "ave/world/world_cache.hpp"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace ave::cli {
+namespace {
+
+struct WorldBuildArgs {
+  std::string osm;
+  std::string dem;
+  std::string bbox;
+  std::string out;
+  std::string stats;
+  std::string cache;
+  double terrain_spacing_m = 10.0;
+};
+
+void write_text_atomically(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".partial";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw OutputError(path.string(), "could not write");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw OutputError(path.string(), ec.message());
+}
+
+void run_world_build(const WorldBuildArgs& args) {
+  world::WorldBuildOptions options;
+  options.osm_file = args.osm;
+  if (!args.dem.empty()) options.dem_file = args.dem;
+  if (!args.bbox.empty()) {
+    try {
+      options.bbox = world::parse_bbox(args.bbox);
+    } catch (const std::invalid_argument& e) {
+      throw InputError("--bbox", e.what());
+    }
+  }
+  options.terrain_spacing_m = args.terrain_spacing_m;
+
+  auto progress = [](std::string_view stage, std::size_t done, std::size_t total) {
+    spdlog::info("{}: {}/{} ({:.0f}%)", stage, done, total, total ? 100.0 * static_cast<double>(done) / static_cast<double>(total) : 100.0);
+  };
+  world::WorldBuildResult built = world::build_world(options, progress);
+
+  const auto t_export = std::chrono::steady_clock::now();
+  const world::GlbWriteStats glb = world::write_glb(built.world, args.out);
+  if (!args.cache.empty()) world::write_world_cache(built.world, args.cache);
+  built.stats.add_stage("export", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_export).count());
+  spdlog::info("{}: wrote {} nodes, {} triangles, {} bytes", args.out, glb.nodes, glb.triangles, glb.bytes);
+
+  nlohmann::json stats = built.stats.to_json();
+  stats["osm"] = args.osm;
+  stats["dem"] = args.dem.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.dem);
+  stats["out"] = args.out;
+  stats["glb_bytes"] = glb.bytes;
+  if (!args.stats.empty()) write_text_atomically(args.stats, stats.dump(2) + "\n");
+}
+
+} // namespace
+
+void register_world_commands(CLI::App& app) {
+  CLI::App* world_cmd = app.add_subcommand("world", "Build and inspect the 3D world model");
+  world_cmd->require_subcommand(1);
+
+  auto args = std::make_shared<WorldBuildArgs>();
+  CLI::App* build = world_cmd->add_subcommand("build", "Build buildings (OSM) and terrain (DEM) into binary glTF");
+  build->add_option("--osm", args->osm, "OpenStreetMap input: .osm.pbf, .osm (XML) or a saved Overpass API .json")
+      ->required()
+      ->check(CLI::ExistingFile);
+  build->add_option("--dem", args->dem, "Terrain model GDAL can read (SRTM .hgt, GeoTIFF, ASCII grid); without it the ground is z = 0")
+      ->check(CLI::ExistingFile);
+  build->add_option("--bbox", args->bbox, "Area to build, W,S,E,N in degrees (WGS84)");
+  build->add_option("--out", args->out, "Binary glTF 2.0 output (.glb), written atomically")->required();
+  build->add_option("--stats", args->stats, "Write build statistics as JSON (counts, skips by reason, timings per stage)");
+  build->add_option("--cache", args->cache, "Also write the viewer's compact world cache (.aveworld)");
+  build->add_option("--terrain-spacing", args->terrain_spacing_m, "Terrain resampling in metres")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  build->callback([args] { run_world_build(*args); });
+
+  auto overpass = std::make_shared<std::tuple<std::string, std::string, std::string, double>>(
+      "", "", "https://overpass-api.de/api/interpreter", 120.0);
+  CLI::App* fetch = world_cmd->add_subcommand(
+      "fetch-overpass", "Query the Overpass API for buildings in a bbox and save the JSON response (needs network)");
+  fetch->add_option("--bbox", std::get<0>(*overpass), "W,S,E,N in degrees")->required();
+  fetch->add_option("--out", std::get<1>(*overpass), "Where to save the response (.json), to build from later")->required();
+  fetch->add_option("--endpoint", std::get<2>(*overpass), "Overpass interpreter URL")->capture_default_str();
+  fetch->add_option("--timeout", std::get<3>(*overpass), "Seconds")->capture_default_str();
+  fetch->callback([overpass] {
+    world::GeoBounds bbox;
+    try {
+      bbox = world::parse_bbox(std::get<0>(*overpass));
+    } catch (const std::invalid_argument& e) {
+      throw InputError("--bbox", e.what());
+    }
+    const std::string body =
+        world::fetch_overpass(std::get<2>(*overpass), world::overpass_query_for_buildings(bbox), std::get<3>(*overpass));
+    write_text_atomically(std::get<1>(*overpass), body);
+    spdlog::info("{}: saved {} bytes from {}", std::get<1>(*overpass), body.size(), std::get<2>(*overpass));
+  });
+}
+
+} // namespace ave::cli
