@@ -13,6 +13,8 @@ struct CommandExit {
   ExitCode code;
 };
 
-void register_world_commands(CLI::App& app);
+// Returns the `world` subcommand so other registrations can add to it.
+CLI::App& register_world_commands(CLI::App& app);
+void register_demo_commands(CLI::App& app, CLI::App& world_cmd);
 
 } // namespace ave::cli

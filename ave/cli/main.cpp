@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_subcommand("version", "Print the AVE version")->callback([] { std::puts("ave 0.1.0"); });
-  ave::cli::register_world_commands(app);
+  ave::cli::register_demo_commands(app, ave::cli::register_world_commands(app));
 
   app.parse_complete_callback([&] { configure_logging(log_level); });
   try {

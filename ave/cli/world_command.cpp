@@ -82,17 +82,15 @@ void run_world_build(const WorldBuildArgs& args) {
 
 } // namespace
 
-void register_world_commands(CLI::App& app) {
+CLI::App& register_world_commands(CLI::App& app) {
   CLI::App* world_cmd = app.add_subcommand("world", "Build and inspect the 3D world model");
   world_cmd->require_subcommand(1);
 
   auto args = std::make_shared<WorldBuildArgs>();
   CLI::App* build = world_cmd->add_subcommand("build", "Build buildings (OSM) and terrain (DEM) into binary glTF");
   build->add_option("--osm", args->osm, "OpenStreetMap input: .osm.pbf, .osm (XML) or a saved Overpass API .json")
-      ->required()
-      ->check(CLI::ExistingFile);
-  build->add_option("--dem", args->dem, "Terrain model GDAL can read (SRTM .hgt, GeoTIFF, ASCII grid); without it the ground is z = 0")
-      ->check(CLI::ExistingFile);
+      ->required();
+  build->add_option("--dem", args->dem, "Terrain model GDAL can read (SRTM .hgt, GeoTIFF, ASCII grid); without it the ground is z = 0");
   build->add_option("--bbox", args->bbox, "Area to build, W,S,E,N in degrees (WGS84)");
   build->add_option("--out", args->out, "Binary glTF 2.0 output (.glb), written atomically")->required();
   build->add_option("--stats", args->stats, "Write build statistics as JSON (counts, skips by reason, timings per stage)");
@@ -122,6 +120,7 @@ void register_world_commands(CLI::App& app) {
     write_text_atomically(std::get<1>(*overpass), body);
     spdlog::info("{}: saved {} bytes from {}", std::get<1>(*overpass), body.size(), std::get<2>(*overpass));
   });
+  return *world_cmd;
 }
 
 } // namespace ave::cli

@@ -5,6 +5,7 @@
 #   mesh    polygon repair and triangulation (GEOS); walls and roofs as closed meshes
 #   terrain DEM (GDAL) -> terrain grid in the world frame, heights, terrain mesh
 #   export  binary glTF 2.0 and the viewer's compact cache
+#   synth   a synthetic town (OSM XML + GeoTIFF DEM) with known answers, for the demo and tests
 #   build   the staged `world build` pipeline with its statistics
 add_subdirectory(model)
 add_subdirectory(osm)
@@ -12,4 +13,5 @@ add_subdirectory(shape)
 add_subdirectory(mesh)
 add_subdirectory(terrain)
 add_subdirectory(export)
+add_subdirectory(synth)
 add_subdirectory(build)

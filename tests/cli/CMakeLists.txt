@@ -1,1 +1,3 @@
-# tests of the ave command-line program
+ave_add_gtest(test_cli SOURCES cli_test.cpp LIBS nlohmann_json::nlohmann_json)
+target_compile_definitions(test_cli PRIVATE AVE_CLI_PATH="$<TARGET_FILE:ave>")
+add_dependencies(test_cli ave)

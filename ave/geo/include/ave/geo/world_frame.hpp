@@ -27,17 +27,23 @@ struct UtmCoordinates {
 };
 
 // UTM/UPS in one zone, chosen once. Points outside the zone's usual 6° strip are still projected
-// in it (GeographicLib allows this up to about 3,900 km), so an area straddling a zone boundary
-// stays in one frame.
+// in it, so an area straddling a zone boundary stays in one frame: GeographicLib accepts UTM
+// eastings in [0, 1000] km (about 500 km either side of the central meridian, e.g. 6° of longitude
+// at 43° N) and northings in [-9100, 9600] km (north) or [900, 19600] km (south). A world keeps its
+// hemisphere: points across the equator get northings below 0 (northern world) or above 10,000 km.
+// UPS (zone 0) worlds accept only points on their own side of the equator.
 class UtmProjection {
 public:
+  // Throws std::invalid_argument when zone.zone is outside [0, 60].
   explicit UtmProjection(UtmZone zone);
 
   // The standard zone (with the Norway/Svalbard exceptions) for a point.
   static UtmZone standard_zone(const Geodetic& p);
 
-  UtmCoordinates forward(const Geodetic& p) const;              // throws std::invalid_argument out of range
-  Geodetic reverse(double easting_m, double northing_m) const;  // throws std::invalid_argument out of range
+  // Throw std::invalid_argument for latitude outside [-90, 90], non-finite values, or coordinates
+  // outside the ranges above.
+  UtmCoordinates forward(const Geodetic& p) const;
+  Geodetic reverse(double easting_m, double northing_m) const;
   const UtmZone& zone() const { return zone_; }
 
 private:
@@ -47,7 +53,8 @@ private:
 // The local metric frame W of one world, anchored at a point; see the header comment.
 class WorldFrame {
 public:
-  // `forced_zone`: use this zone instead of the anchor's standard zone.
+  // `forced_zone`: use this zone instead of the anchor's standard zone. Throws
+  // std::invalid_argument when the anchor is invalid or cannot be projected in the zone.
   explicit WorldFrame(const Geodetic& anchor, std::optional<UtmZone> forced_zone = std::nullopt);
 
   Eigen::Vector2d to_local_m(const Geodetic& p) const;          // (x east, y grid north), metres
@@ -71,7 +78,7 @@ private:
 
 // A position relative to a render origin (the anchor or a tile's origin) in single precision,
 // for the GPU. Throws std::out_of_range when the offset exceeds `max_offset_m` (default 100 km),
-// where float's 24-bit mantissa would lose more than about 4 mm.
+// where float's 24-bit mantissa would lose more than about 4 mm, or when it is not finite.
 Eigen::Vector3f float_offset(const Eigen::Vector3d& p_W_m, const Eigen::Vector3d& origin_W_m,
                              double max_offset_m = 100'000.0);
 

@@ -1,0 +1,134 @@
+// The `ave` program as a user runs it: exit codes, messages naming the input, outputs.
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+using ave::test::ProcessResult;
+using ave::test::run_process;
+using ave::test::ScratchDir;
+
+ProcessResult ave_cli(std::vector<std::string> args) {
+  args.insert(args.begin(), AVE_CLI_PATH);
+  return run_process(args);
+}
+
+// Runs the Khronos glTF validator on a file; nullopt when the tool is not installed.
+std::optional<ProcessResult> validate_gltf(const fs::path& glb) {
+  const fs::path script = ave::test::source_dir() / "tools/gltf-validator/validate.mjs";
+  if (!ave::test::program_available("node") || !fs::exists(ave::test::source_dir() / "tools/gltf-validator/node_modules"))
+    return std::nullopt;
+  return run_process({"node", script.string(), glb.string()});
+}
+
+TEST(Cli, HelpAndUsageErrors) {
+  EXPECT_EQ(ave_cli({"--help"}).exit_code, 0);
+  for (const auto& sub : std::vector<std::vector<std::string>>{{"world", "--help"}, {"world", "build", "--help"},
+                                                                {"world", "synth", "--help"}, {"world", "fetch-overpass", "--help"},
+                                                                {"demo", "--help"}, {"version"}}) {
+    const ProcessResult r = ave_cli(sub);
+    EXPECT_EQ(r.exit_code, 0) << sub[0] << ": " << r.err;
+    EXPECT_FALSE(r.out.empty()) << sub[0];
+  }
+  EXPECT_EQ(ave_cli({}).exit_code, 2);
+  EXPECT_EQ(ave_cli({"no-such-command"}).exit_code, 2);
+  EXPECT_EQ(ave_cli({"world", "build", "--out", "x.glb"}).exit_code, 2);  // --osm missing
+  const ProcessResult bad_bbox = ave_cli({"world", "build", "--osm", "a.osm", "--bbox", "1,2,3", "--out", "x.glb"});
+  EXPECT_EQ(bad_bbox.exit_code, 3);
+  EXPECT_NE(bad_bbox.err.find("--bbox"), std::string::npos) << bad_bbox.err;
+}
+
+TEST(Cli, MissingInputIsNamedAndNothingIsWritten) {
+  ScratchDir dir;
+  const fs::path out = dir / "world.glb";
+  const ProcessResult r = ave_cli({"world", "build", "--osm", (dir / "nothing.osm.pbf").string(), "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("nothing.osm.pbf"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(Cli, TruncatedPbfIsAnErrorAndNoWorldIsWritten) {
+  AVE_REQUIRE_SHARED_FILE(pbf, "data/geo/monaco-latest.osm.pbf");
+  ScratchDir dir;
+  const fs::path truncated = dir / "truncated.osm.pbf";
+  {
+    std::ifstream in(pbf, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    std::ofstream(truncated, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
+  }
+  const fs::path out = dir / "world.glb";
+  const ProcessResult r = ave_cli({"world", "build", "--osm", truncated.string(), "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("truncated.osm.pbf"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& entry : fs::directory_iterator(dir.path())) EXPECT_NE(entry.path().extension(), ".glb") << entry.path();
+}
+
+TEST(Cli, UnwritableOutputIsExitCode4) {
+  ScratchDir dir;
+  ASSERT_EQ(ave_cli({"world", "synth", "--out-dir", dir.path().string()}).exit_code, 0);
+  const ProcessResult r = ave_cli({"world", "build", "--osm", (dir / "town.osm").string(), "--out",
+                                   (dir / "no-such-dir" / "world.glb").string()});
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  EXPECT_NE(r.err.find("world.glb"), std::string::npos) << r.err;
+}
+
+void expect_stats_json(const fs::path& stats_path) {
+  std::ifstream in(stats_path);
+  const nlohmann::json stats = nlohmann::json::parse(in);
+  for (const char* key : {"buildings", "building_parts", "skipped", "triangles", "anchor", "timings"})
+    EXPECT_TRUE(stats.contains(key)) << key;
+  EXPECT_TRUE(stats["anchor"].contains("lat"));
+  EXPECT_TRUE(stats["anchor"].contains("lon"));
+  EXPECT_TRUE(stats["anchor"].contains("utm_zone"));
+  for (const char* stage : {"read_s", "assemble_s", "mesh_s", "terrain_s", "export_s"})
+    EXPECT_TRUE(stats["timings"].contains(stage)) << stage;
+  EXPECT_GT(stats["buildings"].get<int>(), 0);
+  EXPECT_GT(stats["triangles"].get<int>(), 0);
+}
+
+TEST(Cli, SyntheticTownBuildsAValidGltfWithStats) {
+  ScratchDir dir;
+  ASSERT_EQ(ave_cli({"world", "synth", "--out-dir", dir.path().string()}).exit_code, 0);
+  const fs::path out = dir / "world.glb", stats = dir / "stats.json", cache = dir / "world.aveworld";
+  const ProcessResult r = ave_cli({"world", "build", "--osm", (dir / "town.osm").string(), "--dem", (dir / "town_dem.tif").string(),
+                                   "--out", out.string(), "--stats", stats.string(), "--cache", cache.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_TRUE(fs::exists(cache));
+  expect_stats_json(stats);
+  const auto v = validate_gltf(out);
+  if (!v) GTEST_SKIP() << "glTF validator not installed (tools/setup_node_tools.sh)";
+  EXPECT_EQ(v->exit_code, 0) << v->out << v->err;
+}
+
+TEST(Cli, MonacoBuildsAValidGltf) {
+  AVE_REQUIRE_SHARED_FILE(pbf, "data/geo/monaco-latest.osm.pbf");
+  AVE_REQUIRE_SHARED_FILE(dem, "data/geo/N43E007.hgt");
+  ScratchDir dir;
+  const fs::path out = dir / "monaco.glb", stats = dir / "stats.json";
+  const ProcessResult r =
+      ave_cli({"world", "build", "--osm", pbf.string(), "--dem", dem.string(), "--out", out.string(), "--stats", stats.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_stats_json(stats);
+  const auto v = validate_gltf(out);
+  if (!v) GTEST_SKIP() << "glTF validator not installed (tools/setup_node_tools.sh)";
+  EXPECT_EQ(v->exit_code, 0) << v->out << v->err;
+  std::printf("gltf-validator: %s\n", v->out.c_str());
+}
+
+TEST(Cli, DemoRuns) {
+  ScratchDir dir;
+  const ProcessResult r = ave_cli({"demo", "--out-dir", dir.path().string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "world.glb"));
+  EXPECT_TRUE(fs::exists(dir / "world-stats.json"));
+}
+
+} // namespace
