@@ -31,7 +31,9 @@ using test::fields;
 using test::num;
 using test::run_filter;
 
-constexpr double kCmTolerance_m = 0.01;
+// Both sides interpolate the same float32 nodes bilinearly, so they agree to rounding; 1 mm is
+// far below the grid's own accuracy yet catches any half-cell or wrap-around mistake.
+constexpr double kTolerance_m = 1e-3;
 
 bool default_grid_present() { return fs::exists(default_egm96_grid_path()); }
 
@@ -117,8 +119,8 @@ TEST(Egm96Geoid, MonacoMatchesProj) {
   EXPECT_LT(n_m, 49.5);
   REQUIRE_GDALTRANSFORM();
   const auto ref = proj_undulations_m(default_egm96_grid_path(), {{43.73, 7.42}, {43.7314, 7.4197}});
-  EXPECT_NEAR(n_m, ref[0], kCmTolerance_m);
-  EXPECT_NEAR(geoid.undulation_m(43.7314, 7.4197), ref[1], kCmTolerance_m);
+  EXPECT_NEAR(n_m, ref[0], kTolerance_m);
+  EXPECT_NEAR(geoid.undulation_m(43.7314, 7.4197), ref[1], kTolerance_m);
   std::cout << "EGM96 at Monaco (43.73N 7.42E): ours " << num(n_m) << " m, PROJ " << num(ref[0]) << " m\n";
 }
 
@@ -139,7 +141,7 @@ TEST(Egm96Geoid, GlobalSweepMatchesProj) {
   double max_m = 0;
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const double n = geoid.undulation_m(pts[i].first, pts[i].second);
-    EXPECT_NEAR(n, ref[i], kCmTolerance_m) << "lat " << pts[i].first << " lon " << pts[i].second;
+    EXPECT_NEAR(n, ref[i], kTolerance_m) << "lat " << pts[i].first << " lon " << pts[i].second;
     max_m = std::max(max_m, std::abs(n - ref[i]));
   }
   std::cout << "EGM96 vs PROJ bilinear (" << pts.size() << " points): max |dN| " << max_m * 1e3 << " mm\n";
@@ -160,8 +162,8 @@ TEST(Egm96Geoid, HeightConversionsMatchProj) {
                                                     default_egm96_grid_path().string() + " +type=crs"),
                               {num(lon) + " " + num(lat) + " " + num(h_ell), "-70.0 -30.0 2500"});
   ASSERT_EQ(out.size(), 2U);
-  EXPECT_NEAR(h_msl, std::stod(fields(out[0]).at(2)), kCmTolerance_m);
-  EXPECT_NEAR(geoid.msl_from_ellipsoid_m(2500.0, -30.0, -70.0), std::stod(fields(out[1]).at(2)), kCmTolerance_m);
+  EXPECT_NEAR(h_msl, std::stod(fields(out[0]).at(2)), kTolerance_m);
+  EXPECT_NEAR(geoid.msl_from_ellipsoid_m(2500.0, -30.0, -70.0), std::stod(fields(out[1]).at(2)), kTolerance_m);
 }
 
 TEST(Egm96Geoid, MatchesGeoidEvalWhenItsDatasetIsInstalled) {

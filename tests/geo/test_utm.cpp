@@ -260,7 +260,7 @@ TEST_F(GeoConvertTest, ForcedZonesAcrossZoneBoundariesAndTheEquator) {
       {{33, true}, 43.0, 53.0, 10.5, 13.0},  // 32|33 straddle in 33N
       {{31, true}, -2.0, 2.0, 0.5, 5.5},     // southern points in a northern world
       {{31, false}, -2.0, 2.0, 0.5, 5.5},    // northern points in a southern world
-      {{56, false}, -40.0, -30.0, 146.0, 155.5},  // Australia's east, straddling 150E/156E
+      {{56, false}, -40.0, -30.0, 149.0, 156.5},  // off Australia's east, straddling 150E and 156E
   };
   for (const auto& k : cases) {
     SCOPED_TRACE("zone " + zone_designator(k.zone));

@@ -50,35 +50,62 @@ TEST(WorldFrame, AnchorIsTheOrigin) {
   EXPECT_EQ(WorldFrame(Geodetic{89.0, 20.0}).projection().zone(), (UtmZone{0, true}));
 }
 
-// A 1 km geodesic leaving the anchor at true azimuth α is, in W, a straight segment of length
-// k·1000 m (k the point scale factor; it varies by < 1e-7 over the segment) at grid bearing α - γ.
-// Over 1 km the projected geodesic's curvature (arc-to-chord) shifts the end by well under 1 mm.
-TEST(WorldFrame, OneKilometreGeodesicLandsAtScaledDistanceRotatedByConvergence) {
-  double max_m = 0;
+// Mean radius of curvature sqrt(ρν) of the WGS84 ellipsoid at a latitude, metres.
+double mean_radius_m(double lat_deg) {
+  constexpr double a = 6378137.0, e2 = 0.00669437999014;
+  const double w = 1.0 - e2 * std::pow(std::sin(lat_deg * kDegToRad), 2);
+  return std::sqrt(a / std::sqrt(w) * a * (1.0 - e2) / std::pow(w, 1.5));
+}
+
+// The grid length of a geodesic of ground length L: L times the mean of k along it (Simpson's
+// rule, exact for k's quadratic growth away from the central meridian).
+double grid_length_m(const WorldFrame& w, const Geodetic& from, double azimuth_deg, double length_m) {
+  const auto k = [&](double s_m) { return w.projection().forward(geodesic_direct(from, azimuth_deg, s_m)).scale; };
+  return length_m * (k(0.0) + 4.0 * k(0.5 * length_m) + k(length_m)) / 6.0;
+}
+
+// A geodesic leaving the anchor at true azimuth α is, in W, nearly a straight segment of grid
+// length L·k at grid bearing α - γ. What is left is the arc-to-chord correction of the transverse
+// Mercator: the chord's bearing differs from the projected geodesic's initial bearing by
+// δ = ΔN (2 x1 + x2) / (6 R²) (x: distance from the central meridian), which moves the end of a
+// 1 km segment sideways by up to ~2 mm for x ≈ 200 km. The test predicts that offset and checks
+// the remainder to 0.1 mm: a convergence off by 1e-7 rad, or of the wrong sign, fails it.
+TEST(WorldFrame, GeodesicsLandAtScaledDistanceRotatedByConvergence) {
+  double max_residual_m = 0, max_arc_to_chord_m = 0;
   for (const auto& anchor : {kMonaco, kBerlin, kVienna, kKilimanjaro, kPerth}) {
     const WorldFrame w(anchor);
     const double gamma_rad = w.grid_convergence_rad(anchor);
-    for (double azimuth_deg : {90.0, 0.0, 30.0, 200.0}) {
-      SCOPED_TRACE("anchor " + test::num(anchor.lat_deg) + " " + test::num(anchor.lon_deg) + " azimuth " +
-                   test::num(azimuth_deg));
-      const Geodetic end = geodesic_direct(anchor, azimuth_deg, 1000.0);
-      const Geodetic mid = geodesic_direct(anchor, azimuth_deg, 500.0);
-      const double k = w.projection().forward(mid).scale;
-      const double grid_bearing_rad = azimuth_deg * kDegToRad - gamma_rad;
-      const Eigen::Vector2d expected = 1000.0 * k * Eigen::Vector2d(std::sin(grid_bearing_rad), std::cos(grid_bearing_rad));
-      const Eigen::Vector2d got = w.to_local_m(end);
-      EXPECT_LT((got - expected).norm(), 1e-3) << "got " << got.transpose() << " expected " << expected.transpose();
-      max_m = std::max(max_m, (got - expected).norm());
+    const double x1_m = w.origin_easting_m() - 500'000.0;
+    const double r_m = mean_radius_m(anchor.lat_deg) * 0.9996;  // grid units
+    for (double length_m : {100.0, 1000.0}) {
+      for (double azimuth_deg : {90.0, 0.0, 30.0, 200.0, 300.0}) {
+        SCOPED_TRACE("anchor " + test::num(anchor.lat_deg) + " " + test::num(anchor.lon_deg) + " azimuth " +
+                     test::num(azimuth_deg) + " length " + test::num(length_m));
+        const double grid_bearing_rad = azimuth_deg * kDegToRad - gamma_rad;
+        const Eigen::Vector2d straight = grid_length_m(w, anchor, azimuth_deg, length_m) *
+                                         Eigen::Vector2d(std::sin(grid_bearing_rad), std::cos(grid_bearing_rad));
+        const Eigen::Vector2d got = w.to_local_m(geodesic_direct(anchor, azimuth_deg, length_m));
+        const double delta_rad = got.y() * (2.0 * x1_m + (x1_m + got.x())) / (6.0 * r_m * r_m);
+        const double arc_to_chord_m = std::abs(delta_rad) * length_m;
+        // The sideways offset between the chord and the straight line at the initial bearing.
+        const Eigen::Vector2d d = got - straight;
+        const double along_m = d.dot(straight.normalized());
+        const double across_m = std::sqrt(std::max(0.0, d.squaredNorm() - along_m * along_m));
+        EXPECT_LT(std::abs(along_m), 1e-4);
+        EXPECT_NEAR(across_m, arc_to_chord_m, 1e-4);
+        max_residual_m = std::max({max_residual_m, std::abs(along_m), std::abs(across_m - arc_to_chord_m)});
+        max_arc_to_chord_m = std::max(max_arc_to_chord_m, arc_to_chord_m);
+      }
     }
   }
-  // The simplest case spelled out: due east, x = 1000·k·cos γ.
+  // The simplest case spelled out: 1 km due east of Monaco lands at x = 1000·k·cos γ, and as
+  // γ ≈ -1.09° there (west of 9°E), true east points grid-south of grid east.
   const WorldFrame w(kMonaco);
   const auto east = w.to_local_m(geodesic_direct(kMonaco, 90.0, 1000.0));
-  const double k = w.projection().forward(geodesic_direct(kMonaco, 90.0, 500.0)).scale;
-  EXPECT_NEAR(east.x(), 1000.0 * k * std::cos(w.grid_convergence_rad(kMonaco)), 1e-3);
-  EXPECT_LT(east.y(), -15.0);  // γ ≈ -1.09° in Monaco: true east points grid-south of grid east
-  std::cout << "WorldFrame 1 km geodesics: max deviation from k*1000 m at bearing (azimuth - gamma): " << max_m * 1e3
-            << " mm\n";
+  EXPECT_NEAR(east.x(), grid_length_m(w, kMonaco, 90.0, 1000.0) * std::cos(w.grid_convergence_rad(kMonaco)), 1e-4);
+  EXPECT_LT(east.y(), -15.0);
+  std::cout << "WorldFrame geodesics (100 m, 1 km): max residual " << max_residual_m * 1e3
+            << " mm after the arc-to-chord correction (up to " << max_arc_to_chord_m * 1e3 << " mm)\n";
 }
 
 // GeographicLib's γ: the bearing of grid north clockwise from true north. It is positive east of
@@ -148,7 +175,7 @@ TEST(WorldFrame, ZoneBoundaryStraddleStaysInTheAnchorsZone) {
   const Geodetic west = geodesic_direct(anchor, 270.0, 20'000.0);
   ASSERT_EQ(UtmProjection::standard_zone(west).zone, 32);
   const auto xy = w.to_local_m(west);
-  EXPECT_NEAR(xy.norm(), 20'000.0 * w.projection().forward(geodesic_direct(anchor, 270.0, 10'000.0)).scale, 2e-3);
+  EXPECT_NEAR(xy.norm(), grid_length_m(w, anchor, 270.0, 20'000.0), 2e-3);
   const auto back = w.to_geodetic(xy);
   EXPECT_NEAR(back.lat_deg, west.lat_deg, 1e-11);
   EXPECT_NEAR(back.lon_deg, west.lon_deg, 1e-11);
