@@ -6,16 +6,20 @@
 #include "ave/geo/world_frame.hpp"
 #include "test_support.hpp"
 
+#include <Eigen/Geometry>
 #include <gdal_priv.h>
 #include <ogr_spatialref.h>
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -179,6 +183,27 @@ TEST(TerrainSrtm, AaigridCropMatchesHgt) {
               a.nx, a.ny, rh.min_h_m, rh.max_h_m, worst, rc.source_crs.c_str(), rc.vertical_reference.c_str());
 }
 
+// A pixel-is-point GeoTIFF (gdal_translate keeps SRTM's AREA_OR_POINT=Point) gives the tile's heights.
+TEST(TerrainSrtm, PixelIsPointGeotiffMatchesHgt) {
+  AVE_REQUIRE_SHARED_FILE(hgt, kHgt);
+  if (!ave::test::program_available("gdal_translate")) GTEST_SKIP() << "gdal_translate not in PATH";
+  ave::test::ScratchDir dir;
+  const fs::path tif = dir / "point.tif";
+  const auto res = ave::test::run_process({"gdal_translate", "-q", "-of", "GTiff", "-srcwin", "460", "270", "100",
+                                           "90", hgt.string(), tif.string()});
+  ASSERT_EQ(res.exit_code, 0) << res.err;
+  const auto info = ave::test::run_process({"gdalinfo", tif.string()});
+  EXPECT_NE(info.out.find("AREA_OR_POINT=Point"), std::string::npos) << info.out;
+  const WorldFrame frame(kMonaco);
+  const Box2 area = box(-1500, -1500, 1500, 1500);
+  const TerrainGrid a = load_terrain(hgt, frame, area);
+  const TerrainGrid b = load_terrain(tif, frame, area);
+  ASSERT_EQ(a.h_msl_m.size(), b.h_msl_m.size());
+  double worst = 0.0;
+  for (std::size_t k = 0; k < a.h_msl_m.size(); ++k) worst = std::max(worst, double(std::abs(a.h_msl_m[k] - b.h_msl_m[k])));
+  EXPECT_LT(worst, 1e-3);
+}
+
 // gdalwarp the tile to a projected CRS; heights agree with the geographic source within resampling error.
 TEST(TerrainSrtm, ReprojectedCopiesAgree) {
   AVE_REQUIRE_SHARED_FILE(hgt, kHgt);
@@ -212,8 +237,10 @@ TEST(TerrainSrtm, ReprojectedCopiesAgree) {
       worst = std::max(worst, std::abs(d));
     }
     const double rms = std::sqrt(sum2 / static_cast<double>(g.h_msl_m.size()));
-    // Two bilinear resamplings of a 90 m DEM over Monaco's cliffs: a few metres RMS.
-    EXPECT_LT(rms, 5.0) << c.srs;
+    // Two bilinear resamplings of a 90 m DEM: under a metre RMS here (0.4-0.5 m measured), with
+    // about 10 m at single samples on Monaco's cliffs.
+    EXPECT_LT(rms, 2.0) << c.srs;
+    EXPECT_LT(worst, 30.0) << c.srs;
     std::printf("[ figures  ] %s at %s m (%s): RMS %.2f m, max %.1f m vs the geographic tile\n", c.srs.c_str(),
                 c.res.c_str(), rep.source_crs.c_str(), rms, worst);
   }
@@ -347,7 +374,9 @@ TEST(TerrainErrors, BadFilesAndAreas) {
   const Box2 area = box(-100, -100, 100, 100);
 
   const fs::path missing = dir / "missing.tif";
-  EXPECT_NE(input_error_of([&] { load_terrain(missing, frame, area); }).find("missing.tif"), std::string::npos);
+  const std::string missing_msg = input_error_of([&] { load_terrain(missing, frame, area); });
+  EXPECT_NE(missing_msg.find("missing.tif"), std::string::npos) << missing_msg;
+  EXPECT_NE(missing_msg.find("does not exist"), std::string::npos) << missing_msg;
 
   const fs::path junk = dir / "junk.tif";
   {
@@ -409,7 +438,6 @@ TEST(TerrainVoids, SmallHolesFilledLargeGapsCounted) {
   EXPECT_DOUBLE_EQ(g.vertical_resolution_m, 1.0);
   // The fill at the anchor: inverse-distance from the ring of posts around a plane, within a metre
   // (integer posts, and IDW is not exact on a slope).
-  const ave::geo::UtmProjection utm32({32, true});
   const auto h = g.height_at_m({0.0, 0.0});
   ASSERT_TRUE(h);
   EXPECT_NEAR(*h, p.z(frame.origin_easting_m(), frame.origin_northing_m()), 1.0);

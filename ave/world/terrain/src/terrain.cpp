@@ -166,10 +166,13 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
   // --- the DEM -----------------------------------------------------------------------------
   GDALAllRegister();  // idempotent
   GdalErrorScope gdal_errors;
-  std::error_code ec;
-  if (!fs::exists(dem, ec)) throw InputError(name, "DEM file does not exist");
   GDALDatasetUniquePtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
-  if (!ds) throw InputError(name, "GDAL cannot open it as a raster: " + GdalErrorScope::last());
+  if (!ds) {
+    // Checked only after GDAL failed, since GDAL also opens virtual paths (/vsizip/, /vsicurl/).
+    std::error_code ec;
+    if (!fs::exists(dem, ec)) throw InputError(name, "DEM file does not exist");
+    throw InputError(name, "GDAL cannot open it as a raster: " + GdalErrorScope::last());
+  }
   if (ds->GetRasterCount() < 1) throw InputError(name, "the DEM has no raster band");
   const int dem_w = ds->GetRasterXSize();
   const int dem_h = ds->GetRasterYSize();
