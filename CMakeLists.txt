@@ -16,10 +16,13 @@ include(AveTargets)
 include(AveDependencies)
 
 # Libraries depend downward only: core (types, time, errors) and geo at the bottom,
-# the GL-free world model above them, the command-line program on top.
+# the GL-free world model and photo metadata above them, ingest (store) above those,
+# the command-line program on top.
 add_subdirectory(ave/core)
 add_subdirectory(ave/geo)
 add_subdirectory(ave/world)
+add_subdirectory(ave/photo)
+add_subdirectory(ingest)
 add_subdirectory(ave/cli)
 
 if(AVE_BUILD_TESTS)

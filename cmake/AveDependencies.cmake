@@ -33,3 +33,8 @@ endif()
 if(AVE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
 endif()
+
+# Photos and the store.
+find_package(exiv2 REQUIRED CONFIG)
+find_package(libheif CONFIG)
+find_package(SQLite3 REQUIRED)

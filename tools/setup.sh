@@ -16,8 +16,8 @@ packages=(
   libcurl4-openssl-dev
   # reference tools the tests compare against
   osmium-tool nodejs
-  # store
-  libsqlite3-dev sqlite3
+  # photos and the store
+  libexiv2-dev libheif-dev libimage-exiftool-perl libsqlite3-dev sqlite3
 )
 
 missing=()

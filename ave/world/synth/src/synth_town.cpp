@@ -127,7 +127,11 @@ void write_dem(const SynthTownManifest& town, const std::filesystem::path& path,
     if (band->RasterIO(GF_Write, 0, r, n, 1, row.data(), n, 1, GDT_Float32, 0, 0) != CE_None)
       throw OutputError(path.string(), CPLGetLastErrorMsg());
   }
-  if (ds->Close() != CE_None) throw OutputError(path.string(), CPLGetLastErrorMsg());
+  // GDAL 3.6 reports write errors at flush time only through its error state.
+  CPLErrorReset();
+  ds->FlushCache(true);
+  ds.reset();
+  if (CPLGetLastErrorType() >= CE_Failure) throw OutputError(path.string(), CPLGetLastErrorMsg());
 }
 
 } // namespace

@@ -1,0 +1,1 @@
+# ave_photo: photo metadata (Exiv2) and camera intrinsics

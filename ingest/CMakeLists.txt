@@ -1,0 +1,3 @@
+# The daemon pipeline: sources, queues, recording, storage.
+#   store   the SQLite store every part of AVE writes to and reads from
+add_subdirectory(store)

@@ -1,0 +1,1 @@
+# ave_store: the SQLite store
