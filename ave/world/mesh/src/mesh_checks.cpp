@@ -114,8 +114,10 @@ MeshCheck check_mesh(const Mesh& mesh, double weld_tolerance_m) {
     } else if (have_normals) {
       const Eigen::Vector3d geometric = cross / (2.0 * area);
       for (std::uint32_t k : v) {
-        const double dot = std::clamp(geometric.dot(mesh.normals[k].cast<double>()), -1.0, 1.0);
-        check.max_normal_error = std::max(check.max_normal_error, std::acos(dot));
+        // atan2 keeps small angles accurate where acos(dot) near 1 would amplify rounding.
+        const Eigen::Vector3d stored = mesh.normals[k].cast<double>();
+        const double angle = std::atan2(geometric.cross(stored).norm(), geometric.dot(stored));
+        check.max_normal_error = std::max(check.max_normal_error, angle);
       }
     }
     for (int e = 0; e < 3; ++e) {

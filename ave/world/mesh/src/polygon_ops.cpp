@@ -92,7 +92,7 @@ GEOSGeometry* make_ring(const GeosContext& context, const Ring2& ring) {
   xy.push_back(ring.points_m.front().x());  // GEOS rings repeat the first point at the end
   xy.push_back(ring.points_m.front().y());
   GEOSCoordSequence* sequence = GEOSCoordSeq_copyFromBuffer_r(context.handle(), xy.data(),
-                                                               xy.size() / 2, 0, 0);
+                                                               static_cast<unsigned int>(xy.size() / 2), 0, 0);
   if (sequence == nullptr) context.fail("GEOSCoordSeq_copyFromBuffer_r");
   // The ring takes ownership of the sequence, also when it fails.
   GEOSGeometry* result = GEOSGeom_createLinearRing_r(context.handle(), sequence);
@@ -213,10 +213,15 @@ bool finite(const Ring2& ring) {
 
 // Removes exactly repeated consecutive points (and a repeated closing point), then the tips of
 // zero-width spikes (a -> b -> back towards a along the same line), which make rings invalid
-// without enclosing area. Returns whether anything besides a closing point was removed.
-bool clean_ring(Ring2& ring) {
+// without enclosing area. Says what it removed besides a closing point.
+struct CleanResult {
+  bool repeated = false;
+  bool spike = false;
+};
+CleanResult clean_ring(Ring2& ring) {
   auto& p = ring.points_m;
-  bool changed = false;
+  CleanResult result;
+  bool& changed = result.repeated;
   if (p.size() >= 2 && p.front() == p.back()) p.pop_back();  // the format's closing point
   std::vector<Eigen::Vector2d> out;
   out.reserve(p.size());
@@ -252,13 +257,13 @@ bool clean_ring(Ring2& ring) {
           const std::size_t k = (j + out.size() - 1) % out.size();
           if (out[j] == out[k]) out.erase(out.begin() + static_cast<std::ptrdiff_t>(j));
         }
-        removed = changed = true;
+        removed = result.spike = true;
         break;
       }
     }
   }
   p = std::move(out);
-  return changed;
+  return result;
 }
 
 void orient(Ring2& ring, bool counter_clockwise) {
@@ -305,20 +310,19 @@ MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, doub
   Polygon2 polygon;
   polygon.outer = input.outer;
   bool repaired = false;
-  if (clean_ring(polygon.outer)) {
-    add_reason(outcome, "repeated_points");
-    repaired = true;
-  }
+  auto note_clean = [&](const CleanResult& cleaned) {
+    if (cleaned.repeated) add_reason(outcome, "repeated_points");
+    if (cleaned.spike) add_reason(outcome, "spike");
+    if (cleaned.repeated || cleaned.spike) repaired = true;
+  };
+  note_clean(clean_ring(polygon.outer));
   if (polygon.outer.points_m.size() < 3) {
     add_reason(outcome, "too_few_points");
     return finish(RepairOutcome::dropped);
   }
   for (const auto& hole_in : input.holes) {
     Ring2 hole = hole_in;
-    if (clean_ring(hole)) {
-      add_reason(outcome, "repeated_points");
-      repaired = true;
-    }
+    note_clean(clean_ring(hole));
     if (hole.points_m.size() < 3 || signed_area_m2(hole) == 0.0) {
       add_reason(outcome, "invalid_hole");  // a hole without area removes nothing
       repaired = true;
@@ -353,7 +357,7 @@ MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, doub
   }
   if (reason_text != nullptr) GEOSFree_r(h, reason_text);
 
-  bool any_area = false;
+  bool any_area = false, small_parts = false;
   for (auto& part : parts) {
     clean_ring(part.outer);
     for (auto& hole : part.holes) clean_ring(hole);
@@ -364,9 +368,12 @@ MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, doub
     if (area > 0.0 && area >= min_area_m2) {
       result.push_back(std::move(part));
     } else if (area > 0.0) {
-      add_reason(outcome, "small_parts_dropped");
-      repaired = true;
+      small_parts = true;
     }
+  }
+  if (small_parts && !result.empty()) {
+    add_reason(outcome, "small_parts_dropped");
+    repaired = true;
   }
   if (result.empty()) {
     add_reason(outcome, any_area ? "below_min_area" : "zero_area");

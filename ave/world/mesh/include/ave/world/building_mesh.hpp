@@ -18,7 +18,8 @@ struct VolumeMeshOptions {
   int curve_segments = 8;
   // Crease lines and the footprint are noded by snap rounding on this grid (metres, > 0), so that
   // near-coincident crease points merge instead of leaving slivers. Flat roofs are not snapped.
-  double snap_grid_m = 1e-6;
+  // Larger than check_mesh's default weld tolerance, so distinct snapped points never weld.
+  double snap_grid_m = 1e-5;
 };
 
 // How build_volume_mesh went.

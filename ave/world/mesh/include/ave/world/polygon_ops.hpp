@@ -97,7 +97,9 @@ double area_m2(const Triangle2& triangle);  // signed, positive for counter-cloc
 // Constrained Delaunay triangulation of a valid polygon (holes allowed), from GEOS. Uses only
 // the polygon's own vertices (no Steiner points), every one of them, so triangulations of
 // polygons that share edges meet without T-junctions. Triangles are counter-clockwise and cover
-// the polygon exactly (the areas sum to area_m2). Throws GeosError if GEOS fails (invalid input).
+// the polygon exactly (the areas sum to area_m2). Throws GeosError if GEOS fails: on invalid
+// input, and (GEOS 3.11) on a hole that touches the outer ring, which GEOS cannot join to it;
+// build_volume_mesh cuts such polygons first.
 std::vector<Triangle2> triangulate(const GeosContext& context, const Polygon2& valid_polygon);
 
 } // namespace ave::world
