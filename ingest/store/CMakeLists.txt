@@ -1,1 +1,6 @@
-# ave_store: the SQLite store
+# ave_store: the SQLite store every part of AVE writes to and reads from, with content-addressed
+# images beside the database.
+ave_library(ave_store
+  SOURCES src/store.cpp src/schema.cpp src/sqlite.cpp src/sha256.cpp
+  PUBLIC_DEPS ave_core nlohmann_json::nlohmann_json
+  PRIVATE_DEPS SQLite::SQLite3 fmt::fmt)

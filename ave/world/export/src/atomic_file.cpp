@@ -36,7 +36,10 @@ AtomicFile::AtomicFile(fs::path final_path) : final_(std::move(final_path)) {
 
   const fs::path dir = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
   // A hidden name with the final name in it: easy to attribute, ignored by globbing for *.glb.
-  std::string pattern = (dir / ("." + final_.filename().string() + ".tmp-XXXXXX")).string();
+  // Built with append, not operator+: GCC 12 -O3 reports a false -Wrestrict on the latter.
+  std::string temp_name(1, '.');
+  temp_name.append(final_.filename().string()).append(".tmp-XXXXXX");
+  std::string pattern = (dir / temp_name).string();
   fd_ = ::mkostemp(pattern.data(), O_CLOEXEC);
   if (fd_ < 0) {
     const int err = errno;

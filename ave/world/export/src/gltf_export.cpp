@@ -3,6 +3,7 @@
 #include "atomic_file.hpp"
 #include "ave/core/error.hpp"
 
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 
 // tinygltf's header is not clean under our warning flags; its implementation lives in Debian's
@@ -91,10 +92,21 @@ void check_mesh(const Mesh& mesh, const std::string& what) {
 
 tg::Value string_value(const std::string& s) { return tg::Value(s); }
 
+// The accessors of one mesh's vertices, shared by all primitives drawn from that mesh (a
+// volume's walls and roof use the same vertices with different index lists).
+struct VertexSet {
+  int position = -1;
+  int normal = -1;
+  int uv = -1;
+  std::size_t count = 0;
+};
+
+// Collects geometry into a few pools, one per vertex layout and one per index type, each of
+// which becomes a single bufferView of the single buffer. One view per accessor would be simpler
+// but costs ~100 bytes of JSON per accessor, which for a city is tens of megabytes.
 class GlbBuilder {
 public:
   GlbBuilder() {
-    model_.buffers.emplace_back();
     model_.asset.version = "2.0";
     model_.asset.generator = "AVE world export";
   }
@@ -115,40 +127,21 @@ public:
     return terrain_material_;
   }
 
-  // A primitive made of the triangles `triangles` (indices into mesh.indices / 3) of a checked
-  // mesh, with vertices relative to `origin_W`. Only the vertices those triangles use are
-  // written, so splitting a volume into walls and roof does not duplicate the other's vertices.
-  tg::Primitive add_primitive(const Mesh& mesh, const std::vector<std::uint32_t>& triangles,
-                              const Eigen::Vector3d& origin_W, int material) {
+  // Writes all vertices of a checked mesh, relative to `origin_W`, interleaved as
+  // POSITION [NORMAL] [TEXCOORD_0].
+  VertexSet add_vertices(const Mesh& mesh, const Eigen::Vector3d& origin_W) {
     const bool has_normals = !mesh.normals.empty();
     const bool has_uvs = !mesh.uvs_m.empty();
-    constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
-    std::vector<std::uint32_t> remap(mesh.positions_m.size(), kUnused);
-    std::vector<std::uint32_t> old_of_new;
-    std::vector<std::uint32_t> new_indices;
-    new_indices.reserve(triangles.size() * 3);
-    for (std::uint32_t t : triangles) {
-      for (int k = 0; k < 3; ++k) {
-        const std::uint32_t old = mesh.indices[std::size_t{t} * 3 + static_cast<std::size_t>(k)];
-        if (remap[old] == kUnused) {
-          remap[old] = static_cast<std::uint32_t>(old_of_new.size());
-          old_of_new.push_back(old);
-        }
-        new_indices.push_back(remap[old]);
-      }
-    }
-    const std::size_t vertex_count = old_of_new.size();
-
     const std::size_t floats_per_vertex = 3 + (has_normals ? 3 : 0) + (has_uvs ? 2 : 0);
+    const std::size_t n = mesh.positions_m.size();
     std::vector<float> interleaved;
-    interleaved.reserve(vertex_count * floats_per_vertex);
+    interleaved.reserve(n * floats_per_vertex);
     std::array<double, 3> min_pos{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
                                   std::numeric_limits<double>::infinity()};
     std::array<double, 3> max_pos{-min_pos[0], -min_pos[1], -min_pos[2]};
-    for (std::uint32_t old : old_of_new) {
-      const std::array<double, 3> p = to_gltf(mesh.positions_m[old] - origin_W);
-      for (int a = 0; a < 3; ++a) {
-        const auto i = static_cast<std::size_t>(a);
+    for (std::size_t v = 0; v < n; ++v) {
+      const std::array<double, 3> p = to_gltf(mesh.positions_m[v] - origin_W);
+      for (std::size_t i = 0; i < 3; ++i) {
         const auto f = static_cast<float>(p[i]);
         interleaved.push_back(f);
         // min/max of the float32 values actually stored: the validator compares exactly.
@@ -156,70 +149,76 @@ public:
         max_pos[i] = std::max(max_pos[i], static_cast<double>(f));
       }
       if (has_normals) {
-        const Eigen::Vector3f& n = mesh.normals[old];
-        const std::array<double, 3> g{n.x(), n.z(), 0.0 - static_cast<double>(n.y())};
+        const Eigen::Vector3f& nv = mesh.normals[v];
+        const std::array<double, 3> g{nv.x(), nv.z(), 0.0 - static_cast<double>(nv.y())};
         // Renormalised in double so the float32 result is unit length to within rounding.
         const double len = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
         for (double c : g) interleaved.push_back(static_cast<float>(c / len));
       }
       if (has_uvs) {
-        interleaved.push_back(mesh.uvs_m[old].x());
-        interleaved.push_back(mesh.uvs_m[old].y());
+        interleaved.push_back(mesh.uvs_m[v].x());
+        interleaved.push_back(mesh.uvs_m[v].y());
       }
     }
 
-    tg::Primitive prim;
-    prim.mode = TINYGLTF_MODE_TRIANGLES;
-    prim.material = material;
-
     const std::size_t stride = floats_per_vertex * sizeof(float);
-    tg::BufferView vertex_view;
-    vertex_view.buffer = 0;
-    vertex_view.byteOffset = append(interleaved.data(), interleaved.size() * sizeof(float));
-    vertex_view.byteLength = interleaved.size() * sizeof(float);
-    vertex_view.byteStride = stride;
-    vertex_view.target = kArrayBuffer;
-    const int vertex_view_index = add_view(std::move(vertex_view));
-
-    std::size_t offset = 0;
-    auto attribute = [&](const char* name, int type, std::size_t floats) {
+    Pool& pool = vertex_pools_[stride];
+    const std::size_t base = append(pool, interleaved.data(), interleaved.size() * sizeof(float));
+    VertexSet set;
+    set.count = n;
+    std::size_t offset = base;
+    auto attribute = [&](int type, std::size_t floats) {
       tg::Accessor acc;
-      acc.bufferView = vertex_view_index;
       acc.byteOffset = offset;
       acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
       acc.type = type;
-      acc.count = vertex_count;
+      acc.count = n;
       offset += floats * sizeof(float);
-      const int index = add_accessor(std::move(acc));
-      prim.attributes[name] = index;
-      return index;
+      return add_accessor(std::move(acc), pool);
     };
-    const int position_accessor = attribute("POSITION", TINYGLTF_TYPE_VEC3, 3);
-    model_.accessors[static_cast<std::size_t>(position_accessor)].minValues.assign(min_pos.begin(), min_pos.end());
-    model_.accessors[static_cast<std::size_t>(position_accessor)].maxValues.assign(max_pos.begin(), max_pos.end());
-    if (has_normals) attribute("NORMAL", TINYGLTF_TYPE_VEC3, 3);
-    if (has_uvs) attribute("TEXCOORD_0", TINYGLTF_TYPE_VEC2, 2);
+    set.position = attribute(TINYGLTF_TYPE_VEC3, 3);
+    tg::Accessor& position = model_.accessors[static_cast<std::size_t>(set.position)];
+    position.minValues.assign(min_pos.begin(), min_pos.end());
+    position.maxValues.assign(max_pos.begin(), max_pos.end());
+    if (has_normals) set.normal = attribute(TINYGLTF_TYPE_VEC3, 3);
+    if (has_uvs) set.uv = attribute(TINYGLTF_TYPE_VEC2, 2);
+    return set;
+  }
 
-    // uint16 halves the index data for the many small buildings; 65535 itself is excluded because
-    // it is the primitive-restart value, which glTF forbids as an index.
-    tg::BufferView index_view;
-    index_view.buffer = 0;
-    index_view.target = kElementArrayBuffer;
+  // A primitive drawing the triangles `triangles` (indices into mesh.indices / 3) of `mesh`,
+  // whose vertices `vertices` holds.
+  tg::Primitive add_primitive(const Mesh& mesh, const VertexSet& vertices, const std::vector<std::uint32_t>& triangles,
+                              int material) {
+    tg::Primitive prim;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    prim.material = material;
+    prim.attributes["POSITION"] = vertices.position;
+    if (vertices.normal >= 0) prim.attributes["NORMAL"] = vertices.normal;
+    if (vertices.uv >= 0) prim.attributes["TEXCOORD_0"] = vertices.uv;
+
     tg::Accessor idx;
     idx.type = TINYGLTF_TYPE_SCALAR;
-    idx.count = new_indices.size();
-    if (vertex_count < 0xFFFF) {
-      std::vector<std::uint16_t> small(new_indices.begin(), new_indices.end());
-      index_view.byteOffset = append(small.data(), small.size() * sizeof(std::uint16_t));
-      index_view.byteLength = small.size() * sizeof(std::uint16_t);
+    idx.count = triangles.size() * 3;
+    // uint16 halves the index data of the many small buildings; 65535 itself is excluded because
+    // it is the primitive-restart value, which glTF forbids as an index.
+    const bool small = vertices.count < 0xFFFF;
+    Pool& pool = small ? index16_pool_ : index32_pool_;
+    if (small) {
+      std::vector<std::uint16_t> out;
+      out.reserve(idx.count);
+      for (std::uint32_t t : triangles)
+        for (std::size_t k = 0; k < 3; ++k) out.push_back(static_cast<std::uint16_t>(mesh.indices[std::size_t{t} * 3 + k]));
+      idx.byteOffset = append(pool, out.data(), out.size() * sizeof(std::uint16_t));
       idx.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
     } else {
-      index_view.byteOffset = append(new_indices.data(), new_indices.size() * sizeof(std::uint32_t));
-      index_view.byteLength = new_indices.size() * sizeof(std::uint32_t);
+      std::vector<std::uint32_t> out;
+      out.reserve(idx.count);
+      for (std::uint32_t t : triangles)
+        for (std::size_t k = 0; k < 3; ++k) out.push_back(mesh.indices[std::size_t{t} * 3 + k]);
+      idx.byteOffset = append(pool, out.data(), out.size() * sizeof(std::uint32_t));
       idx.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
     }
-    idx.bufferView = add_view(std::move(index_view));
-    prim.indices = add_accessor(std::move(idx));
+    prim.indices = add_accessor(std::move(idx), pool);
     triangles_ += triangles.size();
     return prim;
   }
@@ -236,9 +235,46 @@ public:
 
   tg::Node& node(int index) { return model_.nodes[static_cast<std::size_t>(index)]; }
 
-  std::size_t buffer_bytes() const { return model_.buffers[0].data.size(); }
+  std::size_t geometry_bytes() const {
+    std::size_t n = index16_pool_.bytes.size() + index32_pool_.bytes.size();
+    for (const auto& [stride, pool] : vertex_pools_) n += pool.bytes.size();
+    return n;
+  }
+
+  // Lays the pools out in the one buffer, one bufferView each, and points the accessors at them.
+  void finish() {
+    std::vector<unsigned char> buffer;
+    buffer.reserve(geometry_bytes());
+    auto place = [&](Pool& pool, std::size_t stride, int target) {
+      if (pool.bytes.empty()) return;
+      tg::BufferView view;
+      view.buffer = 0;
+      view.byteOffset = buffer.size();  // every pool is a multiple of 4 bytes long
+      view.byteLength = pool.bytes.size();
+      view.byteStride = stride;
+      view.target = target;
+      buffer.insert(buffer.end(), pool.bytes.begin(), pool.bytes.end());
+      model_.bufferViews.push_back(std::move(view));
+      const int index = static_cast<int>(model_.bufferViews.size() - 1);
+      for (int a : pool.accessors) model_.accessors[static_cast<std::size_t>(a)].bufferView = index;
+      pool = Pool{};
+    };
+    for (auto& [stride, pool] : vertex_pools_) place(pool, stride, kArrayBuffer);
+    place(index16_pool_, 0, kElementArrayBuffer);
+    place(index32_pool_, 0, kElementArrayBuffer);
+    // An empty buffer is invalid glTF (byteLength >= 1); a world of empty meshes has no buffer.
+    if (!buffer.empty()) {
+      model_.buffers.emplace_back();
+      model_.buffers.back().data = std::move(buffer);
+    }
+  }
 
 private:
+  struct Pool {
+    std::vector<unsigned char> bytes;
+    std::vector<int> accessors;
+  };
+
   int add_material(const std::string& name, Rgb8 colour) {
     tg::Material m;
     m.name = name;
@@ -252,31 +288,30 @@ private:
     return static_cast<int>(model_.materials.size() - 1);
   }
 
-  // Appends bytes to the single buffer at a 4-byte boundary, which every accessor's component
-  // type needs (float32, uint32) and glTF requires of vertex attribute offsets.
-  std::size_t append(const void* data, std::size_t size) {
-    auto& buf = model_.buffers[0].data;
-    const std::size_t offset = buf.size();
-    buf.resize(offset + size);
-    if (size > 0) std::memcpy(buf.data() + offset, data, size);
-    buf.resize((buf.size() + 3) & ~std::size_t{3}, 0);
+  // Appends at a 4-byte boundary, which every component type needs (float32, uint32) and glTF
+  // requires of vertex attributes; uint16 index runs are padded up to it.
+  static std::size_t append(Pool& pool, const void* data, std::size_t size) {
+    const std::size_t offset = pool.bytes.size();
+    pool.bytes.resize(offset + size);
+    if (size > 0) std::memcpy(pool.bytes.data() + offset, data, size);
+    pool.bytes.resize((pool.bytes.size() + 3) & ~std::size_t{3}, 0);
     return offset;
   }
 
-  int add_view(tg::BufferView view) {
-    model_.bufferViews.push_back(std::move(view));
-    return static_cast<int>(model_.bufferViews.size() - 1);
-  }
-
-  int add_accessor(tg::Accessor acc) {
+  int add_accessor(tg::Accessor acc, Pool& pool) {
     model_.accessors.push_back(std::move(acc));
-    return static_cast<int>(model_.accessors.size() - 1);
+    const int index = static_cast<int>(model_.accessors.size() - 1);
+    pool.accessors.push_back(index);
+    return index;
   }
 
   tg::Model model_;
   std::size_t triangles_ = 0;
   std::map<Rgb8, int> colour_materials_;
   int terrain_material_ = -1;
+  std::map<std::size_t, Pool> vertex_pools_;  // by byte stride
+  Pool index16_pool_;
+  Pool index32_pool_;
 };
 
 // The centre of the bounding box of the given meshes, rounded to whole metres (exact in JSON and
@@ -314,10 +349,11 @@ void add_volume_primitives(GlbBuilder& builder, const BuiltVolume& volume, const
   const int wall_material = builder.colour_material(volume.shape.building_colour.value_or(kDefaultWallColour));
   const int roof_material = builder.colour_material(volume.shape.roof_colour.value_or(kDefaultRoofColour));
 
+  const VertexSet vertices = builder.add_vertices(mesh, origin_W);
   std::vector<std::uint32_t> all(triangle_count);
   for (std::size_t t = 0; t < triangle_count; ++t) all[t] = static_cast<std::uint32_t>(t);
   if (wall_material == roof_material) {
-    out.primitives.push_back(builder.add_primitive(mesh, all, origin_W, wall_material));
+    out.primitives.push_back(builder.add_primitive(mesh, vertices, all, wall_material));
     out.primitives.back().extras = primitive_extras(volume.id, "all");
     return;
   }
@@ -338,11 +374,11 @@ void add_volume_primitives(GlbBuilder& builder, const BuiltVolume& volume, const
     (up && high ? roof : walls).push_back(t);
   }
   if (!walls.empty()) {
-    out.primitives.push_back(builder.add_primitive(mesh, walls, origin_W, wall_material));
+    out.primitives.push_back(builder.add_primitive(mesh, vertices, walls, wall_material));
     out.primitives.back().extras = primitive_extras(volume.id, "walls");
   }
   if (!roof.empty()) {
-    out.primitives.push_back(builder.add_primitive(mesh, roof, origin_W, roof_material));
+    out.primitives.push_back(builder.add_primitive(mesh, vertices, roof, roof_material));
     out.primitives.back().extras = primitive_extras(volume.id, "roof");
   }
 }
@@ -427,12 +463,19 @@ GlbWriteStats write_glb(const WorldModel& world, const std::filesystem::path& ou
     for (std::size_t t = 0; t < all.size(); ++t) all[t] = static_cast<std::uint32_t>(t);
     tg::Mesh mesh;
     mesh.name = "terrain";
-    mesh.primitives.push_back(builder.add_primitive(terrain, all, origin_W, builder.terrain_material()));
+    const VertexSet vertices = builder.add_vertices(terrain, origin_W);
+    mesh.primitives.push_back(builder.add_primitive(terrain, vertices, all, builder.terrain_material()));
     node.mesh = builder.add_mesh(std::move(mesh));
     const int index = builder.add_node(std::move(node));
     builder.node(root_index).children.push_back(index);
   }
 
+  // GLB stores its total length as uint32; refuse before spending time on a file that cannot be.
+  constexpr std::uint64_t kGlbMaxBytes = std::numeric_limits<std::uint32_t>::max();
+  if (builder.geometry_bytes() > kGlbMaxBytes)
+    throw OutputError(out.string(), fmt::format("{} bytes of geometry exceed the GLB limit of 4 GiB",
+                                                builder.geometry_bytes()));
+  builder.finish();
   tg::Model& model = builder.model();
   if (!world.attribution.empty()) model.asset.copyright = world.attribution;
   tg::Scene scene;
@@ -440,14 +483,6 @@ GlbWriteStats write_glb(const WorldModel& world, const std::filesystem::path& ou
   scene.nodes.push_back(root_index);
   model.scenes.push_back(std::move(scene));
   model.defaultScene = 0;
-  // An empty buffer is invalid glTF (byteLength >= 1); a world of empty meshes has no buffer.
-  if (model.buffers[0].data.empty()) model.buffers.clear();
-
-  // GLB stores its total length as uint32; refuse before spending time on a file that cannot be.
-  constexpr std::uint64_t kGlbMaxBytes = std::numeric_limits<std::uint32_t>::max();
-  if (builder.buffer_bytes() > kGlbMaxBytes)
-    throw OutputError(out.string(), fmt::format("{} bytes of geometry exceed the GLB limit of 4 GiB",
-                                                builder.buffer_bytes()));
 
   detail::AtomicFile file(out);
   {

@@ -14,8 +14,6 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
-#include <functional>
-#include <iterator>
 #include <set>
 #include <sstream>
 #include <unordered_map>

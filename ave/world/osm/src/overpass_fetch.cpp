@@ -97,7 +97,7 @@ std::string fetch_overpass(const std::string& endpoint_url, const std::string& q
   curl_easy_setopt(curl.get(), CURLOPT_WRITEFUNCTION, &append_body);
   curl_easy_setopt(curl.get(), CURLOPT_WRITEDATA, &body);
 
-  spdlog::info("{}: sending Overpass query ({} bytes, timeout {:.0f} s)", endpoint_url, query.size(), timeout_s);
+  spdlog::info("{}: sending Overpass query ({} bytes, timeout {:.1f} s)", endpoint_url, query.size(), timeout_s);
   const CURLcode rc = curl_easy_perform(curl.get());
   if (rc != CURLE_OK) {
     const std::string detail = error[0] != '\0' ? std::string(error.data()) : curl_easy_strerror(rc);

@@ -18,7 +18,8 @@
 //                  translation = its bounding-box centre rounded to whole metres, so that the
 //                  float32 vertex positions are small and keep millimetres far from the anchor.
 //                  Its mesh has one primitive per volume (building:part), or two when the roof
-//                  has another colour than the walls; primitive extras {osm_id, surface}, with
+//                  has another colour than the walls (the two share the vertex accessors and
+//                  differ in indices); primitive extras {osm_id, surface}, with
 //                  surface "walls", "roof" or "all".
 //     "terrain"    the terrain mesh (absent without terrain or with include_terrain = false).
 // Vertices: POSITION float32 metres, NORMAL float32 unit, TEXCOORD_0 float32 metres along the

@@ -93,9 +93,13 @@ struct OsmReadResult {
 // gzip/bzip2-compressed XML, JSON), else from the extension (.osm.pbf, .pbf, .osm, .xml,
 // .osm.gz, .osm.bz2, .opl, .o5m, .json). JSON is Overpass API output, either `out geom;` or
 // `out body; >; out skel qt;`.
-// Throws ave::InputError naming the file when it is missing, empty, truncated or malformed; a
-// file that cannot be read whole never gives a partial result. Objects that cannot be used are
-// counted in `skipped` by reason and logged.
+// Throws ave::InputError naming the file when it is missing, empty, truncated or malformed (with
+// osmium's or the JSON parser's message); a file that cannot be read whole never gives a partial
+// result. Out-of-range coordinates are counted per object ("invalid_coordinates"); a coordinate
+// that is not a number at all ("nan" in XML) makes osmium reject the whole file (InputError).
+// Objects that cannot be used are counted in `skipped` by reason; invariant:
+// building_objects + part_objects == buildings.size() + parts.size() + sum(skipped) - skipped
+// ["malformed_element"]. Throws InputError("bbox", ...) when options.bbox is not valid().
 OsmReadResult read_osm_buildings(const std::filesystem::path& file, const OsmReadOptions& options = {});
 
 // An Overpass QL query for all ways and relations tagged building or building:part inside `bbox`,
