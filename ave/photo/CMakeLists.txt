@@ -1,1 +1,10 @@
-# ave_photo: photo metadata (Exiv2) and camera intrinsics
+# ave_photo: photo metadata (EXIF and XMP through Exiv2 0.27; HEIF EXIF through libheif when
+# Exiv2 cannot read it) and pinhole intrinsics.
+ave_library(ave_photo
+  SOURCES src/photo_metadata.cpp src/intrinsics.cpp src/exif_time.cpp src/exif_json.cpp src/heif_exif.cpp
+  PUBLIC_DEPS ave_core nlohmann_json::nlohmann_json
+  PRIVATE_DEPS exiv2lib fmt::fmt)
+if(TARGET heif)
+  target_link_libraries(ave_photo PRIVATE heif)
+  target_compile_definitions(ave_photo PRIVATE AVE_PHOTO_HAVE_LIBHEIF=1)
+endif()

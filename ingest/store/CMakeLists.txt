@@ -4,3 +4,9 @@ ave_library(ave_store
   SOURCES src/store.cpp src/schema.cpp src/sqlite.cpp src/sha256.cpp
   PUBLIC_DEPS ave_core nlohmann_json::nlohmann_json
   PRIVATE_DEPS SQLite::SQLite3 fmt::fmt)
+
+if(TARGET ave_photo)
+  add_subdirectory(photos)
+else()
+  message(STATUS "ave_photo is not defined yet: ave_ingest_photos is not built")
+endif()

@@ -219,7 +219,12 @@ TEST_F(MonacoWorld, EveryBuildingOsmiumAssemblesIsBuilt) {
   while (std::getline(in, line)) {
     // "w123 MULTIPOLYGON(...) building=yes,..." — keep objects tagged building (not parts only).
     if (line.find("building=") == std::string::npos || line.find("building=no") != std::string::npos) continue;
-    const std::string id = line.substr(0, line.find(' '));
+    // --add-unique-id=type_id names areas "a<area id>": 2 x way id, or 2 x relation id + 1.
+    std::string id = line.substr(0, line.find(' '));
+    if (id.size() > 1 && id[0] == 'a') {
+      const long long area = std::stoll(id.substr(1));
+      id = (area % 2 == 0 ? "w" : "r") + std::to_string(area / 2);
+    }
     ++osmium_buildings;
     if (!built_ids.count(id)) {
       ++missing;

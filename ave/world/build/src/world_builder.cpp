@@ -309,19 +309,25 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
   VolumeMeshOptions mesh_options;
   mesh_options.grid_convergence_rad = convergence_rad;
 
-  auto mesh_volume = [&](const ProjectedFeature& f, bool is_part, double ground_z_m) {
-    BuiltVolume v;
-    v.id = f.source->id;
-    v.shape = interpret_building_tags(f.source->tags, is_part);
-    count_warnings(v.shape, stats);
+  // One volume per polygon: a repaired outline can fall apart into pieces that touch at a point,
+  // and each piece is a closed solid of its own.
+  auto mesh_volumes = [&](const ProjectedFeature& f, bool is_part, double ground_z_m) {
+    std::vector<BuiltVolume> volumes;
+    const BuildingShape shape = interpret_building_tags(f.source->tags, is_part);
+    count_warnings(shape, stats);
     for (const Polygon2& poly : f.polygons) {
+      BuiltVolume v;
+      v.id = f.source->id;
+      v.shape = shape;
       VolumeMeshOutcome outcome;
-      v.mesh.append(build_volume_mesh(geos, poly, v.shape, ground_z_m, mesh_options, &outcome));
+      v.mesh = build_volume_mesh(geos, poly, v.shape, ground_z_m, mesh_options, &outcome);
       if (outcome.kind == VolumeMeshOutcome::skipped) ++stats.skipped["volume_" + outcome.reason];
       else if (outcome.kind == VolumeMeshOutcome::adjusted) ++stats.warnings["volume_" + outcome.reason];
+      if (v.mesh.indices.empty()) continue;
+      if (!check_mesh(v.mesh).closed()) ++stats.open_meshes;
+      volumes.push_back(std::move(v));
     }
-    if (!v.mesh.indices.empty() && !check_mesh(v.mesh).closed()) ++stats.open_meshes;
-    return v;
+    return volumes;
   };
   // The ground of a building: the lowest terrain under everything it stands on, so that no
   // wall floats above a slope (walls reach down to it on the uphill side).
@@ -348,14 +354,14 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
     b.id = outline.source->id;
     b.tags = outline.source->tags;
     b.base_z_m = *ground;
-    auto add = [&](BuiltVolume v, bool counts_as_part) {
-      if (v.mesh.indices.empty()) return;  // skipped and counted by mesh_volume
-      b.volumes.push_back(std::move(v));
+    auto add = [&](std::vector<BuiltVolume> volumes, bool counts_as_part) {
+      if (volumes.empty()) return;  // skipped and counted by mesh_volumes
       if (counts_as_part) ++stats.building_parts;
+      for (BuiltVolume& v : volumes) b.volumes.push_back(std::move(v));
     };
-    if (part_indices.empty()) add(mesh_volume(outline, outline_is_part, *ground), outline_is_part);
+    if (part_indices.empty()) add(mesh_volumes(outline, outline_is_part, *ground), outline_is_part);
     else
-      for (std::size_t pi : part_indices) add(mesh_volume(parts[pi], true, *ground), true);
+      for (std::size_t pi : part_indices) add(mesh_volumes(parts[pi], true, *ground), true);
     if (b.volumes.empty()) {
       ++stats.skipped["no_buildable_volume"];
       return;
