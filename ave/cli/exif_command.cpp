@@ -42,7 +42,7 @@ std::string summary(const photo::PhotoMetadata& m) {
     line("gps", g);
   }
   if (m.focal_length_mm) {
-    line("focal length", m.focal_length_35mm_mm ? fmt::format("{} mm ({} mm in 35 mm)", *m.focal_length_mm, *m.focal_length_35mm_mm)
+    line("focal length", m.focal_length_35mm_mm ? fmt::format("{} mm ({} mm equivalent on 35 mm film)", *m.focal_length_mm, *m.focal_length_35mm_mm)
                                                 : fmt::format("{} mm", *m.focal_length_mm));
   }
   if (m.image_width_px && m.image_height_px)

@@ -1,4 +1,5 @@
 #include "commands.hpp"
+#include "exif_command.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_subcommand("version", "Print the AVE version")->callback([] { std::puts("ave 0.1.0"); });
   ave::cli::register_demo_commands(app, ave::cli::register_world_commands(app));
+  ave::cli::register_exif_command(app);
 
   app.parse_complete_callback([&] { configure_logging(log_level); });
   try {

@@ -1,1 +1,29 @@
-# tests for ave_store
+# tests for ave_store (and ave_ingest_photos when ave_photo is built)
+set(_store_test_sources test_sha256.cpp test_store.cpp)
+set(_store_test_libs ave_store SQLite::SQLite3 nlohmann_json::nlohmann_json)
+if(TARGET ave_ingest_photos)
+  list(APPEND _store_test_sources jpeg_fixture.cpp test_photo_ingest.cpp test_crash.cpp test_full_disk.cpp test_store_cli.cpp)
+  list(APPEND _store_test_libs ave_ingest_photos)
+endif()
+ave_add_gtest(test_store SOURCES ${_store_test_sources} LIBS ${_store_test_libs})
+
+if(TARGET ave_ingest_photos)
+  # The process the crash test kills with SIGKILL: ingests a directory, printing "done ..." after
+  # each commit.
+  add_executable(ingest_victim ingest_victim.cpp)
+  target_link_libraries(ingest_victim PRIVATE ave_ingest_photos ave_store)
+  ave_target_defaults(ingest_victim)
+  add_dependencies(test_store ingest_victim)
+  target_compile_definitions(test_store PRIVATE AVE_INGEST_VICTIM="$<TARGET_FILE:ingest_victim>")
+endif()
+
+if(TARGET ave_ingest_photos)
+  # ave/cli/store_command.cpp behind a main() that maps errors to exit codes as ave/cli/main.cpp
+  # does, so the CLI is tested here whether or not `ave` links it yet.
+  add_executable(store_cli_harness store_cli_harness.cpp ${PROJECT_SOURCE_DIR}/ave/cli/store_command.cpp)
+  target_include_directories(store_cli_harness PRIVATE ${PROJECT_SOURCE_DIR}/ave/cli)
+  target_link_libraries(store_cli_harness PRIVATE ave_ingest_photos ave_store ave_core CLI11::CLI11 spdlog::spdlog fmt::fmt)
+  ave_target_defaults(store_cli_harness)
+  add_dependencies(test_store store_cli_harness)
+  target_compile_definitions(test_store PRIVATE AVE_STORE_CLI="$<TARGET_FILE:store_cli_harness>")
+endif()

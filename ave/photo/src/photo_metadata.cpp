@@ -25,6 +25,7 @@
 #pragma GCC diagnostic pop
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -97,6 +98,14 @@ std::unique_ptr<Exiv2::Image> open_image(std::span<const std::uint8_t> bytes) {
   // copy, so `bytes` must outlive the image (it does: both live in read_photo_metadata).
   Exiv2::Image::AutoPtr p = Exiv2::ImageFactory::open(reinterpret_cast<const Exiv2::byte*>(bytes.data()),
                                                       static_cast<long>(bytes.size()));
+  return std::unique_ptr<Exiv2::Image>(p.release());
+#pragma GCC diagnostic pop
+}
+
+std::unique_ptr<Exiv2::Image> open_image_file(const std::string& path) {
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdeprecated-declarations"
+  Exiv2::Image::AutoPtr p = Exiv2::ImageFactory::open(path, false);  // false: never fetch URLs
   return std::unique_ptr<Exiv2::Image>(p.release());
 #pragma GCC diagnostic pop
 }
@@ -645,36 +654,11 @@ bool read_heif_with_libheif(std::span<const std::uint8_t> bytes, PhotoMetadata& 
   return true;
 }
 
-}  // namespace
-
-std::optional<std::int64_t> CaptureTime::utc_ns() const {
-  if (!utc_offset_min) return std::nullopt;
-  return local_ns - std::int64_t{*utc_offset_min} * 60'000'000'000LL;
-}
-
-PhotoMetadata read_photo_metadata(std::span<const std::uint8_t> bytes, std::string name) {
-  init_exiv2();
-  if (bytes.empty()) throw InputError(name, "empty file");
-  if (bytes.size() > max_photo_file_bytes)
-    throw InputError(name, fmt::format("{} bytes is larger than the {} byte limit for a photo", bytes.size(),
-                                       max_photo_file_bytes));
-  PhotoMetadata m;
-  m.file = name;
+// Everything after Exiv2 recognised the file; `bytes` is only needed for the libheif fallback.
+PhotoMetadata read_opened(std::unique_ptr<Exiv2::Image> image, PhotoMetadata m, bool bmff,
+                          std::span<const std::uint8_t> bytes) {
+  const std::string name = m.file;
   const LogCapture capture(m.warnings);
-  const bool bmff = detail::looks_like_bmff(bytes);
-  std::unique_ptr<Exiv2::Image> image;
-  try {
-    image = open_image(bytes);
-  } catch (const std::exception& e) {
-    if (bmff) {
-      try {
-        if (read_heif_with_libheif(bytes, m)) return m;
-      } catch (const std::exception& he) {
-        throw InputError(name, fmt::format("unreadable HEIF file: {}", he.what()));
-      }
-    }
-    throw InputError(name, fmt::format("not an image Exiv2 can read: {}", e.what()));
-  }
   if (!image) throw InputError(name, "not an image Exiv2 can read");
   m.format = format_name(image->imageType());
   std::string read_error;
@@ -721,6 +705,39 @@ PhotoMetadata read_photo_metadata(std::span<const std::uint8_t> bytes, std::stri
   return m;
 }
 
+}  // namespace
+
+std::optional<std::int64_t> CaptureTime::utc_ns() const {
+  if (!utc_offset_min) return std::nullopt;
+  return local_ns - std::int64_t{*utc_offset_min} * 60'000'000'000LL;
+}
+
+PhotoMetadata read_photo_metadata(std::span<const std::uint8_t> bytes, std::string name) {
+  init_exiv2();
+  if (bytes.empty()) throw InputError(name, "empty file");
+  if (bytes.size() > max_photo_file_bytes)
+    throw InputError(name, fmt::format("{} bytes is larger than the {} byte limit for a photo", bytes.size(),
+                                       max_photo_file_bytes));
+  PhotoMetadata m;
+  m.file = name;
+  const LogCapture capture(m.warnings);
+  const bool bmff = detail::looks_like_bmff(bytes);
+  std::unique_ptr<Exiv2::Image> image;
+  try {
+    image = open_image(bytes);
+  } catch (const std::exception& e) {
+    if (bmff) {
+      try {
+        if (read_heif_with_libheif(bytes, m)) return m;
+      } catch (const std::exception& he) {
+        throw InputError(name, fmt::format("unreadable HEIF file: {}", he.what()));
+      }
+    }
+    throw InputError(name, fmt::format("not an image Exiv2 can read: {}", e.what()));
+  }
+  return read_opened(std::move(image), std::move(m), bmff, bytes);
+}
+
 PhotoMetadata read_photo_metadata(const std::filesystem::path& file) {
   const std::string name = file.string();
   std::error_code ec;
@@ -733,6 +750,28 @@ PhotoMetadata read_photo_metadata(const std::filesystem::path& file) {
     throw InputError(name, fmt::format("{} bytes is larger than the {} byte limit for a photo", size, max_photo_file_bytes));
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(name, "cannot open the file");
+  // Not HEIF: let Exiv2 read the file itself. It reads only the metadata segments (for JPEG it
+  // stops at the start of the scan), which is most of the speed against exiftool on large photos.
+  std::array<std::uint8_t, 12> head{};
+  in.read(reinterpret_cast<char*>(head.data()), head.size());
+  if (!detail::looks_like_bmff(std::span<const std::uint8_t>(head.data(), static_cast<std::size_t>(in.gcount())))) {
+    init_exiv2();
+    if (size == 0) throw InputError(name, "empty file");
+    PhotoMetadata m;
+    m.file = name;
+    std::unique_ptr<Exiv2::Image> image;
+    {
+      const LogCapture capture(m.warnings);
+      try {
+        image = open_image_file(name);
+      } catch (const std::exception& e) {
+        throw InputError(name, fmt::format("not an image Exiv2 can read: {}", e.what()));
+      }
+    }
+    if (!image) throw InputError(name, "not an image Exiv2 can read");
+    return read_opened(std::move(image), std::move(m), false, {});
+  }
+  in.seekg(0);
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
   in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
   if (in.gcount() != static_cast<std::streamsize>(bytes.size())) throw InputError(name, "read error (file changed while reading?)");

@@ -285,8 +285,10 @@ Store Store::open(const fs::path& db, const OpenOptions& options) {
     // the WAL, so a transaction reported as committed survives power loss too, matching the image
     // files, which are fsynced before their rows. (NORMAL would survive kill -9 but could lose the
     // last commits on power loss, leaving "done" photos absent.)
-    auto jm = impl->prepare("PRAGMA journal_mode = WAL");
-    if (!jm.step() || jm.text(0) != "wal") throw OutputError(impl->name, "cannot switch the database to WAL mode");
+    {
+      auto jm = impl->prepare("PRAGMA journal_mode = WAL");
+      if (!jm.step() || jm.text(0) != "wal") throw OutputError(impl->name, "cannot switch the database to WAL mode");
+    }
     impl->exec("PRAGMA synchronous = FULL");
     migrate(*impl);
   }
@@ -668,7 +670,10 @@ StoreInfo Store::info(bool verify_hashes) const {
 
   auto ic = impl_->prepare("PRAGMA integrity_check");
   std::string lines;
-  while (ic.step()) lines += (lines.empty() ? "" : "\n") + ic.text(0);
+  while (ic.step()) {
+    if (!lines.empty()) lines += '\n';
+    lines += ic.text(0);
+  }
   info.integrity_check = lines;
   auto fk = impl_->prepare("PRAGMA foreign_key_check");
   while (fk.step()) ++info.foreign_key_violations;

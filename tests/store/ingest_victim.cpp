@@ -1,0 +1,44 @@
+// The crash test's victim: `ingest_victim DB DIR` ingests DIR into DB and, after each photo's
+// transaction has committed, writes "done <index> <sha256> <outcome>" with write(2) (no user-space
+// buffer, so a line the test reads was really reported before the kill). "finished" at the end.
+#include "ave/ingest/photo_ingest.hpp"
+#include "ave/store/store.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <exception>
+#include <string>
+
+namespace {
+void say(const std::string& line) {
+  std::string s = line + "\n";
+  std::size_t done = 0;
+  while (done < s.size()) {
+    const ssize_t n = ::write(1, s.data() + done, s.size() - done);
+    if (n <= 0) return;
+    done += static_cast<std::size_t>(n);
+  }
+}
+} // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 3) {
+    std::fprintf(stderr, "usage: ingest_victim DB DIR\n");
+    return 2;
+  }
+  try {
+    ave::store::Store store = ave::store::Store::open(argv[1]);
+    const auto listing = ave::ingest::list_photo_files({argv[2]});
+    const auto summary = ave::ingest::ingest_photos(
+        store, listing.files, {}, [](const ave::ingest::PhotoItemResult& item, std::size_t index, std::size_t) {
+          say("done " + std::to_string(index) + " " + item.sha256 + " " +
+              (item.outcome == ave::ingest::PhotoOutcome::failed ? "failed" : "ok"));
+        });
+    say("finished " + std::to_string(summary.stored) + " " + std::to_string(summary.failed));
+    return summary.failed == 0 && !summary.fatal_error ? 0 : 3;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ingest_victim: %s\n", e.what());
+    return 1;
+  }
+}
