@@ -23,6 +23,7 @@ add_subdirectory(ave/core)
 add_subdirectory(ave/geo)
 add_subdirectory(ave/world)
 add_subdirectory(ave/photo)
+add_subdirectory(fusion)
 add_subdirectory(ingest)
 add_subdirectory(ave/cli)
 

@@ -1,0 +1,1 @@
+# tests for ave_fusion_navigation
