@@ -78,7 +78,12 @@ void world_build(benchmark::State& state, const Input& in) {
 class RatioReporter : public benchmark::ConsoleReporter {
 public:
   void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs) seconds_[r.benchmark_name()] = r.GetAdjustedRealTime() / 1e3;  // ms -> s
+    // Names carry a "/real_time" suffix; the time is in the benchmark's unit (ms here).
+    for (const Run& r : runs) {
+      std::string name = r.benchmark_name();
+      if (const auto slash = name.rfind("/real_time"); slash != std::string::npos) name.erase(slash);
+      seconds_[name] = r.GetAdjustedRealTime() / 1e3;
+    }
     ConsoleReporter::ReportRuns(runs);
   }
   const std::map<std::string, double>& seconds() const { return seconds_; }
