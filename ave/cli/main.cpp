@@ -1,5 +1,6 @@
 #include "commands.hpp"
 #include "exif_command.hpp"
+#include "store_command.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   app.add_subcommand("version", "Print the AVE version")->callback([] { std::puts("ave 0.1.0"); });
   ave::cli::register_demo_commands(app, ave::cli::register_world_commands(app));
   ave::cli::register_exif_command(app);
+  ave::cli::register_store_commands(app);
 
   app.parse_complete_callback([&] { configure_logging(log_level); });
   try {

@@ -94,7 +94,7 @@ void print_info(const store::StoreInfo& info) {
   for (const auto& s : info.sessions) {
     std::string range = "no UTC frame times";
     if (s.first_frame_utc_ns && s.last_frame_utc_ns)
-      range = utc_text(*s.first_frame_utc_ns) + " .. " + utc_text(*s.last_frame_utc_ns);
+      range = utc_text(*s.first_frame_utc_ns) + std::string(" .. ") + utc_text(*s.last_frame_utc_ns);
     std::printf("  %lld %s \"%s\" started %s%s, %lld frames, %s\n", static_cast<long long>(s.id), s.kind.c_str(),
                 s.label.c_str(), utc_text(s.started_utc_ns).c_str(), s.ended_utc_ns ? "" : " (not ended)",
                 static_cast<long long>(s.frames), range.c_str());

@@ -32,10 +32,10 @@ int main(int argc, char** argv) {
     const auto listing = ave::ingest::list_photo_files({argv[2]});
     const auto summary = ave::ingest::ingest_photos(
         store, listing.files, {}, [](const ave::ingest::PhotoItemResult& item, std::size_t index, std::size_t) {
-          say("done " + std::to_string(index) + " " + item.sha256 + " " +
+          say(std::string("done ") + std::to_string(index) + std::string(" ") + item.sha256 + " " +
               (item.outcome == ave::ingest::PhotoOutcome::failed ? "failed" : "ok"));
         });
-    say("finished " + std::to_string(summary.stored) + " " + std::to_string(summary.failed));
+    say(std::string("finished ") + std::to_string(summary.stored) + std::string(" ") + std::to_string(summary.failed));
     return summary.failed == 0 && !summary.fatal_error ? 0 : 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ingest_victim: %s\n", e.what());

@@ -1,5 +1,7 @@
 #include "jpeg_fixture.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
@@ -145,8 +147,11 @@ std::vector<std::uint8_t> make_jpeg(const JpegSpec& spec) {
   if (has_gps) write_ifd(tiff, gps, gps_at);
 
   std::vector<std::uint8_t> out{0xff, 0xd8};  // SOI
+  // Filled byte by byte: GCC 12 -O3 warns falsely (-Warray-bounds, -Wnull-dereference) on the
+  // memmove that vector::insert and std::copy use here.
   std::vector<std::uint8_t> app1{'E', 'x', 'i', 'f', 0, 0};
-  app1.insert(app1.end(), tiff.begin(), tiff.end());
+  app1.reserve(6 + tiff.size());
+  for (const std::uint8_t b : tiff) app1.push_back(b);
   segment(out, 0xe1, app1);
   std::vector<std::uint8_t> com(spec.comment.begin(), spec.comment.end());
   segment(out, 0xfe, com);
@@ -182,7 +187,7 @@ void write_file(const std::filesystem::path& path, const std::vector<std::uint8_
   std::filesystem::create_directories(path.parent_path());
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(data.data()), static_cast<std::streamsize>(data.size()));
-  if (!out) throw std::runtime_error("cannot write " + path.string());
+  if (!out) throw std::runtime_error(std::string("cannot write ") + path.string());
 }
 
 } // namespace ave::test

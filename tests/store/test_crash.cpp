@@ -50,7 +50,7 @@ VictimRun run_victim(const fs::path& db, const fs::path& photos, const fs::path&
   pid_t pid = 0;
   const int rc = posix_spawn(&pid, victim.c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) throw std::runtime_error("cannot spawn " + victim);
+  if (rc != 0) throw std::runtime_error(std::string("cannot spawn ") + victim);
   if (kill_after) {
     std::this_thread::sleep_for(*kill_after);
     ::kill(pid, SIGKILL);
@@ -101,7 +101,7 @@ TEST(StoreCrash, KillNineAtRandomMomentsLosesNothingCommitted) {
   constexpr int n_photos = 60;
   for (int i = 0; i < n_photos; ++i) {
     ave::test::JpegSpec s;
-    s.comment = "crash photo " + std::to_string(i);
+    s.comment = std::string("crash photo ") + std::to_string(i);
     s.padding_bytes = 8'000 + 97 * static_cast<std::size_t>(i);
     if (i % 2 == 0) {
       s.lat_deg = 45.0 + i * 1e-4;
@@ -130,12 +130,13 @@ TEST(StoreCrash, KillNineAtRandomMomentsLosesNothingCommitted) {
   int kills = 0, mid_ingest = 0, generation = 0, attempts = 0;
   std::vector<std::string> reported;  // every hash reported done into the current database
   fs::path db = dir / "g0.db";
-  while (kills < 20 && attempts < 80) {
+  int runs_on_db = 0;
+  while (kills < 20 && attempts < 200) {
     ++attempts;
     const std::chrono::microseconds delay(delay_us(rng));
     const VictimRun run = run_victim(db, photos, dir / "victim.out", delay);
     reported.insert(reported.end(), run.done_hashes.begin(), run.done_hashes.end());
-    const std::string context = "attempt " + std::to_string(attempts) + " (kill after " +
+    const std::string context = std::string("attempt ") + std::to_string(attempts) + " (kill after " +
                                 std::to_string(delay.count() / 1000) + " ms)";
     std::size_t frames = 0;
     if (fs::exists(db)) frames = check_store(db, order, reported, context);
@@ -144,8 +145,11 @@ TEST(StoreCrash, KillNineAtRandomMomentsLosesNothingCommitted) {
       ++kills;
       if (!run.done_hashes.empty() && frames < order.size()) ++mid_ingest;
     }
-    if (frames == order.size()) {  // complete: start over on a fresh database
-      db = dir / ("g" + std::to_string(++generation) + ".db");
+    // Resume the same database a few times (a resumed ingest after a crash), then start afresh so
+    // that most kills land in the middle of a long ingest rather than after a short remainder.
+    if (frames == order.size() || ++runs_on_db == 3) {
+      runs_on_db = 0;
+      db = dir / (std::string("g") + std::to_string(++generation) + ".db");
       reported.clear();
     }
   }

@@ -47,11 +47,11 @@ TEST(StoreFullDisk, StopsWithAClearErrorAndKeepsWhatWasStored) {
   std::vector<fs::path> photos;
   for (int i = 0; i < 16; ++i) {
     ave::test::JpegSpec s;
-    s.comment = "big " + std::to_string(i);
+    s.comment = std::string("big ") + std::to_string(i);
     s.padding_bytes = 100'000;
     s.lat_deg = 40.0;
     s.lon_deg = -3.0;
-    photos.push_back(dir / ("in/p" + std::to_string(i) + ".jpg"));
+    photos.push_back(dir / (std::string("in/p") + std::to_string(i) + ".jpg"));
     ave::test::write_file(photos.back(), ave::test::make_jpeg(s));
   }
   const fs::path db = dir / "tiny" / "ave.db";

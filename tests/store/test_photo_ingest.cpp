@@ -18,8 +18,8 @@ using namespace ave;
 
 ave::test::JpegSpec gps_spec(int i) {
   ave::test::JpegSpec s;
-  s.comment = "photo " + std::to_string(i);
-  s.datetime_original = "2023:06:01 12:00:0" + std::to_string(i % 10);
+  s.comment = std::string("photo ") + std::to_string(i);
+  s.datetime_original = std::string("2023:06:01 12:00:0") + std::to_string(i % 10);
   s.offset_time = "+02:00";
   s.lat_deg = 48.137154 + 0.001 * i;
   s.lon_deg = -11.576124;
@@ -44,7 +44,7 @@ TEST(PhotoIngest, FramesGeoPosesAndDeduplication) {
   ave::test::ScratchDir dir;
   std::vector<fs::path> files;
   for (int i = 0; i < 3; ++i) {
-    files.push_back(dir / ("in/p" + std::to_string(i) + ".jpg"));
+    files.push_back(dir / (std::string("in/p") + std::to_string(i) + ".jpg"));
     ave::test::write_file(files.back(), ave::test::make_jpeg(gps_spec(i)));
   }
   ave::test::JpegSpec no_gps;

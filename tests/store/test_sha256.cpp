@@ -69,12 +69,19 @@ TEST(Sha256, FinishTwiceIsAnError) {
   EXPECT_THROW(h.update("x"), std::logic_error);
 }
 
+// Built with append: GCC 12 -O3 reports a false -Wrestrict for "literal" + std::string.
+std::string fmt_name(std::size_t size) {
+  std::string name = "f";
+  name += std::to_string(size);
+  return name;
+}
+
 TEST(Sha256, MatchesSha256sum) {
   if (!ave::test::program_available("sha256sum")) GTEST_SKIP() << "sha256sum (coreutils) is not in PATH";
   ave::test::ScratchDir dir;
   std::mt19937 rng(11);
   for (std::size_t size : {0u, 1u, 1000u, 65'536u, 65'537u, 300'001u}) {
-    const auto file = dir / ("f" + std::to_string(size));
+    const auto file = dir / fmt_name(size);
     {
       std::ofstream out(file, std::ios::binary);
       for (std::size_t i = 0; i < size; ++i) out.put(static_cast<char>(rng()));

@@ -30,7 +30,7 @@ struct RawDb {
     char* err = nullptr;
     const int rc = sqlite3_exec(db.get(), sql.c_str(), nullptr, nullptr, &err);
     std::unique_ptr<char, decltype(&sqlite3_free)> owned(err, &sqlite3_free);
-    if (rc != SQLITE_OK) throw std::runtime_error(sql + ": " + (err ? err : "?"));
+    if (rc != SQLITE_OK) throw std::runtime_error(sql + std::string(": ") + (err ? err : "?"));
   }
   bool try_exec(const std::string& sql) {
     return sqlite3_exec(db.get(), sql.c_str(), nullptr, nullptr, nullptr) == SQLITE_OK;
@@ -129,7 +129,7 @@ TEST(StoreSchema, RefusesANewerSchema) {
   { Store store = Store::open(db); }
   {
     RawDb raw(db);
-    raw.exec("PRAGMA user_version = " + std::to_string(current_schema_version() + 1));
+    raw.exec(std::string("PRAGMA user_version = ") + std::to_string(current_schema_version() + 1));
   }
   try {
     Store::open(db);

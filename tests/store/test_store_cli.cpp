@@ -12,20 +12,23 @@ namespace {
 
 namespace fs = std::filesystem;
 
-ave::test::ProcessResult cli(std::vector<std::string> args) {
-  args.insert(args.begin(), AVE_STORE_CLI);
-  return ave::test::run_process(args);
+ave::test::ProcessResult cli(const std::vector<std::string>& args) {
+  std::vector<std::string> argv;
+  argv.reserve(args.size() + 1);
+  argv.emplace_back(AVE_STORE_CLI);
+  for (const auto& a : args) argv.push_back(a);
+  return ave::test::run_process(argv);
 }
 
 TEST(StoreCli, IngestInfoAndCheck) {
   ave::test::ScratchDir dir;
   for (int i = 0; i < 4; ++i) {
     ave::test::JpegSpec s;
-    s.comment = "cli " + std::to_string(i);
+    s.comment = std::string("cli ") + std::to_string(i);
     s.offset_time = "+00:00";
     s.lat_deg = 10.0;
     s.lon_deg = 20.0;
-    ave::test::write_file(dir / ("in/sub/p" + std::to_string(i) + ".JPG"), ave::test::make_jpeg(s));
+    ave::test::write_file(dir / (std::string("in/sub/p") + std::to_string(i) + ".JPG"), ave::test::make_jpeg(s));
   }
   const std::string db = (dir / "ave.db").string();
   auto r = cli({"ingest", "photos", (dir / "in").string(), "--db", db, "--json"});

@@ -98,11 +98,11 @@ std::string errno_text(int err) { return std::strerror(err); }
 // fsync of a directory makes a rename or a new entry in it durable (POSIX leaves it to the caller).
 void fsync_dir(const fs::path& dir) {
   const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) throw OutputError(dir.string(), "cannot open directory to sync it: " + errno_text(errno));
+  if (fd < 0) throw OutputError(dir.string(), std::string("cannot open directory to sync it: ") + errno_text(errno));
   const int rc = ::fsync(fd);
   const int err = errno;
   ::close(fd);
-  if (rc != 0) throw OutputError(dir.string(), "cannot sync directory: " + errno_text(err));
+  if (rc != 0) throw OutputError(dir.string(), std::string("cannot sync directory: ") + errno_text(err));
 }
 
 // Creates `dir` (and parents) and syncs each parent that gained an entry.
@@ -110,7 +110,7 @@ void ensure_dir(const fs::path& dir) {
   if (fs::is_directory(dir)) return;
   ensure_dir(dir.parent_path());
   if (::mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST)
-    throw OutputError(dir.string(), "cannot create directory: " + errno_text(errno));
+    throw OutputError(dir.string(), std::string("cannot create directory: ") + errno_text(errno));
   fsync_dir(dir.parent_path());
 }
 
@@ -252,8 +252,8 @@ Store Store::open(const fs::path& db, const OpenOptions& options) {
   impl->db.reset(raw);  // owned even on failure: sqlite3_open_v2 may return a handle with the error
   if (rc != SQLITE_OK) {
     const std::string msg = raw != nullptr ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
-    if (exists) throw InputError(impl->name, "cannot open database: " + msg);
-    throw OutputError(impl->name, "cannot create database: " + msg);
+    if (exists) throw InputError(impl->name, std::string("cannot open database: ") + msg);
+    throw OutputError(impl->name, std::string("cannot create database: ") + msg);
   }
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, static_cast<int>(options.busy_timeout.count()));
@@ -305,7 +305,7 @@ const fs::path& Store::images_dir() const { return impl_->images_dir; }
 int Store::schema_version() const { return impl_->version; }
 
 fs::path Store::image_path(std::string_view hex, std::string_view ext) const {
-  return impl_->images_dir / std::string(hex.substr(0, 2)) / (std::string(hex) + "." + std::string(ext));
+  return impl_->images_dir / std::string(hex.substr(0, 2)) / (std::string(hex) + std::string(".") + std::string(ext));
 }
 
 // ---- images -----------------------------------------------------------------------------------
@@ -329,11 +329,11 @@ StoredImage Store::put_image(std::span<const std::uint8_t> bytes, std::string_vi
   ensure_dir(dir);
   const fs::path tmp = dir / fmt::format(".tmp-{}-{}-{}", out.sha256, ::getpid(), impl_->temp_counter++);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) throw OutputError(tmp.string(), "cannot create: " + errno_text(errno));
+  if (fd < 0) throw OutputError(tmp.string(), std::string("cannot create: ") + errno_text(errno));
   auto fail = [&](const std::string& what, int err) {
     ::close(fd);
     ::unlink(tmp.c_str());
-    throw OutputError(final_path.string(), what + ": " + errno_text(err));
+    throw OutputError(final_path.string(), what + std::string(": ") + errno_text(err));
   };
   std::size_t done = 0;
   while (done < bytes.size()) {
@@ -348,12 +348,12 @@ StoredImage Store::put_image(std::span<const std::uint8_t> bytes, std::string_vi
   if (::close(fd) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    throw OutputError(final_path.string(), "cannot close image: " + errno_text(err));
+    throw OutputError(final_path.string(), std::string("cannot close image: ") + errno_text(err));
   }
   if (::rename(tmp.c_str(), final_path.c_str()) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    throw OutputError(final_path.string(), "cannot rename image into place: " + errno_text(err));
+    throw OutputError(final_path.string(), std::string("cannot rename image into place: ") + errno_text(err));
   }
   fsync_dir(dir);
   out.written = true;
@@ -632,7 +632,7 @@ StoreInfo Store::info(bool verify_hashes) const {
   // Every image the rows name, as the file names they must have.
   std::set<std::string> referenced;
   auto fr = impl_->prepare("SELECT image_sha256, image_ext FROM frames WHERE image_sha256 IS NOT NULL");
-  while (fr.step()) referenced.insert(fr.text(0) + "." + fr.text(1));
+  while (fr.step()) referenced.insert(fr.text(0) + std::string(".") + fr.text(1));
 
   std::set<std::string> present;
   std::error_code ec;
@@ -650,7 +650,7 @@ StoreInfo Store::info(bool verify_hashes) const {
       present.insert(name);
       if (!referenced.contains(name)) ++info.orphan_images;
     }
-    if (ec) throw InputError(impl_->images_dir.string(), "cannot list the image store: " + ec.message());
+    if (ec) throw InputError(impl_->images_dir.string(), std::string("cannot list the image store: ") + ec.message());
   }
   for (const auto& name : referenced) {
     if (!present.contains(name)) {

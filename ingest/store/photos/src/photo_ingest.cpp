@@ -38,7 +38,7 @@ std::string store_extension(const fs::path& file) {
 std::vector<std::uint8_t> read_bytes(const fs::path& file) {
   std::error_code ec;
   const auto size = fs::file_size(file, ec);
-  if (ec) throw InputError(file.string(), "cannot read: " + ec.message());
+  if (ec) throw InputError(file.string(), std::string("cannot read: ") + ec.message());
   if (size > photo::max_photo_file_bytes)
     throw InputError(file.string(), fmt::format("{} bytes is larger than the {} bytes a photo may have", size, photo::max_photo_file_bytes));
   std::ifstream in(file, std::ios::binary);
@@ -159,7 +159,7 @@ PhotoListing list_photo_files(const std::vector<fs::path>& inputs) {
       std::error_code fe;
       if (it->is_regular_file(fe) && is_photo_extension(it->path())) found.insert(it->path().lexically_normal());
     }
-    if (ec) out.errors.emplace_back(input.string(), "cannot list: " + ec.message());
+    if (ec) out.errors.emplace_back(input.string(), std::string("cannot list: ") + ec.message());
   }
   out.files.assign(found.begin(), found.end());  // std::set orders paths deterministically
   return out;

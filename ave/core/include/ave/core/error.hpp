@@ -25,7 +25,7 @@ private:
   std::string output_;
 };
 
-// Process exit codes of every AVE program; documented in docs/CLI.md.
+// Process exit codes of every AVE program; documented in README.md.
 enum class ExitCode : int {
   ok = 0,
   failure = 1,       // an unexpected internal error
