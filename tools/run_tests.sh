@@ -15,3 +15,9 @@ for preset in ci-release ci-asan; do
   echo "=== ${preset}: test"
   ctest --preset "${preset}" -j "${jobs}" --timeout 900
 done
+
+# The metadata reader takes arbitrary files: fuzz it for a bounded time, seeded with ../shared's photos.
+if command -v clang++ >/dev/null 2>&1; then
+  echo "=== fuzz: exif reader, ${AVE_FUZZ_SECONDS:-60} s"
+  tests/fuzz/run_exif_fuzz.sh "${AVE_FUZZ_SECONDS:-60}"
+fi

@@ -1,4 +1,5 @@
 // `ave exif`: see exif_command.hpp.
+#include "ave/core/json_text.hpp"
 #include "exif_command.hpp"
 
 #include "commands.hpp"
@@ -67,10 +68,10 @@ void run_exif(const ExifArgs& args) {
     std::string out;
     try {
       const auto m = photo::read_photo_metadata(std::filesystem::path(file));
-      out = args.json ? photo::to_exif_json(m).dump() + "\n" : summary(m);
+      out = args.json ? ave::json_text(photo::to_exif_json(m)) + "\n" : summary(m);
     } catch (const InputError& e) {
       any_error = true;
-      out = args.json ? photo::exif_error_json(file, e.what()).dump() + "\n" : fmt::format("{}\n  error          {}\n", file, e.what());
+      out = args.json ? ave::json_text(photo::exif_error_json(file, e.what())) + "\n" : fmt::format("{}\n  error          {}\n", file, e.what());
     }
     std::fputs(out.c_str(), stdout);
     // Flush per file so a consumer of the JSON Lines sees each file as it is done.

@@ -1,4 +1,5 @@
 // `ave ingest photos` and `ave db info|check`.
+#include "ave/core/json_text.hpp"
 #include "store_command.hpp"
 
 #include "commands.hpp"
@@ -74,7 +75,7 @@ void run_ingest_photos(const IngestPhotosArgs& args) {
   spdlog::info("session {}: {} files, {} stored, {} already present, {} failed, {} with GPS, {} metadata warnings",
                summary.session_id, summary.files, summary.stored, summary.already_present, summary.failed,
                summary.with_gps, summary.warnings);
-  if (args.json) std::puts(summary.to_json().dump(2).c_str());
+  if (args.json) std::puts(ave::json_text(summary.to_json(), 2).c_str());
   if (summary.fatal_error) {
     spdlog::error("stopped: {}; everything reported before is stored whole", *summary.fatal_error);
     throw CommandExit{ExitCode::output_failed};
@@ -114,7 +115,7 @@ void run_db(const DbArgs& args, bool check) {
   options.mode = store::OpenMode::read_only;
   const store::Store store = store::Store::open(args.db, options);
   const store::StoreInfo info = store.info(check || args.verify);
-  if (args.json) std::puts(info.to_json().dump(2).c_str());
+  if (args.json) std::puts(ave::json_text(info.to_json(), 2).c_str());
   else print_info(info);
   if (check && !info.ok()) throw CommandExit{ExitCode::bad_input};
 }

@@ -13,3 +13,12 @@ TEST(OutputError, NamesTheOutput) {
   EXPECT_EQ(e.output(), "world.glb");
   EXPECT_STREQ(e.what(), "world.glb: No space left on device");
 }
+
+#include "ave/core/json_text.hpp"
+
+TEST(JsonText, InvalidUtf8BecomesReplacementCharacterNotAnError) {
+  // A camera's Make in Latin-1, as the fuzzer found: nlohmann::json::dump() would throw.
+  const nlohmann::json j = {{"make", std::string("Appl\xe9\xff")}};
+  EXPECT_THROW((void)j.dump(), nlohmann::json::type_error);
+  EXPECT_EQ(ave::json_text(j), "{\"make\":\"Appl\xef\xbf\xbd\xef\xbf\xbd\"}");
+}

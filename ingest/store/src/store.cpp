@@ -1,3 +1,4 @@
+#include "ave/core/json_text.hpp"
 #include "ave/store/store.hpp"
 
 #include "ave/core/error.hpp"
@@ -391,7 +392,7 @@ std::int64_t Store::add_session(const SessionRecord& s) {
   auto st = impl_->prepare(
       "INSERT INTO sessions (kind, label, started_utc_ns, ended_utc_ns, meta_json) VALUES (?, ?, ?, ?, ?) RETURNING id");
   st.bind(1, to_string(s.kind)).bind(2, std::string_view(s.label)).bind(3, s.started_utc_ns).bind(4, s.ended_utc_ns);
-  st.bind(5, std::string_view(s.meta.dump()));
+  st.bind(5, std::string_view(json_text(s.meta)));
   if (!st.step()) throw InputError(impl_->name, "sessions: insert returned no id");
   return st.int64(0);
 }
@@ -410,7 +411,7 @@ std::int64_t Store::upsert_device(const DeviceRecord& d) {
       "INSERT INTO devices (kind, make, model, serial, config_json) VALUES (?, ?, ?, ?, ?) "
       "ON CONFLICT (kind, make, model, serial) DO UPDATE SET kind = excluded.kind RETURNING id");
   st.bind(1, to_string(d.kind)).bind(2, std::string_view(d.make)).bind(3, std::string_view(d.model));
-  st.bind(4, std::string_view(d.serial)).bind(5, std::string_view(d.config.dump()));
+  st.bind(4, std::string_view(d.serial)).bind(5, std::string_view(json_text(d.config)));
   if (!st.step()) throw InputError(impl_->name, "devices: upsert returned no id");
   return st.int64(0);
 }
@@ -443,7 +444,7 @@ FrameInsert Store::add_frame(const FrameRecord& f) {
   } else {
     for (int i = 15; i <= 19; ++i) st.bind_null(i);
   }
-  st.bind(20, std::string_view(f.meta.dump())).bind(21, f.created_utc_ns != 0 ? f.created_utc_ns : utc_now_ns());
+  st.bind(20, std::string_view(json_text(f.meta))).bind(21, f.created_utc_ns != 0 ? f.created_utc_ns : utc_now_ns());
   if (st.step()) return {st.int64(0), true};
   auto existing = impl_->prepare("SELECT id FROM frames WHERE image_sha256 = ?");
   existing.bind(1, std::string_view(f.image_sha256.value_or("")));
@@ -494,7 +495,7 @@ std::int64_t Store::add_geo_pose(const GeoPoseRecord& g) {
   st.bind(9, g.heading_deg);
   if (g.heading_deg) st.bind(10, g.heading_true_north.value_or(false) ? "true" : "magnetic");
   else st.bind_null(10);
-  st.bind(11, g.pitch_deg).bind(12, g.roll_deg).bind(13, std::string_view(g.meta.dump()));
+  st.bind(11, g.pitch_deg).bind(12, g.roll_deg).bind(13, std::string_view(json_text(g.meta)));
   if (!st.step()) throw InputError(impl_->name, "geo_poses: insert returned no id");
   return st.int64(0);
 }
