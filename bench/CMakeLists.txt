@@ -6,3 +6,4 @@ target_compile_definitions(bench_world_build PRIVATE AVE_SOURCE_DIR="${PROJECT_S
 ave_target_defaults(bench_world_build)
 
 add_subdirectory(exif)
+add_subdirectory(fusion)

@@ -1,6 +1,8 @@
 #include "commands.hpp"
 #include "exif_command.hpp"
 #include "store_command.hpp"
+#include "fusion_command.hpp"
+#include "sim_command.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -36,6 +38,8 @@ int main(int argc, char** argv) {
   ave::cli::register_demo_commands(app, ave::cli::register_world_commands(app));
   ave::cli::register_exif_command(app);
   ave::cli::register_store_commands(app);
+  ave::cli::register_fusion_commands(app);
+  ave::cli::register_sim_commands(app);
 
   app.parse_complete_callback([&] { configure_logging(log_level); });
   try {

@@ -3,4 +3,4 @@
 ave_library(ave_world_export
   SOURCES src/atomic_file.cpp src/gltf_export.cpp src/world_cache.cpp
   PUBLIC_DEPS ave_world_model
-  PRIVATE_DEPS TinyGLTF::TinyGLTF ZLIB::ZLIB fmt::fmt)
+  PRIVATE_DEPS ZLIB::ZLIB fmt::fmt)

@@ -6,26 +6,79 @@
 #include <array>
 #include <cmath>
 #include <numbers>
-#include <unordered_map>
+#include <cstdint>
 #include <vector>
 
 namespace ave::world {
 
 namespace {
 
-struct CellHash {
-  std::size_t operator()(const std::array<std::int64_t, 3>& c) const noexcept {
-    std::size_t h = 1469598103934665603ull;
-    for (std::int64_t v : c) h = (h ^ static_cast<std::size_t>(v)) * 1099511628211ull;
-    return h;
+// An open-addressing map from a weld cell to the welded ids in it, in insertion order (a list
+// threaded through `next`). The weld looks up 27 cells per vertex, nearly all of them empty; a
+// flat table answers those from one cache line, where std::unordered_map with a vector per cell
+// chased pointers and allocated per cell.
+class CellTable {
+public:
+  static constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+
+  explicit CellTable(std::size_t max_cells) {
+    std::size_t cap = 16;
+    while (cap < 2 * max_cells) cap *= 2;
+    slots_.resize(cap);
+    mask_ = cap - 1;
   }
+
+  // The first welded id in `cell`, or kNone.
+  std::uint32_t first(const std::array<std::int64_t, 3>& cell) const {
+    for (std::size_t i = hash(cell) & mask_;; i = (i + 1) & mask_) {
+      const Slot& s = slots_[i];
+      if (s.head == kNone) return kNone;
+      if (s.cell == cell) return s.head;
+    }
+  }
+  std::uint32_t next(std::uint32_t id) const { return next_[id]; }
+
+  // Appends welded id `id` (the next id: ids are added in increasing order) to `cell`.
+  void append(const std::array<std::int64_t, 3>& cell, std::uint32_t id) {
+    if (next_.size() <= id) next_.resize(std::size_t{id} + 1, kNone);
+    for (std::size_t i = hash(cell) & mask_;; i = (i + 1) & mask_) {
+      Slot& s = slots_[i];
+      if (s.head == kNone) {
+        s.cell = cell;
+        s.head = s.tail = id;
+        return;
+      }
+      if (s.cell == cell) {
+        next_[s.tail] = id;
+        s.tail = id;
+        return;
+      }
+    }
+  }
+
+private:
+  struct Slot {
+    std::array<std::int64_t, 3> cell{};
+    std::uint32_t head = kNone;
+    std::uint32_t tail = kNone;
+  };
+  static std::size_t hash(const std::array<std::int64_t, 3>& c) noexcept {
+    std::uint64_t h = 1469598103934665603ull;
+    for (std::int64_t v : c) h = (h ^ static_cast<std::uint64_t>(v)) * 1099511628211ull;
+    return static_cast<std::size_t>(h ^ (h >> 29));
+  }
+  std::vector<Slot> slots_;
+  std::vector<std::uint32_t> next_;
+  std::size_t mask_ = 0;
 };
 
 // Welds positions within `tolerance` with a hash grid of cell size `tolerance`: any two points
-// within tolerance lie in the same or neighbouring cells, so a 27-cell search finds them.
+// within tolerance lie in the same or neighbouring cells, so a 27-cell search finds them. A point
+// joins the first representative within tolerance, searching cells in (dx, dy, dz) order and
+// each cell in insertion order.
 std::vector<std::uint32_t> weld(const std::vector<Eigen::Vector3d>& positions, double tolerance,
                                 std::size_t& distinct) {
-  std::unordered_map<std::array<std::int64_t, 3>, std::vector<std::uint32_t>, CellHash> cells;
+  CellTable cells(positions.size());
   std::vector<std::uint32_t> id(positions.size());
   std::vector<std::uint32_t> representatives;  // position index of each welded id
   for (std::size_t i = 0; i < positions.size(); ++i) {
@@ -41,9 +94,8 @@ std::vector<std::uint32_t> weld(const std::vector<Eigen::Vector3d>& positions, d
     for (int dx = -1; dx <= 1 && !found; ++dx)
       for (int dy = -1; dy <= 1 && !found; ++dy)
         for (int dz = -1; dz <= 1 && !found; ++dz) {
-          const auto it = cells.find({cell[0] + dx, cell[1] + dy, cell[2] + dz});
-          if (it == cells.end()) continue;
-          for (std::uint32_t w : it->second) {
+          for (std::uint32_t w = cells.first({cell[0] + dx, cell[1] + dy, cell[2] + dz}); w != CellTable::kNone;
+               w = cells.next(w)) {
             if ((positions[representatives[w]] - p).norm() <= tolerance) {
               id[i] = w;
               found = true;
@@ -54,7 +106,7 @@ std::vector<std::uint32_t> weld(const std::vector<Eigen::Vector3d>& positions, d
     if (!found) {
       id[i] = static_cast<std::uint32_t>(representatives.size());
       representatives.push_back(static_cast<std::uint32_t>(i));
-      cells[cell].push_back(id[i]);
+      cells.append(cell, id[i]);
     }
   }
   distinct = representatives.size();
@@ -80,12 +132,14 @@ MeshCheck check_mesh(const Mesh& mesh, double weld_tolerance_m) {
   const double tolerance = weld_tolerance_m > 0.0 ? weld_tolerance_m : 1e-6;
   const std::vector<std::uint32_t> id = weld(mesh.positions_m, tolerance, check.welded_vertices);
 
-  // Undirected welded edge -> (uses, directions summed: +1 for low->high, -1 otherwise).
+  // Each use of an undirected welded edge (low id << 32 | high id) with its direction: +1 for
+  // low->high, -1 otherwise. Sorted afterwards, the uses of one edge are adjacent.
   struct EdgeUse {
-    int count = 0;
+    std::uint64_t key = 0;
     int direction = 0;
   };
-  std::unordered_map<std::uint64_t, EdgeUse> edges;
+  std::vector<EdgeUse> edges;
+  edges.reserve(mesh.indices.size());
   const bool have_normals = mesh.normals.size() == n;
   if (!have_normals) check.max_normal_error = std::numbers::pi;
   // Volume relative to one vertex: world coordinates are far from the origin.
@@ -124,15 +178,22 @@ MeshCheck check_mesh(const Mesh& mesh, double weld_tolerance_m) {
       const std::uint32_t from = w[e];
       const std::uint32_t to = w[(e + 1) % 3];
       const std::uint64_t key = (static_cast<std::uint64_t>(std::min(from, to)) << 32) | std::max(from, to);
-      EdgeUse& use = edges[key];
-      ++use.count;
-      use.direction += from < to ? 1 : -1;
+      edges.push_back({key, from < to ? 1 : -1});
     }
   }
-  for (const auto& [key, use] : edges) {
-    if (use.count == 1) ++check.boundary_edges;
-    else if (use.count > 2) ++check.non_manifold_edges;
-    else if (use.direction != 0) ++check.inconsistent_edges;
+  std::sort(edges.begin(), edges.end(), [](const EdgeUse& a, const EdgeUse& b) { return a.key < b.key; });
+  for (std::size_t i = 0; i < edges.size();) {
+    std::size_t j = i;
+    int count = 0;
+    int direction = 0;
+    for (; j < edges.size() && edges[j].key == edges[i].key; ++j) {
+      ++count;
+      direction += edges[j].direction;
+    }
+    if (count == 1) ++check.boundary_edges;
+    else if (count > 2) ++check.non_manifold_edges;
+    else if (direction != 0) ++check.inconsistent_edges;
+    i = j;
   }
   return check;
 }

@@ -1,0 +1,278 @@
+#include "ave/fusion/clock_model.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/fusion/key_value_text.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace ave::fusion {
+namespace {
+
+// Candidates kept for re-seeding after a jump: enough for a delay streak of several seconds at
+// IMU rates to define the new envelope, bounded so a long streak costs no memory.
+constexpr std::size_t kMaxCandidates = 512;
+// Stamps beyond 2^62 ns (146 years) are corrupt; inside it every difference fits in int64.
+constexpr std::int64_t kTimeLimit = std::int64_t{1} << 62;
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  std::int64_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+
+// Cross product of (a - o) x (b - o): > 0 when o -> a -> b turns counter-clockwise.
+double cross(const double ox, const double oy, const double ax, const double ay, const double bx,
+             const double by) {
+  return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox);
+}
+
+} // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Options
+
+void ClockModelOptions::validate() const {
+  auto need = [](bool ok, const char* what) {
+    if (!ok) throw std::invalid_argument(fmt::format("clock model options: {}", what));
+  };
+  need(window_ns > 0, "window_ns must be > 0");
+  need(bucket_ns > 0 && bucket_ns < window_ns, "bucket_ns must be in (0, window_ns)");
+  need(reorder_tolerance_ns >= 0, "reorder_tolerance_ns must be >= 0");
+  need(jump_threshold_ns > 0, "jump_threshold_ns must be > 0");
+  need(max_delay_ns > 0, "max_delay_ns must be > 0");
+  need(persistent_delay_ns > 0, "persistent_delay_ns must be > 0");
+  need(jump_confirm_points >= 1, "jump_confirm_points must be >= 1");
+  need(std::isfinite(max_drift_ppm) && max_drift_ppm >= 0.0 && max_drift_ppm < 1e5,
+       "max_drift_ppm must be in [0, 1e5)");
+  need(min_drift_span_ns >= 0, "min_drift_span_ns must be >= 0");
+}
+
+std::string ClockModelOptions::to_string() const {
+  std::string s;
+  s += fmt::format("window_ns={}\n", window_ns);
+  s += fmt::format("bucket_ns={}\n", bucket_ns);
+  s += fmt::format("reorder_tolerance_ns={}\n", reorder_tolerance_ns);
+  s += fmt::format("jump_threshold_ns={}\n", jump_threshold_ns);
+  s += fmt::format("max_delay_ns={}\n", max_delay_ns);
+  s += fmt::format("persistent_delay_ns={}\n", persistent_delay_ns);
+  s += fmt::format("jump_confirm_points={}\n", jump_confirm_points);
+  s += fmt::format("max_drift_ppm={}\n", format_double(max_drift_ppm));
+  s += fmt::format("min_drift_span_ns={}\n", min_drift_span_ns);
+  return s;
+}
+
+ClockModelOptions ClockModelOptions::parse(const std::string& text, const std::string& source) {
+  ClockModelOptions o;
+  for (const KeyValue& kv : parse_key_values(text, source)) {
+    if (kv.key == "window_ns") o.window_ns = parse_int64(kv, source);
+    else if (kv.key == "bucket_ns") o.bucket_ns = parse_int64(kv, source);
+    else if (kv.key == "reorder_tolerance_ns") o.reorder_tolerance_ns = parse_int64(kv, source);
+    else if (kv.key == "jump_threshold_ns") o.jump_threshold_ns = parse_int64(kv, source);
+    else if (kv.key == "max_delay_ns") o.max_delay_ns = parse_int64(kv, source);
+    else if (kv.key == "persistent_delay_ns") o.persistent_delay_ns = parse_int64(kv, source);
+    else if (kv.key == "jump_confirm_points") {
+      const std::int64_t v = parse_int64(kv, source);
+      if (v < 1 || v > 1'000'000) throw InputError(source, fmt::format("line {}: jump_confirm_points out of range", kv.line));
+      o.jump_confirm_points = static_cast<int>(v);
+    } else if (kv.key == "max_drift_ppm") o.max_drift_ppm = parse_double(kv, source);
+    else if (kv.key == "min_drift_span_ns") o.min_drift_span_ns = parse_int64(kv, source);
+    else throw_unknown_key(kv, source);
+  }
+  try {
+    o.validate();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(source, e.what());
+  }
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model
+
+ClockModel::ClockModel(ClockModelOptions options) : options_(options) { options_.validate(); }
+
+ClockModel::Observation ClockModel::observe(const SampleTime& t) {
+  ++counters_.observed;
+  if (t.host_ns <= 0) {
+    ++counters_.rejected_no_host_time;
+    return Observation::rejected_no_host_time;
+  }
+  if (t.device_ns > kTimeLimit || t.device_ns < -kTimeLimit || t.host_ns > kTimeLimit) {
+    ++counters_.rejected_out_of_range;
+    return Observation::rejected_out_of_range;
+  }
+  if (!have_fit_) {
+    reset_to({t});
+    ++counters_.accepted;
+    return Observation::accepted;
+  }
+
+  // Device time going back by more than interleaved streams explain: a reboot, or a stray stamp.
+  const bool back = t.device_ns < newest_device_ns_ &&
+                    (newest_device_ns_ - t.device_ns) > options_.reorder_tolerance_ns;
+  if (back) return candidate(t, backward_streak_, Observation::rejected_out_of_order);
+  backward_streak_ = 0;
+
+  const double x = static_cast<double>(t.device_ns - device_ref_);
+  const double y = static_cast<double>((t.host_ns - t.device_ns) - base_);
+  const double residual = y - line_y(x);
+  if (residual < -static_cast<double>(options_.jump_threshold_ns)) {
+    return candidate(t, undercut_streak_, Observation::rejected_undercut);
+  }
+  undercut_streak_ = 0;
+
+  if (residual > static_cast<double>(options_.max_delay_ns)) {
+    // Harmless for a lower envelope, but if it persists over host time the mapping moved up
+    // (the device clock paused while the host ran). A burst after a gap spans little host time.
+    if (delay_streak_ == 0) {
+      candidates_.clear();
+      delay_streak_start_host_ns_ = t.host_ns;
+    }
+    ++delay_streak_;
+    if (candidates_.size() < kMaxCandidates) candidates_.push_back(t);
+    if (delay_streak_ >= options_.jump_confirm_points &&
+        t.host_ns - delay_streak_start_host_ns_ >= options_.persistent_delay_ns) {
+      const std::vector<SampleTime> seed = candidates_;
+      reset_to(seed);
+      ++counters_.jumps_detected;
+      ++counters_.accepted;
+      return Observation::jump_reset;
+    }
+  } else {
+    delay_streak_ = 0;
+    candidates_.clear();
+  }
+
+  add_point(t);
+  ++counters_.accepted;
+  return Observation::accepted;
+}
+
+ClockModel::Observation ClockModel::candidate(const SampleTime& t, int& streak, Observation rejection) {
+  if (streak == 0) candidates_.clear();
+  ++streak;
+  if (candidates_.size() < kMaxCandidates) candidates_.push_back(t);
+  if (streak < options_.jump_confirm_points) {
+    if (rejection == Observation::rejected_out_of_order) ++counters_.rejected_out_of_order;
+    else ++counters_.rejected_undercut;
+    return rejection;
+  }
+  const std::vector<SampleTime> seed = candidates_;
+  reset_to(seed);
+  ++counters_.jumps_detected;
+  ++counters_.accepted;
+  return Observation::jump_reset;
+}
+
+void ClockModel::reset_to(const std::vector<SampleTime>& seed) {
+  // The drift is a property of the oscillators and survives a reboot or a suspend, so it stays as
+  // the prior until the new window is long enough to estimate it again.
+  buckets_.clear();
+  backward_streak_ = undercut_streak_ = delay_streak_ = 0;
+  candidates_.clear();
+  const SampleTime& first = seed.front();
+  device_ref_ = first.device_ns;
+  host_ref_ = first.host_ns;
+  base_ = host_ref_ - device_ref_;
+  newest_device_ns_ = first.device_ns;
+  have_fit_ = true;
+  offset_ = 0.0;
+  for (const SampleTime& s : seed) {
+    // Seed points are mutually consistent by construction only roughly; keep those that
+    // continue forward in device time.
+    if (s.device_ns < newest_device_ns_ && newest_device_ns_ - s.device_ns > options_.reorder_tolerance_ns) continue;
+    add_point(s);
+  }
+}
+
+void ClockModel::add_point(const SampleTime& t) {
+  const std::int64_t rel = t.device_ns - device_ref_;
+  const std::int64_t index = floor_div(rel, options_.bucket_ns);
+  const double x = static_cast<double>(rel);
+  const double y = static_cast<double>((t.host_ns - t.device_ns) - base_);
+  bool changed = false;
+  auto it = std::lower_bound(buckets_.begin(), buckets_.end(), index,
+                             [](const Bucket& b, std::int64_t i) { return b.index < i; });
+  if (it != buckets_.end() && it->index == index) {
+    if (y < it->y) {
+      it->x = x;
+      it->y = y;
+      changed = true;
+    }
+  } else {
+    buckets_.insert(it, Bucket{index, x, y});
+    changed = true;
+  }
+  newest_device_ns_ = std::max(newest_device_ns_, t.device_ns);
+  const double oldest_x = static_cast<double>(newest_device_ns_ - device_ref_ - options_.window_ns);
+  while (buckets_.size() > 1 && buckets_.front().x < oldest_x) {
+    buckets_.pop_front();
+    changed = true;
+  }
+  if (changed) refit();
+}
+
+void ClockModel::refit() {
+  const double max_slope = options_.max_drift_ppm * 1e-6;
+  const double span = buckets_.back().x - buckets_.front().x;
+  double slope = drift_;
+  bool from_hull = false;
+  if (buckets_.size() >= 2 && span >= static_cast<double>(options_.min_drift_span_ns)) {
+    // Lower hull by Andrew's monotone chain; the bins are sorted by x.
+    std::vector<std::size_t> hull;
+    hull.reserve(buckets_.size());
+    for (std::size_t i = 0; i < buckets_.size(); ++i) {
+      const Bucket& p = buckets_[i];
+      while (hull.size() >= 2) {
+        const Bucket& o = buckets_[hull[hull.size() - 2]];
+        const Bucket& a = buckets_[hull.back()];
+        if (cross(o.x, o.y, a.x, a.y, p.x, p.y) > 0.0) break;
+        hull.pop_back();
+      }
+      hull.push_back(i);
+    }
+    // The LP optimum (maximise the line's sum over the points subject to lying below all of them)
+    // is the hull edge spanning the mean x.
+    double mean_x = 0.0;
+    for (const Bucket& b : buckets_) mean_x += b.x;
+    mean_x /= static_cast<double>(buckets_.size());
+    std::size_t k = 0;
+    while (k + 2 < hull.size() && buckets_[hull[k + 1]].x < mean_x) ++k;
+    const Bucket& a = buckets_[hull[k]];
+    const Bucket& b = buckets_[hull[k + 1]];
+    slope = (b.y - a.y) / (b.x - a.x);
+    from_hull = std::abs(slope) <= max_slope;
+    if (from_hull) {
+      drift_ = slope;
+      offset_ = a.y - slope * a.x;
+      return;
+    }
+  }
+  // Fixed slope (prior, or a clamped hull edge): the highest line of that slope under all points.
+  slope = std::clamp(slope, -max_slope, max_slope);
+  double offset = std::numeric_limits<double>::infinity();
+  for (const Bucket& b : buckets_) offset = std::min(offset, b.y - slope * b.x);
+  drift_ = slope;
+  offset_ = offset;
+}
+
+std::optional<std::int64_t> ClockModel::to_host_ns(std::int64_t device_ns) const {
+  if (!have_fit_ || device_ns > kTimeLimit || device_ns < -kTimeLimit) return std::nullopt;
+  const double x = static_cast<double>(device_ns - device_ref_);
+  return device_ns + base_ + static_cast<std::int64_t>(std::llround(line_y(x)));
+}
+
+std::optional<std::int64_t> ClockModel::to_device_ns(std::int64_t host_ns) const {
+  if (!have_fit_ || host_ns > kTimeLimit || host_ns < -kTimeLimit) return std::nullopt;
+  // host = host_ref + offset + (1 + drift) * x with x = device - device_ref (see the header).
+  const double u = static_cast<double>(host_ns - host_ref_) - offset_;
+  const double x = u / (1.0 + drift_);
+  return device_ref_ + static_cast<std::int64_t>(std::llround(x));
+}
+
+} // namespace ave::fusion

@@ -1,0 +1,128 @@
+#pragma once
+// The fusion façade a daemon or a replay feeds with every sample type, in any interleaving:
+// a clock model per device (device -> host), the orientation filter on the IMU's samples, the
+// navigation filter on accelerometer + attitude and GNSS fixes, and camera frame poses at each
+// frame's mid-exposure time.
+//
+// Time base: the IMU device's clock. GNSS fixes and frames from other devices are mapped
+// device -> host (their clock model) -> IMU device (the IMU's clock model). A sample with
+// device_ns == 0 has no device time and is placed at its host arrival time.
+// Heading: the orientation filter's W is ENU to true north; AVE's W has y = grid north, so its
+// attitude is turned by the meridian convergence γ at the world's anchor (γ changes by about
+// 0.01° per km, negligible over a world).
+//
+// Frames wait in a bounded queue until both filters have passed their mid-exposure time.
+// Offline (`offline`), finish() runs the RTS smoother and returns every frame's pose again with
+// smoothed positions.
+//
+// Thread safety: none inside. No global state; the same input sequence gives bit-identical output.
+#include "ave/core/sensor_samples.hpp"
+#include "ave/fusion/clock_model.hpp"
+#include "ave/fusion/frame_pose.hpp"
+#include "ave/fusion/gnss_world.hpp"
+#include "ave/fusion/navigation_filter.hpp"
+#include "ave/fusion/orientation_filter.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace ave::fusion {
+
+struct PoseEstimatorOptions {
+  std::string imu_device = "imu";        // the device whose gyro/accel/mag drive the filters
+  std::size_t max_pending_frames = 64;   // frames waiting for the filters; the oldest is dropped
+  bool offline = false;                  // keep the whole navigation history; finish() smooths
+  CameraExtrinsics extrinsics = CameraExtrinsics::android(CameraFacing::back, ScreenRotation::rotation_0);
+  ClockModelOptions clock;
+  OrientationFilterOptions orientation;
+  NavigationOptions navigation;
+
+  // "key=value" lines: the façade's own keys (imu_device, max_pending_frames, offline,
+  // extrinsics.R_B_C as 9 row-major numbers separated by spaces, extrinsics.t_B_C_m as 3), then
+  // every sub-option with a prefix: "clock.", "orientation.", "navigation.".
+  // Throws ave::InputError naming `source` for unknown keys or bad values.
+  std::string to_string() const;
+  static PoseEstimatorOptions parse(const std::string& text, const std::string& source = "pose estimator options");
+};
+
+struct PoseEstimatorWarnings {
+  std::uint64_t samples_from_other_devices = 0;  // gyro/accel/mag not from imu_device: dropped
+  std::uint64_t times_unmapped = 0;               // fix/frame time not mappable (no clock model yet)
+  std::uint64_t fixes_unusable = 0;               // GnssToWorld refused the fix
+  std::uint64_t accel_without_attitude = 0;       // attitude no longer in the orientation history
+  std::uint64_t frames_too_old = 0;               // mid-exposure before the kept history
+  std::uint64_t frames_queue_full = 0;            // dropped from a full queue
+  std::uint64_t frames_unfinished = 0;            // still waiting at finish()
+  std::uint64_t total() const;
+};
+
+class PoseEstimator {
+public:
+  // Throws std::invalid_argument for invalid options or a null geoid.
+  PoseEstimator(PoseEstimatorOptions options, geo::WorldFrame world, std::shared_ptr<const geo::Egm96Geoid> geoid);
+
+  void set_magnetic_reference(const MagneticReference& reference);
+
+  void add_gyro(std::string_view device, const GyroSample& s);
+  void add_accel(std::string_view device, const AccelSample& s);
+  void add_mag(std::string_view device, const MagSample& s);
+  void add_gnss(std::string_view device, const GnssFix& fix);
+  // Queues the frame; its pose comes out of take_poses() once the filters cover it.
+  void add_frame(std::string_view device, const FrameTiming& frame);
+
+  // Poses of the frames that became ready, in the order they were added.
+  std::vector<FramePose> take_poses();
+  // A frame's pose now, or nullopt when the filters do not (yet, or any more) cover its time.
+  std::optional<FramePose> pose_for(std::string_view device, const FrameTiming& frame) const;
+  // Processes everything still buffered; offline, returns every frame's pose with RTS-smoothed
+  // positions (source "fusion:smoothed"), otherwise the poses take_poses() would return.
+  std::vector<FramePose> finish();
+
+  // The clock model of a device; null before its first sample.
+  const ClockModel* clock(std::string_view device) const;
+  const OrientationFilter& orientation() const { return orientation_; }
+  const NavigationFilter& navigation() const { return navigation_; }
+  const PoseEstimatorWarnings& warnings() const { return warnings_; }
+  const PoseEstimatorOptions& options() const { return options_; }
+
+private:
+  struct PendingFrame {
+    std::uint64_t frame_id;
+    std::int64_t t_ns;  // mid-exposure, IMU clock
+  };
+  struct OrientationAt {
+    std::uint64_t frame_id;
+    std::int64_t t_ns;
+    Eigen::Quaterniond q_W_B;
+    Eigen::Matrix3d rotation_cov_W;
+  };
+
+  ClockModel& clock_for(std::string_view device);
+  void observe(std::string_view device, const SampleTime& t);
+  SampleTime mid_exposure(std::string_view device, const FrameTiming& frame) const;
+  std::optional<std::int64_t> to_imu_ns(std::string_view device, const SampleTime& t) const;
+  std::optional<OrientationEstimate> attitude_at(std::int64_t t_ns) const;
+  std::optional<FramePose> pose_at(std::uint64_t frame_id, std::int64_t t_ns, OrientationAt* keep) const;
+  void pump();
+
+  PoseEstimatorOptions options_;
+  GnssToWorld gnss_;
+  Eigen::Quaterniond q_grid_true_;  // Rz(γ): true-north ENU -> W
+  std::map<std::string, ClockModel, std::less<>> clocks_;
+  OrientationFilter orientation_;
+  NavigationFilter navigation_;
+  std::deque<AccelSample> accel_pending_;  // waiting for the attitude at their time
+  std::deque<PendingFrame> frames_pending_;
+  std::vector<FramePose> ready_;
+  std::vector<OrientationAt> offline_frames_;  // offline: attitude of every posed frame
+  PoseEstimatorWarnings warnings_;
+};
+
+} // namespace ave::fusion

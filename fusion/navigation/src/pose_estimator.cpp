@@ -1,0 +1,312 @@
+#include "ave/fusion/pose_estimator.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/fusion/key_value_text.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+namespace ave::fusion {
+namespace {
+
+constexpr const char* kClockPrefix = "clock.";
+constexpr const char* kOrientationPrefix = "orientation.";
+constexpr const char* kNavigationPrefix = "navigation.";
+
+std::string prefixed(const std::string& text, const std::string& prefix) {
+  std::istringstream in(text);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    out += prefix + line + "\n";
+  }
+  return out;
+}
+
+bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+std::vector<double> parse_numbers(const KeyValue& kv, std::size_t n, const std::string& source) {
+  std::istringstream in(kv.value);
+  std::vector<double> v;
+  std::string tok;
+  while (in >> tok) v.push_back(parse_double(KeyValue{kv.key, tok, kv.line}, source));
+  if (v.size() != n) throw InputError(source, fmt::format("line {}: {} needs {} numbers", kv.line, kv.key, n));
+  return v;
+}
+
+} // namespace
+
+std::uint64_t PoseEstimatorWarnings::total() const {
+  return samples_from_other_devices + times_unmapped + fixes_unusable + accel_without_attitude + frames_too_old +
+         frames_queue_full + frames_unfinished;
+}
+
+std::string PoseEstimatorOptions::to_string() const {
+  std::string s;
+  s += fmt::format("imu_device={}\n", imu_device);
+  s += fmt::format("max_pending_frames={}\n", max_pending_frames);
+  s += fmt::format("offline={}\n", offline ? "true" : "false");
+  std::string r, t;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r += (r.empty() ? "" : " ") + format_double(extrinsics.R_B_C(i, j));
+    t += (t.empty() ? "" : " ") + format_double(extrinsics.t_B_C_m(i));
+  }
+  s += "extrinsics.R_B_C=" + r + "\n";
+  s += "extrinsics.t_B_C_m=" + t + "\n";
+  s += prefixed(clock.to_string(), kClockPrefix);
+  s += prefixed(orientation.to_string(), kOrientationPrefix);
+  s += prefixed(navigation.to_string(), kNavigationPrefix);
+  return s;
+}
+
+PoseEstimatorOptions PoseEstimatorOptions::parse(const std::string& text, const std::string& source) {
+  PoseEstimatorOptions o;
+  std::string clock_text, orientation_text, navigation_text;
+  Eigen::Matrix3d R = o.extrinsics.R_B_C;
+  Eigen::Vector3d t = o.extrinsics.t_B_C_m;
+  for (const KeyValue& kv : parse_key_values(text, source)) {
+    const std::string line = kv.key + "=" + kv.value + "\n";
+    if (starts_with(kv.key, kClockPrefix)) clock_text += line.substr(std::char_traits<char>::length(kClockPrefix));
+    else if (starts_with(kv.key, kOrientationPrefix)) orientation_text += line.substr(std::char_traits<char>::length(kOrientationPrefix));
+    else if (starts_with(kv.key, kNavigationPrefix)) navigation_text += line.substr(std::char_traits<char>::length(kNavigationPrefix));
+    else if (kv.key == "imu_device") {
+      if (kv.value.empty()) throw InputError(source, fmt::format("line {}: imu_device is empty", kv.line));
+      o.imu_device = kv.value;
+    } else if (kv.key == "max_pending_frames") {
+      const std::int64_t v = parse_int64(kv, source);
+      if (v < 1 || v > 100'000) throw InputError(source, fmt::format("line {}: max_pending_frames out of range", kv.line));
+      o.max_pending_frames = static_cast<std::size_t>(v);
+    } else if (kv.key == "offline") o.offline = parse_bool(kv, source);
+    else if (kv.key == "extrinsics.R_B_C") {
+      const auto v = parse_numbers(kv, 9, source);
+      R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
+    } else if (kv.key == "extrinsics.t_B_C_m") {
+      const auto v = parse_numbers(kv, 3, source);
+      t << v[0], v[1], v[2];
+    } else throw_unknown_key(kv, source);
+  }
+  try {
+    o.extrinsics = CameraExtrinsics::from_matrix(R, t);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(source, e.what());
+  }
+  o.clock = ClockModelOptions::parse(clock_text, source + " (clock.)");
+  o.orientation = OrientationFilterOptions::parse(orientation_text, source + " (orientation.)");
+  o.navigation = NavigationOptions::parse(navigation_text, source + " (navigation.)");
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+PoseEstimator::PoseEstimator(PoseEstimatorOptions options, geo::WorldFrame world,
+                             std::shared_ptr<const geo::Egm96Geoid> geoid)
+    : options_(std::move(options)),
+      gnss_(std::move(world), std::move(geoid)),
+      orientation_(options_.orientation),
+      navigation_([&] {
+        NavigationOptions n = options_.navigation;
+        if (options_.offline) n.keep_full_history = true;
+        return n;
+      }()) {
+  options_.clock.validate();
+  if (options_.imu_device.empty()) throw std::invalid_argument("PoseEstimator: imu_device is empty");
+  if (options_.max_pending_frames == 0) throw std::invalid_argument("PoseEstimator: max_pending_frames is 0");
+  const double gamma = gnss_.frame().grid_convergence_rad(gnss_.frame().anchor());
+  q_grid_true_ = Eigen::Quaterniond(Eigen::AngleAxisd(gamma, Eigen::Vector3d::UnitZ()));
+}
+
+void PoseEstimator::set_magnetic_reference(const MagneticReference& reference) {
+  orientation_.set_magnetic_reference(reference);
+}
+
+ClockModel& PoseEstimator::clock_for(std::string_view device) {
+  auto it = clocks_.find(device);
+  if (it == clocks_.end()) it = clocks_.emplace(std::string(device), ClockModel(options_.clock)).first;
+  return it->second;
+}
+
+const ClockModel* PoseEstimator::clock(std::string_view device) const {
+  const auto it = clocks_.find(device);
+  return it == clocks_.end() ? nullptr : &it->second;
+}
+
+void PoseEstimator::observe(std::string_view device, const SampleTime& t) {
+  // The IMU's device time is always real; another device's device_ns == 0 means "none" (see the
+  // header), which says nothing about its clock.
+  if (t.host_ns > 0 && (t.device_ns != 0 || device == options_.imu_device)) clock_for(device).observe(t);
+}
+
+SampleTime PoseEstimator::mid_exposure(std::string_view device, const FrameTiming& frame) const {
+  SampleTime mid = frame.exposure_start;
+  if (mid.device_ns != 0 || device == options_.imu_device) mid.device_ns = frame.mid_exposure_device_ns();
+  else if (mid.host_ns > 0) mid.host_ns += frame.exposure_ns / 2;
+  return mid;
+}
+
+std::optional<std::int64_t> PoseEstimator::to_imu_ns(std::string_view device, const SampleTime& t) const {
+  if (device == options_.imu_device) return t.device_ns;
+  std::optional<std::int64_t> host;
+  if (t.device_ns != 0) {
+    if (const ClockModel* c = clock(device); c && c->valid()) host = c->to_host_ns(t.device_ns);
+  } else if (t.host_ns > 0) {
+    host = t.host_ns;
+  }
+  if (!host) return std::nullopt;
+  const ClockModel* imu = clock(options_.imu_device);
+  if (!imu || !imu->valid()) return std::nullopt;
+  return imu->to_device_ns(*host);
+}
+
+void PoseEstimator::add_gyro(std::string_view device, const GyroSample& s) {
+  if (device != options_.imu_device) {
+    ++warnings_.samples_from_other_devices;
+    return;
+  }
+  observe(device, s.t);
+  orientation_.add_gyro(s);
+  pump();
+}
+
+void PoseEstimator::add_accel(std::string_view device, const AccelSample& s) {
+  if (device != options_.imu_device) {
+    ++warnings_.samples_from_other_devices;
+    return;
+  }
+  observe(device, s.t);
+  orientation_.add_accel(s);
+  // Keep device-time order; the orientation filter tolerates (and the navigation filter drops)
+  // reordering, so insert in place.
+  const auto pos = std::upper_bound(accel_pending_.begin(), accel_pending_.end(), s.t.device_ns,
+                                    [](std::int64_t t, const AccelSample& a) { return t < a.t.device_ns; });
+  accel_pending_.insert(pos, s);
+  pump();
+}
+
+void PoseEstimator::add_mag(std::string_view device, const MagSample& s) {
+  if (device != options_.imu_device) {
+    ++warnings_.samples_from_other_devices;
+    return;
+  }
+  observe(device, s.t);
+  orientation_.add_mag(s);
+  pump();
+}
+
+void PoseEstimator::add_gnss(std::string_view device, const GnssFix& fix) {
+  observe(device, fix.t);
+  const auto t = to_imu_ns(device, fix.t);
+  if (!t) {
+    ++warnings_.times_unmapped;
+    return;
+  }
+  const auto p = gnss_.convert(fix, *t);
+  if (!p) {
+    ++warnings_.fixes_unusable;
+    return;
+  }
+  navigation_.add_fix(*p);
+  pump();
+}
+
+void PoseEstimator::add_frame(std::string_view device, const FrameTiming& frame) {
+  observe(device, frame.exposure_start);
+  const auto t = to_imu_ns(device, mid_exposure(device, frame));
+  if (!t) {
+    ++warnings_.times_unmapped;
+    return;
+  }
+  if (frames_pending_.size() >= options_.max_pending_frames) {
+    frames_pending_.pop_front();
+    ++warnings_.frames_queue_full;
+  }
+  frames_pending_.push_back({frame.frame_id, *t});
+  pump();
+}
+
+std::optional<OrientationEstimate> PoseEstimator::attitude_at(std::int64_t t_ns) const {
+  auto e = orientation_.estimate_at(t_ns);
+  if (!e) return std::nullopt;
+  e->q_W_B = (q_grid_true_ * e->q_W_B).normalized();
+  const Eigen::Matrix3d Rz = q_grid_true_.toRotationMatrix();
+  e->rotation_cov_rad2 = Rz * e->rotation_cov_rad2 * Rz.transpose();
+  return e;
+}
+
+std::optional<FramePose> PoseEstimator::pose_at(std::uint64_t frame_id, std::int64_t t_ns, OrientationAt* keep) const {
+  const auto att = attitude_at(t_ns);
+  const auto nav = navigation_.state_at(t_ns);
+  if (!att || !nav) return std::nullopt;
+  if (keep) *keep = OrientationAt{frame_id, t_ns, att->q_W_B, att->rotation_cov_rad2};
+  return compose_frame_pose(frame_id, t_ns, att->q_W_B, att->rotation_cov_rad2, nav->p_W_m,
+                            nav->P.block<3, 3>(0, 0), options_.extrinsics, "fusion:forward");
+}
+
+void PoseEstimator::pump() {
+  const auto att_now = orientation_.current();
+  if (!att_now) return;
+  // Accelerometer samples reach the navigation filter once the attitude at their time is known.
+  while (!accel_pending_.empty() && accel_pending_.front().t.device_ns <= att_now->device_ns) {
+    const AccelSample s = accel_pending_.front();
+    accel_pending_.pop_front();
+    const auto att = attitude_at(s.t.device_ns);
+    if (!att) {
+      ++warnings_.accel_without_attitude;
+      continue;
+    }
+    navigation_.add_accel(s.t.device_ns, s.f_B_m_s2, att->q_W_B, att->rotation_cov_rad2);
+  }
+  // Frames in arrival order: one not covered yet holds back those behind it, so a camera's poses
+  // come out in its order.
+  const auto nav_new = navigation_.newest_state_ns();
+  const auto nav_old = navigation_.oldest_state_ns();
+  while (!frames_pending_.empty()) {
+    const PendingFrame f = frames_pending_.front();
+    if (!nav_new || f.t_ns > *nav_new || f.t_ns > att_now->device_ns) break;
+    frames_pending_.pop_front();
+    OrientationAt keep{};
+    const auto pose = (nav_old && f.t_ns >= *nav_old) ? pose_at(f.frame_id, f.t_ns, &keep) : std::nullopt;
+    if (!pose) {
+      ++warnings_.frames_too_old;
+      continue;
+    }
+    ready_.push_back(*pose);
+    if (options_.offline) offline_frames_.push_back(keep);
+  }
+}
+
+std::vector<FramePose> PoseEstimator::take_poses() {
+  std::vector<FramePose> out;
+  out.swap(ready_);
+  return out;
+}
+
+std::optional<FramePose> PoseEstimator::pose_for(std::string_view device, const FrameTiming& frame) const {
+  const auto t = to_imu_ns(device, mid_exposure(device, frame));
+  if (!t) return std::nullopt;
+  return pose_at(frame.frame_id, *t, nullptr);
+}
+
+std::vector<FramePose> PoseEstimator::finish() {
+  orientation_.flush();
+  pump();
+  warnings_.frames_unfinished += frames_pending_.size();
+  frames_pending_.clear();
+  if (!options_.offline) return take_poses();
+  ready_.clear();
+  const NavTrajectory smoothed(navigation_.smooth());
+  std::vector<FramePose> out;
+  out.reserve(offline_frames_.size());
+  for (const OrientationAt& f : offline_frames_) {
+    const auto nav = smoothed.at(f.t_ns);
+    if (!nav) continue;  // cannot happen: the frame was posed from these states
+    out.push_back(compose_frame_pose(f.frame_id, f.t_ns, f.q_W_B, f.rotation_cov_W, nav->p_W_m, nav->P.block<3, 3>(0, 0),
+                                     options_.extrinsics, "fusion:smoothed"));
+  }
+  return out;
+}
+
+} // namespace ave::fusion

@@ -1,0 +1,270 @@
+#pragma once
+// Attitude and gyro-bias estimation from gyroscope, accelerometer and (optionally) magnetometer:
+// a multiplicative (error-state) Kalman filter.
+//
+// Frames and conventions (../shared/design/CONVENTIONS.md): W is east-north-up (z up), B the
+// device's sensor frame; q_W_B is a Hamilton unit quaternion that rotates body coordinates into W
+// (BROAD's and VQF's q_ES). Heading is to TRUE north when the magnetic reference carries the
+// declination (set_magnetic_reference from the World Magnetic Model); with declination 0 it is
+// to magnetic north (what BROAD's reference frame uses).
+//
+// State: q_W_B and the gyro bias b_g (body, rad/s). The 6x6 error covariance is on
+// [δθ_W (world-frame rotation error, rad), δb_g (rad/s)]; q_true = Exp(δθ_W) ⊗ q_est. In this
+// parametrisation δθ_W.z is the heading error and δθ_W.x/y the tilt, so the accelerometer and the
+// magnetometer updates are scalar updates with unit H rows (see orientation_filter.cpp).
+//
+// Time: device nanoseconds. Samples may arrive out of order within `reorder_window_ns`; the
+// filter processes them in device-time order once they are older than the newest sample by
+// more than the window (or on flush()). A gyro sample at t covers the interval since the
+// previous gyro sample (rates are averages over the sample period, as IMU drivers deliver them).
+//
+// Thread safety: none inside; one instance per thread. No global state; for the same input
+// sequence the output is bit-identical.
+#include "ave/core/sensor_samples.hpp"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ave::fusion {
+
+enum class OrientationMode {
+  imu_6d,   // gyro + accelerometer; heading is gyro-integrated only (drifts)
+  marg_9d,  // + magnetometer heading
+};
+
+// All tuning in one place; ONE parameter set is used for every data set (BROAD included).
+// Printable (to_string) and parsable (parse) as "key=value" lines, so a run can record it.
+struct OrientationFilterOptions {
+  OrientationMode mode = OrientationMode::marg_9d;
+
+  // Noise is given as densities, so one parameter set works at any sample rate: a measurement
+  // taken every dt seconds gets variance density^2 / dt. The ratio of a measurement density to
+  // the gyro density is the time constant (s) over which that sensor corrects the gyro.
+  // --- process noise -------------------------------------------------------------------------
+  double gyro_noise_rad_s_sqrt_hz = 0.003;       // angle random walk (incl. unmodelled scale errors)
+  // Rate-proportional part of the angle random walk (scale factor, misalignment): the density
+  // grows by this times |ω| (rad/s per rad/s per sqrt(Hz)).
+  double gyro_rate_noise_sqrt_s = 0.0;
+  double gyro_bias_walk_rad_s_sqrt_s = 1.0e-5;   // bias random walk, (rad/s)/sqrt(s)
+  double initial_bias_sigma_rad_s = 0.01;        // prior on each bias axis
+  double max_bias_rad_s = 0.2;                   // |bias| per axis is clamped to this (sanity bound)
+
+  // --- accelerometer (gravity direction) -----------------------------------------------------
+  double gravity_m_s2 = 9.80665;
+  // The specific force is averaged in W (first-order low-pass, this time constant) before the tilt
+  // update, so linear accelerations that come and go (handheld motion) cancel; each correction
+  // rotates the averaged vector with the state so the average stays consistent.
+  double accel_lowpass_s = 2.0;
+  double accel_tilt_noise_rad_sqrt_s = 0.005;    // tilt measurement density
+  double accel_norm_gate_m_s2 = 2.0;             // | |f_lowpassed| - g | beyond this: rejected
+  double accel_norm_inflation = 0.5;             // sigma *= 1 + this * | |f_lowpassed| - g | (per m/s^2)
+  double accel_innovation_gate = 5.0;            // chi gate (sigmas) on each tilt innovation
+
+  // --- magnetometer (heading) ----------------------------------------------------------------
+  double mag_heading_noise_rad_sqrt_s = 0.05;    // heading measurement density
+  // Disturbance test against the reference field: relative strength and dip gates.
+  double mag_norm_gate_rel = 0.05;
+  double mag_dip_gate_rad = 0.1745;              // 10 degrees
+  // After this long without an accepted heading update the heading innovation is accepted
+  // whatever its size (the covariance is widened to it), so a long disturbance cannot lock out
+  // the magnetometer for good.
+  double mag_innovation_gate = 5.0;
+  double mag_relock_s = 2.0;
+  // Learn the reference strength/dip from the data (indoor fields differ from WMM): the first
+  // `mag_learn_init_s` seconds of data set it, then undisturbed samples adapt it slowly.
+  bool mag_learn_reference = true;
+  double mag_learn_init_s = 1.0;
+  double mag_learn_tau_s = 30.0;
+  // A persistent, consistent disturbance becomes the new reference after this much time spent
+  // moving (rate above the threshold): a magnet next to a parked device must not take over.
+  double mag_new_reference_s = 20.0;
+  double mag_new_reference_min_rate_rad_s = 0.35;
+
+  // --- rest detection ------------------------------------------------------------------------
+  double rest_gyro_rad_s = 0.035;           // max |ω - mean ω| while at rest
+  double rest_accel_m_s2 = 0.5;             // max |f - mean f| while at rest
+  double rest_min_s = 1.5;                  // how long the thresholds must hold
+  double rest_filter_s = 0.5;               // time constant of the running means
+  double rest_bias_noise_rad_s_sqrt_s = 0.002; // density of the "mean ω = b_g" measurement at rest
+
+  // --- input sanity --------------------------------------------------------------------------
+  std::uint32_t stuck_max_repeats = 32;     // more bit-identical samples in a row: sensor stuck
+
+  // --- time handling -------------------------------------------------------------------------
+  std::int64_t reorder_window_ns = 20'000'000;   // out-of-order tolerance
+  std::int64_t max_gap_ns = 500'000'000;         // longer gaps are not integrated (counted)
+  std::size_t history_capacity = 2048;           // states kept for estimate_at()
+
+  std::string to_string() const;
+  // Parses "key=value" lines (as to_string writes; '#' starts a comment). Unknown keys and bad
+  // values throw ave::InputError naming `source`.
+  static OrientationFilterOptions parse(const std::string& text, const std::string& source = "options");
+};
+
+// The reference magnetic field: strength, dip (inclination, positive down) and declination
+// (east of true north). From the World Magnetic Model for outdoor use (see from_wmm in
+// ave/fusion/orientation_filter.hpp users: ave::geo::MagneticModel::field()).
+struct MagneticReference {
+  double total_uT = 50.0;
+  double inclination_rad = 1.17;
+  double declination_rad = 0.0;
+};
+
+// One state, as colleagues building frame poses need it.
+struct OrientationEstimate {
+  std::int64_t device_ns = 0;
+  Eigen::Quaterniond q_W_B = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d gyro_bias_rad_s = Eigen::Vector3d::Zero();
+  // Covariance of δθ_W (world-frame rotation error, rad^2); heading variance is (2,2).
+  Eigen::Matrix3d rotation_cov_rad2 = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d omega_B_rad_s = Eigen::Vector3d::Zero();   // bias-corrected rate
+  bool at_rest = false;
+  bool mag_used = false;   // the last magnetometer sample updated heading
+};
+
+// Counters of everything the filter refused or repaired, by reason.
+struct OrientationWarnings {
+  std::uint64_t non_finite_samples = 0;     // NaN/inf components: dropped
+  std::uint64_t late_samples = 0;           // older than the reorder window: dropped
+  std::uint64_t duplicate_samples = 0;      // same sensor, same device time: dropped
+  std::uint64_t gaps = 0;                   // gyro gaps longer than max_gap_ns: not integrated
+  std::uint64_t stuck_sensor_runs = 0;      // runs of bit-identical samples (a frozen sensor)
+  std::uint64_t stuck_samples_dropped = 0;  // samples dropped inside such runs
+  std::uint64_t accel_rejected = 0;         // |f| far from g or innovation outside the gate
+  std::uint64_t mag_rejected = 0;           // disturbance test or innovation gate
+  std::uint64_t mag_reference_changes = 0;  // persistent disturbance accepted as new reference
+  std::uint64_t covariance_repairs = 0;     // non-finite/indefinite covariance reset
+  std::uint64_t total() const;
+};
+
+class OrientationFilter {
+public:
+  explicit OrientationFilter(OrientationFilterOptions options = {});
+
+  // Sets the expected field (e.g. from ave::geo::MagneticModel::wmm2025().field(...)). With
+  // mag_learn_reference the strength/dip are then only the starting point; declination is kept.
+  // Throws std::invalid_argument for non-finite values or total_uT <= 0.
+  void set_magnetic_reference(const MagneticReference& reference);
+
+  // Asynchronous input, any order within the reorder window. Bad samples are counted, never thrown.
+  void add_gyro(const GyroSample& s);
+  void add_accel(const AccelSample& s);
+  void add_mag(const MagSample& s);
+  // Processes everything still in the reorder buffer.
+  void flush();
+
+  // Synchronous input (all sensors sampled together, e.g. BROAD or a fused IMU driver): the
+  // gyro first, then accel and mag at the same device time. Bypasses the reorder buffer;
+  // must not be mixed with add_*() on one instance. `mag_B_uT` may be null (or ignored in 6D).
+  void update(std::int64_t device_ns, const Eigen::Vector3d& gyro_B_rad_s,
+              const Eigen::Vector3d& accel_B_m_s2, const Eigen::Vector3d* mag_B_uT);
+
+  bool initialized() const { return initialized_; }
+  // The newest processed state; nullopt before initialisation (first accelerometer sample).
+  std::optional<OrientationEstimate> current() const;
+  // The state at `device_ns`, slerped between the stored states around it; nullopt when the time
+  // lies outside the history (older than history_capacity states, or newer than current()).
+  std::optional<OrientationEstimate> estimate_at(std::int64_t device_ns) const;
+
+  const OrientationWarnings& warnings() const { return warnings_; }
+  const OrientationFilterOptions& options() const { return options_; }
+  // Reference field the disturbance test uses now (learned or set).
+  MagneticReference magnetic_reference() const { return reference_; }
+
+private:
+  enum class Kind : std::uint8_t { gyro = 0, accel = 1, mag = 2 };
+  struct Pending {
+    std::int64_t device_ns;
+    Kind kind;
+    std::uint64_t seq;   // arrival order: ties between equal times broken deterministically
+    Eigen::Vector3d v;
+  };
+  struct StuckTracker {
+    Eigen::Vector3d last = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    std::uint32_t repeats = 0;
+  };
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+  bool accept_input(Kind kind, std::int64_t device_ns, const Eigen::Vector3d& v);
+  void enqueue(Kind kind, std::int64_t device_ns, const Eigen::Vector3d& v);
+  void drain(std::int64_t up_to_ns);
+  void process(Kind kind, std::int64_t device_ns, const Eigen::Vector3d& v);
+
+  void initialise(std::int64_t device_ns, const Eigen::Vector3d& f_B);
+  void on_gyro(std::int64_t device_ns, const Eigen::Vector3d& omega_B);
+  void on_accel(std::int64_t device_ns, const Eigen::Vector3d& f_B);
+  void on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_B);
+  void propagate(double dt_s, const Eigen::Vector3d& omega_B);
+  void update_rest(double dt_s, const Eigen::Vector3d& omega_B, const Eigen::Vector3d& f_B);
+  // Scalar Kalman update with H = e_index (the error state is chosen so that every measurement
+  // has a unit H row); returns false (and changes nothing) when the gate rejects it.
+  bool scalar_update(int index, double y, double r, double gate_sigma);
+  void apply_correction(const Eigen::Matrix<double, 6, 1>& dx);
+  void guard_covariance();
+  void record_history();
+  OrientationEstimate make_estimate() const;
+
+  OrientationFilterOptions options_;
+  MagneticReference reference_;
+
+  bool initialized_ = false;
+  std::int64_t t_ns_ = 0;                 // device time of the state
+  bool have_gyro_ = false;
+  bool heading_initialised_ = false;
+  std::int64_t last_gyro_ns_ = 0;
+  Eigen::Quaterniond q_W_B_ = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d bias_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d omega_raw_ = Eigen::Vector3d::Zero();   // last gyro sample (held)
+  Mat6 P_ = Mat6::Identity();
+
+  Eigen::Vector3d accel_lp_W_ = Eigen::Vector3d::Zero();
+  std::int64_t last_accel_ns_ = 0;
+  double lp_dt_s_ = -1.0, lp_alpha_ = 0.0;   // cached low-pass coefficient for the last dt
+
+  Eigen::Vector3d rest_gyro_mean_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d rest_accel_mean_ = Eigen::Vector3d::Zero();
+  bool rest_init_ = false;
+  double rest_time_s_ = 0.0;
+  bool gyro_still_ = false, accel_still_ = false;
+  double rest_gyro_dt_s_ = -1.0, rest_gyro_alpha_ = 0.0;     // cached low-pass coefficients
+  double rest_accel_dt_s_ = -1.0, rest_accel_alpha_ = 0.0;
+  double cached_declination_rad_ = 0.0, sin_declination_ = 0.0, cos_declination_ = 1.0;
+  bool at_rest_ = false;
+
+  // magnetometer reference learning and disturbance bookkeeping
+  bool have_mag_ = false;
+  std::int64_t last_mag_ns_ = 0;
+  std::int64_t init_ns_ = 0;
+  bool reference_final_ = false;          // learned (or set and not learning)
+  double learn_norm_sum_ = 0.0, learn_dip_sum_ = 0.0;
+  std::uint64_t learn_n_ = 0;
+  double candidate_norm_uT_ = 0.0, candidate_dip_rad_ = 0.0, candidate_time_s_ = 0.0;
+  bool candidate_valid_ = false;
+  double since_heading_update_s_ = 0.0;
+  bool mag_used_ = false;
+
+  // input bookkeeping
+  std::vector<Pending> pending_;          // reorder buffer, sorted by (time, kind, seq)
+  std::uint64_t seq_ = 0;
+  std::int64_t newest_ns_ = std::numeric_limits<std::int64_t>::min();
+  std::int64_t drained_ns_ = std::numeric_limits<std::int64_t>::min();
+  std::int64_t last_ns_[3] = {std::numeric_limits<std::int64_t>::min(),
+                              std::numeric_limits<std::int64_t>::min(),
+                              std::numeric_limits<std::int64_t>::min()};
+  StuckTracker stuck_[3];
+
+  std::vector<OrientationEstimate> history_;   // ring buffer of processed states
+  std::size_t history_head_ = 0;               // next write position
+  std::size_t history_size_ = 0;
+
+  OrientationWarnings warnings_;
+};
+
+} // namespace ave::fusion

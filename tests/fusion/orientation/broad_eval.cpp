@@ -1,0 +1,34 @@
+// Development tool: runs the filter over BROAD trials and prints the errors (not a test).
+#include "ave/fusion/broad.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+int main(int argc, char** argv) {
+  ave::fusion::OrientationFilterOptions o;
+  int first = 1;
+  if (argc > 2 && std::string(argv[1]) == "--options") {
+    std::ifstream in(argv[2]);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    o = ave::fusion::OrientationFilterOptions::parse(ss.str(), argv[2]);
+    first = 3;
+  }
+  double sum[3] = {0, 0, 0};
+  int n = 0;
+  for (int i = first; i < argc; ++i) {
+    const auto trial = ave::fusion::read_broad_csv(argv[i]);
+    const auto run = ave::fusion::run_broad(trial, o);
+    std::printf("%-45s %6.2f %6.2f %6.2f  acc_rej %llu mag_rej %llu refchg %llu\n", run.trial.c_str(), run.errors.total_rmse_deg,
+                run.errors.heading_rmse_deg, run.errors.inclination_rmse_deg,
+                static_cast<unsigned long long>(run.warnings.accel_rejected),
+                static_cast<unsigned long long>(run.warnings.mag_rejected),
+                static_cast<unsigned long long>(run.warnings.mag_reference_changes));
+    sum[0] += run.errors.total_rmse_deg;
+    sum[1] += run.errors.heading_rmse_deg;
+    sum[2] += run.errors.inclination_rmse_deg;
+    ++n;
+  }
+  std::printf("%-45s %6.2f %6.2f %6.2f\n", "mean", sum[0] / n, sum[1] / n, sum[2] / n);
+}
