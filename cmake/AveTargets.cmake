@@ -1,7 +1,8 @@
 # Shared compile settings for every AVE target.
 
+# -Wnull-dereference is left out: GCC 12 at -O3 reports it inside libstdc++ stream iterators.
 set(AVE_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
-    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference
+    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
     -Wimplicit-fallthrough)
 
 if(AVE_SANITIZERS)
