@@ -17,7 +17,7 @@ packages=(
   # reference tools the tests compare against
   osmium-tool nodejs
   # photos and the store
-  libexiv2-dev libheif-dev libimage-exiftool-perl libsqlite3-dev sqlite3
+  libexiv2-dev libheif-dev libheif-examples libimage-exiftool-perl libsqlite3-dev sqlite3
 )
 
 missing=()

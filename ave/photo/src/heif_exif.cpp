@@ -30,10 +30,12 @@ std::optional<std::vector<std::uint8_t>> heif_exif_block(std::span<const std::ui
   if (err.code != heif_error_Ok) throw std::runtime_error(std::string("libheif: ") + err.message);
   std::unique_ptr<heif_image_handle, decltype(&heif_image_handle_release)> handle(raw_handle,
                                                                                   &heif_image_handle_release);
-  // libheif reports the size after the file's own transforms (irot/imir), which are HEIF's
-  // orientation; EXIF Orientation in a HEIF file is informative only.
-  width_px = heif_image_handle_get_width(handle.get());
-  height_px = heif_image_handle_get_height(handle.get());
+  // The coded size from the 'ispe' property, before the file's own transforms (irot/imir/clap):
+  // the size Exiv2's BMFF reader and exiftool (File:ImageWidth) report, to which the EXIF
+  // Orientation then applies. heif_image_handle_get_width would give the size after irot, and
+  // applying an iPhone's EXIF Orientation 6 on top of its irot would rotate twice.
+  width_px = heif_image_handle_get_ispe_width(handle.get());
+  height_px = heif_image_handle_get_ispe_height(handle.get());
   heif_item_id id = 0;
   if (heif_image_handle_get_list_of_metadata_block_IDs(handle.get(), "Exif", &id, 1) < 1) return std::nullopt;
   const std::size_t size = heif_image_handle_get_metadata_size(handle.get(), id);
