@@ -52,8 +52,13 @@ std::string PoseEstimatorOptions::to_string() const {
   s += fmt::format("offline={}\n", offline ? "true" : "false");
   std::string r, t;
   for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) r += (r.empty() ? "" : " ") + format_double(extrinsics.R_B_C(i, j));
-    t += (t.empty() ? "" : " ") + format_double(extrinsics.t_B_C_m(i));
+    // Appended piecewise: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
+    for (int j = 0; j < 3; ++j) {
+      if (!r.empty()) r += ' ';
+      r += format_double(extrinsics.R_B_C(i, j));
+    }
+    if (!t.empty()) t += ' ';
+    t += format_double(extrinsics.t_B_C_m(i));
   }
   s += "extrinsics.R_B_C=" + r + "\n";
   s += "extrinsics.t_B_C_m=" + t + "\n";
