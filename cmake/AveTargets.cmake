@@ -1,9 +1,10 @@
 # Shared compile settings for every AVE target.
 
-# -Wnull-dereference is left out: GCC 12 at -O3 reports it inside libstdc++ stream iterators.
+# -Wnull-dereference is left out and -Wrestrict turned off: GCC 12 at -O3 reports both falsely
+# inside libstdc++ (stream iterators; "literal" + std::string, GCC bug 105329).
 set(AVE_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
     -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
-    -Wimplicit-fallthrough)
+    -Wimplicit-fallthrough -Wno-restrict)
 
 if(AVE_SANITIZERS)
   add_compile_options(-fsanitize=${AVE_SANITIZERS} -fno-omit-frame-pointer -fno-sanitize-recover=all)

@@ -79,6 +79,7 @@ void visit_options(Options& o, F&& f) {
   f("mag_dip_gate_rad", o.mag_dip_gate_rad);
   f("mag_innovation_gate", o.mag_innovation_gate);
   f("mag_relock_s", o.mag_relock_s);
+  f("mag_relock_hold_s", o.mag_relock_hold_s);
   f("mag_learn_reference", o.mag_learn_reference);
   f("mag_learn_init_s", o.mag_learn_init_s);
   f("mag_learn_tau_s", o.mag_learn_tau_s);
@@ -115,6 +116,7 @@ void validate(const OrientationFilterOptions& o) {
   positive(o.mag_dip_gate_rad);
   positive(o.mag_innovation_gate);
   non_negative(o.mag_relock_s);
+  non_negative(o.mag_relock_hold_s);
   positive(o.mag_learn_init_s);
   positive(o.mag_learn_tau_s);
   positive(o.mag_new_reference_s);
@@ -494,6 +496,7 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
   const double horizontal = std::sqrt(m_W.x() * m_W.x() + m_W.y() * m_W.y());
   if (!(norm > 1.0) || !(horizontal > 0.05 * norm)) {
     ++warnings_.mag_rejected;
+    mag_pass_s_ = 0.0;
     return;
   }
   const double dip = std::atan2(-m_W.z(), horizontal);
@@ -536,6 +539,7 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
   since_heading_update_s_ += dt_s;
   if (!undisturbed) {
     ++warnings_.mag_rejected;
+    mag_pass_s_ = 0.0;
     // A new, consistent field that persists while the device moves becomes the reference.
     const bool near_candidate = candidate_valid_ &&
                                 std::abs(norm - candidate_norm_uT_) < options_.mag_norm_gate_rel * candidate_norm_uT_ &&
@@ -566,8 +570,14 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
     reference_.inclination_rad += alpha * (dip - reference_.inclination_rad);
   }
 
+  mag_pass_s_ += dt_s;
   const double r = options_.mag_heading_noise_rad_sqrt_s * options_.mag_heading_noise_rad_sqrt_s / dt_s;
   const bool relock = since_heading_update_s_ > options_.mag_relock_s;
+  if (relock && mag_pass_s_ < options_.mag_relock_hold_s) {
+    // Long rejection: wait until the field has passed the test for the hold time.
+    ++warnings_.mag_rejected;
+    return;
+  }
   if (relock) P_(2, 2) = std::max(P_(2, 2), y * y);
   Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
   if (kalman_scalar(P_, dx, 2, y, r, relock ? 1e9 : options_.mag_innovation_gate)) {

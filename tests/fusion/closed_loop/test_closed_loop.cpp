@@ -337,11 +337,11 @@ void check_disturbance(std::uint64_t seed) {
 }
 TEST(ClosedLoopDisturbance, WalkSeed2) { AVE_REQUIRE_EGM96_GRID(); check_disturbance(2); }
 TEST(ClosedLoopDisturbance, WalkSeed3) { AVE_REQUIRE_EGM96_GRID(); check_disturbance(3); }
-// KNOWN GAP (orientation_filter.cpp, the relock at since_heading_update_s_ > mag_relock_s): in
-// seed 1 the second disturbance (77.9 s, 4.6 s, 21.7 µT) passes the norm/dip test for a moment
-// during its ramp-down after > 2 s without heading updates; the relock accepts that still-disturbed
-// sample with the covariance widened to its innovation: a 45° heading jump, ~5 s to recover.
-TEST(ClosedLoopDisturbance, DISABLED_WalkSeed1Relock) { AVE_REQUIRE_EGM96_GRID(); check_disturbance(1); }
+// Seed 1's second disturbance (77.9 s, 4.6 s, 21.7 uT) passes the norm/dip test for a moment
+// during its ramp-down after > 2 s without heading updates. Accepting that sample through the
+// relock (covariance widened to its innovation) made the heading jump 45°; the relock now waits
+// until the field has passed the test continuously for mag_relock_hold_s.
+TEST(ClosedLoopDisturbance, WalkSeed1Relock) { AVE_REQUIRE_EGM96_GRID(); check_disturbance(1); }
 
 // KNOWN GAP: the orientation filter has no hard/soft-iron estimation; with the simulator's default
 // (uncalibrated, hard iron σ 15 µT against |B_h| 23.7 µT) heading errors reach 9–27° RMS.

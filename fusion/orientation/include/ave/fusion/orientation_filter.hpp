@@ -77,6 +77,10 @@ struct OrientationFilterOptions {
   // the magnetometer for good.
   double mag_innovation_gate = 5.0;
   double mag_relock_s = 2.0;
+  // After such a long rejection, heading updates (the relock included) resume only once the
+  // field has passed the strength/dip test continuously for this long: a disturbance's
+  // ramp-down that passes the test for a moment must not be taken for the clean field.
+  double mag_relock_hold_s = 1.0;
   // Learn the reference strength/dip from the data (indoor fields differ from WMM): the first
   // `mag_learn_init_s` seconds of data set it, then undisturbed samples adapt it slowly.
   bool mag_learn_reference = true;
@@ -248,6 +252,7 @@ private:
   double candidate_norm_uT_ = 0.0, candidate_dip_rad_ = 0.0, candidate_time_s_ = 0.0;
   bool candidate_valid_ = false;
   double since_heading_update_s_ = 0.0;
+  double mag_pass_s_ = 0.0;               // time the field has passed the strength/dip test in a row
   bool mag_used_ = false;
 
   // input bookkeeping
