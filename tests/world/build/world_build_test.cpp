@@ -5,6 +5,7 @@
 #include "ave/world/synth_town.hpp"
 #include "test_support.hpp"
 
+#include <Eigen/Geometry>
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
 
