@@ -1,6 +1,8 @@
 // `ave demo`: the main job on its default input, and `ave world synth`.
 #include "commands.hpp"
 
+#include "ave/core/atomic_file.hpp"
+#include "ave/core/json_text.hpp"
 #include "ave/core/shared_data.hpp"
 #include "ave/world/gltf_export.hpp"
 #include "ave/world/synth_town.hpp"
@@ -13,7 +15,6 @@
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
 
@@ -56,11 +57,7 @@ void run_demo(const fs::path& out_dir) {
   world::write_world_cache(built.world, out_dir / "world.aveworld");
   built.stats.add_stage("export", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_export).count());
   const fs::path stats_path = out_dir / "world-stats.json";
-  {
-    std::ofstream out(stats_path);
-    out << built.stats.to_json().dump(2) << "\n";
-    if (!out) throw OutputError(stats_path.string(), "could not write");
-  }
+  write_file_atomically(stats_path, json_text(built.stats.to_json(), 2) + "\n");
   std::printf("AVE demo: %zu buildings (%zu parts), %zu triangles, %zu bytes of glTF\n", built.stats.buildings,
               built.stats.building_parts, built.stats.triangles, glb.bytes);
   std::printf("  world:  %s\n  cache:  %s\n  stats:  %s\n", (out_dir / "world.glb").c_str(), (out_dir / "world.aveworld").c_str(),

@@ -1,7 +1,9 @@
 // `ave world build` and `ave world fetch-overpass`.
 #include "commands.hpp"
 
+#include "ave/core/atomic_file.hpp"
 #include "ave/core/error.hpp"
+#include "ave/core/json_text.hpp"
 #include "ave/world/gltf_export.hpp"
 #include "ave/world/osm_reader.hpp"
 #include "ave/world/world_builder.hpp"
@@ -13,7 +15,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,23 +31,6 @@ struct WorldBuildArgs {
   std::string cache;
   double terrain_spacing_m = 10.0;
 };
-
-void write_text_atomically(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw OutputError(path.string(), "could not write");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw OutputError(path.string(), ec.message());
-}
 
 void run_world_build(const WorldBuildArgs& args) {
   world::WorldBuildOptions options;
@@ -77,7 +61,7 @@ void run_world_build(const WorldBuildArgs& args) {
   stats["dem"] = args.dem.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.dem);
   stats["out"] = args.out;
   stats["glb_bytes"] = glb.bytes;
-  if (!args.stats.empty()) write_text_atomically(args.stats, stats.dump(2) + "\n");
+  if (!args.stats.empty()) write_file_atomically(args.stats, json_text(stats, 2) + "\n");
 }
 
 } // namespace
@@ -117,7 +101,7 @@ CLI::App& register_world_commands(CLI::App& app) {
     }
     const std::string body =
         world::fetch_overpass(std::get<2>(*overpass), world::overpass_query_for_buildings(bbox), std::get<3>(*overpass));
-    write_text_atomically(std::get<1>(*overpass), body);
+    write_file_atomically(std::get<1>(*overpass), body);
     spdlog::info("{}: saved {} bytes from {}", std::get<1>(*overpass), body.size(), std::get<2>(*overpass));
   });
   return *world_cmd;

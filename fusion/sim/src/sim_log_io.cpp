@@ -1,5 +1,6 @@
 #include "ave/fusion/sim/sim_log_io.hpp"
 
+#include "ave/core/atomic_file.hpp"
 #include "ave/core/error.hpp"
 
 #include <fmt/format.h>
@@ -141,26 +142,6 @@ constexpr std::string_view kTruthHeader =
 using Buffer = fmt::memory_buffer;
 
 void put_vec(Buffer& b, const Eigen::Vector3d& v) { fmt::format_to(std::back_inserter(b), ",{},{},{}", v.x(), v.y(), v.z()); }
-
-void write_file_atomically(const std::filesystem::path& path, std::string_view text) {
-  const std::filesystem::path tmp = path.string() + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw OutputError(path.string(), "could not write");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw OutputError(path.string(), "could not rename the temporary file into place");
-  }
-}
 
 // Splits one file into lines and fields, and reports errors by file and line.
 class CsvFile {

@@ -1,6 +1,6 @@
 #include "ave/world/gltf_export.hpp"
 
-#include "atomic_file.hpp"
+#include "ave/core/atomic_file.hpp"
 #include "json_writer.hpp"
 #include "ave/core/error.hpp"
 
@@ -297,7 +297,7 @@ public:
   }
 
   // Writes the pools, which make up the BIN chunk's data, to `file`.
-  void write_geometry(detail::AtomicFile& file) const {
+  void write_geometry(AtomicFile& file) const {
     for (const Pool& p : pools_)
       if (!p.bytes.empty()) file.write(p.bytes.data(), p.bytes.size());
   }
@@ -636,7 +636,7 @@ GlbWriteStats write_glb(const WorldModel& world, const std::filesystem::path& ou
   put_u32(header, static_cast<std::uint32_t>(json_chunk));
   header += "JSON";
 
-  detail::AtomicFile file(out);
+  AtomicFile file(out);
   file.write(header.data(), header.size());
   for (std::string_view piece : json) file.write(piece.data(), piece.size());
   file.write("   ", json_padding);

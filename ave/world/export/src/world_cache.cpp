@@ -1,6 +1,6 @@
 #include "ave/world/world_cache.hpp"
 
-#include "atomic_file.hpp"
+#include "ave/core/atomic_file.hpp"
 #include "ave/core/error.hpp"
 
 #include <fmt/format.h>
@@ -521,7 +521,7 @@ void write_world_cache(const WorldModel& world, const std::filesystem::path& pat
   }
   header.u32(crc32_of(header.bytes().data(), header.bytes().size()));
 
-  detail::AtomicFile file(path);
+  AtomicFile file(path);
   file.write(header.bytes().data(), header.bytes().size());
   for (const Section& s : sections) file.write(s.bytes->data(), s.bytes->size());
   file.commit();

@@ -1,4 +1,4 @@
-#include "atomic_file.hpp"
+#include "ave/core/atomic_file.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -14,7 +14,7 @@
 #include <system_error>
 #include <utility>
 
-namespace ave::world::detail {
+namespace ave {
 namespace fs = std::filesystem;
 
 namespace {
@@ -166,4 +166,10 @@ void AtomicFileStreamBuf::finish() {
   if (error_) std::rethrow_exception(error_);
 }
 
-} // namespace ave::world::detail
+void write_file_atomically(const std::filesystem::path& path, std::string_view bytes) {
+  AtomicFile file(path);
+  file.write(bytes.data(), bytes.size());
+  file.commit();
+}
+
+} // namespace ave

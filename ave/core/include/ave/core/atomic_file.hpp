@@ -9,9 +9,10 @@
 #include <exception>
 #include <filesystem>
 #include <streambuf>
+#include <string_view>
 #include <vector>
 
-namespace ave::world::detail {
+namespace ave {
 
 class AtomicFile {
 public:
@@ -63,4 +64,8 @@ private:
   std::exception_ptr error_;
 };
 
-} // namespace ave::world::detail
+// Writes `bytes` to `path` through an AtomicFile: all or nothing under the final name.
+// Throws ave::OutputError naming `path`.
+void write_file_atomically(const std::filesystem::path& path, std::string_view bytes);
+
+} // namespace ave
