@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -182,6 +183,7 @@ void PoseEstimator::add_accel(std::string_view device, const AccelSample& s) {
     return;
   }
   observe(device, s.t);
+  feed_linear_acceleration(s.t.device_ns);
   orientation_.add_accel(s);
   // Keep device-time order; the orientation filter tolerates (and the navigation filter drops)
   // reordering, so insert in place.
@@ -214,7 +216,70 @@ void PoseEstimator::add_gnss(std::string_view device, const GnssFix& fix) {
     return;
   }
   navigation_.add_fix(*p);
+  on_fix_velocity(*p);
   pump();
+}
+
+// Linear-acceleration compensation. A vehicle's sustained accelerations (turns up to 3 m/s²,
+// speed changes up to 2.5 m/s²) change |f| by only a²/2g, below the orientation filter's norm
+// gate, and would tilt its gravity reference by a/g. The estimate of a_W avoids the accelerometer
+// (tilt error -> a_W error -> tilt would be a feedback loop):
+//  - across-track: ω_z e_z × v_h, the gyro's yaw rate (in W, insensitive to tilt) times the
+//    GNSS-aided horizontal velocity of the navigation filter (its error from the tilt is bounded
+//    by the 1 Hz fixes, and enters only multiplied by the yaw rate);
+//  - along-track: the difference of consecutive GNSS Doppler speeds over their interval (σ from
+//    the reported velocity accuracy), held until the next pair; in a GNSS outage it is unknown
+//    and taken as zero with a vehicle's typical σ (the filter then holds tilt on the gyro).
+// Only above kMinSpeed: slower (pedestrian, handheld) the device's yaw is not the path's and the
+// GNSS acceleration is mostly noise, so those scenarios stay uncompensated, exactly as before.
+namespace {
+constexpr double kMinSpeed_m_s = 3.0;
+constexpr double kMaxFixInterval_s = 3.0;
+constexpr double kAlongAccelTimeout_s = 2.0;
+constexpr double kUnknownAlongSigma_m_s2 = 1.0;
+constexpr double kRelativeSigma = 0.1;  // model error (lever arm, yaw-rate/velocity timing)
+} // namespace
+
+void PoseEstimator::on_fix_velocity(const PositionFix& fix) {
+  if (!fix.v_W_m_s || !fix.v_W_m_s->allFinite()) return;
+  if (have_fix_speed_ && fix.t_ns <= fix_speed_ns_) return;  // out of order: ignored
+  const double speed = fix.v_W_m_s->head<2>().norm();
+  if (have_fix_speed_) {
+    const double dt_s = 1e-9 * static_cast<double>(fix.t_ns - fix_speed_ns_);
+    const double var_v = 0.5 * (fix.cov_v_m2_s2(0, 0) + fix.cov_v_m2_s2(1, 1));
+    have_along_accel_ = dt_s <= kMaxFixInterval_s && std::isfinite(var_v) && var_v >= 0.0;
+    if (have_along_accel_) {
+      along_accel_ns_ = fix.t_ns;
+      along_accel_m_s2_ = (speed - fix_speed_m_s_) / dt_s;
+      along_accel_sigma_m_s2_ = std::sqrt(2.0 * var_v) / dt_s;
+    }
+  }
+  have_fix_speed_ = true;
+  fix_speed_ns_ = fix.t_ns;
+  fix_speed_m_s_ = speed;
+}
+
+void PoseEstimator::feed_linear_acceleration(std::int64_t device_ns) {
+  if (!have_fix_speed_) return;  // no GNSS velocity yet
+  const bool along_known =
+      have_along_accel_ &&
+      std::abs(1e-9 * static_cast<double>(device_ns - along_accel_ns_)) <= kAlongAccelTimeout_s;
+  const double along = along_known ? along_accel_m_s2_ : 0.0;
+  const double along_sigma = along_known ? along_accel_sigma_m_s2_ : kUnknownAlongSigma_m_s2;
+  const auto att = orientation_.current();
+  const auto nav = navigation_.current();
+  if (!att || !nav) return;
+  // The orientation filter's W is ENU to true north; the navigation filter's is grid north.
+  const Eigen::Vector2d v_h = (q_grid_true_.conjugate() * nav->v_W_m_s).head<2>();
+  const double speed = v_h.norm();
+  if (!(speed >= kMinSpeed_m_s)) return;
+  const Eigen::Vector2d u = v_h / speed;
+  const double yaw_rate = (att->q_W_B * att->omega_B_rad_s).z();
+  const Eigen::Vector2d a_h = yaw_rate * Eigen::Vector2d(-v_h.y(), v_h.x()) + along * u;
+  const double var_v = std::max(0.5 * (nav->P(3, 3) + nav->P(4, 4)), 0.0);
+  const double sigma = std::sqrt(along_sigma * along_sigma + yaw_rate * yaw_rate * var_v +
+                                 kRelativeSigma * kRelativeSigma * a_h.squaredNorm());
+  orientation_.set_linear_acceleration_W(device_ns, Eigen::Vector3d(a_h.x(), a_h.y(), 0.0), sigma);
 }
 
 void PoseEstimator::add_frame(std::string_view device, const FrameTiming& frame) {

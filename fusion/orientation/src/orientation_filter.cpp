@@ -17,6 +17,9 @@
 
 #include "ave/core/error.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -74,6 +77,8 @@ void visit_options(Options& o, F&& f) {
   f("accel_norm_gate_m_s2", o.accel_norm_gate_m_s2);
   f("accel_norm_inflation", o.accel_norm_inflation);
   f("accel_innovation_gate", o.accel_innovation_gate);
+  f("linear_accel_timeout_s", o.linear_accel_timeout_s);
+  f("linear_accel_correlation_s", o.linear_accel_correlation_s);
   f("mag_heading_noise_rad_sqrt_s", o.mag_heading_noise_rad_sqrt_s);
   f("mag_norm_gate_rel", o.mag_norm_gate_rel);
   f("mag_dip_gate_rad", o.mag_dip_gate_rad);
@@ -94,6 +99,13 @@ void visit_options(Options& o, F&& f) {
   f("reorder_window_ns", o.reorder_window_ns);
   f("max_gap_ns", o.max_gap_ns);
   f("history_capacity", o.history_capacity);
+  f("mag_hard_iron_calibration", o.mag_hard_iron_calibration);
+  f("mag_hard_iron_min_spread_rad", o.mag_hard_iron_min_spread_rad);
+  f("mag_hard_iron_max_residual_rel", o.mag_hard_iron_max_residual_rel);
+  f("mag_hard_iron_max_sigma_uT", o.mag_hard_iron_max_sigma_uT);
+  f("mag_hard_iron_min_offset_uT", o.mag_hard_iron_min_offset_uT);
+  f("mag_hard_iron_radius_gate_rel", o.mag_hard_iron_radius_gate_rel);
+  f("mag_hard_iron_tau_s", o.mag_hard_iron_tau_s);
 }
 
 void validate(const OrientationFilterOptions& o) {
@@ -111,6 +123,8 @@ void validate(const OrientationFilterOptions& o) {
   positive(o.accel_norm_gate_m_s2);
   non_negative(o.accel_norm_inflation);
   positive(o.accel_innovation_gate);
+  non_negative(o.linear_accel_timeout_s);
+  non_negative(o.linear_accel_correlation_s);
   positive(o.mag_heading_noise_rad_sqrt_s);
   positive(o.mag_norm_gate_rel);
   positive(o.mag_dip_gate_rad);
@@ -126,6 +140,13 @@ void validate(const OrientationFilterOptions& o) {
   non_negative(o.rest_min_s);
   positive(o.rest_filter_s);
   positive(o.rest_bias_noise_rad_s_sqrt_s);
+  positive(o.mag_hard_iron_min_spread_rad);
+  positive(o.mag_hard_iron_max_residual_rel);
+  positive(o.mag_hard_iron_max_sigma_uT);
+  non_negative(o.mag_hard_iron_min_offset_uT);
+  positive(o.mag_hard_iron_radius_gate_rel);
+  positive(o.mag_hard_iron_tau_s);
+  ok = ok && o.mag_hard_iron_min_spread_rad <= kPi;
   ok = ok && o.stuck_max_repeats >= 2 && o.reorder_window_ns >= 0 && o.max_gap_ns > 0;
   if (!ok) throw std::invalid_argument("OrientationFilterOptions: a value is out of range (see to_string())");
 }
@@ -217,6 +238,8 @@ void OrientationFilter::set_magnetic_reference(const MagneticReference& referenc
   // Without online learning the given strength and dip are final; with it they are replaced by
   // the learned values but the declination (not observable from the data) is kept.
   reference_final_ = !options_.mag_learn_reference;
+  hi_set_reference_ = reference;
+  hi_have_set_reference_ = true;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -422,6 +445,18 @@ void OrientationFilter::update_rest(double dt_s, const Eigen::Vector3d& omega_B,
   apply_correction(dx);
 }
 
+void OrientationFilter::set_linear_acceleration_W(std::int64_t device_ns, const Eigen::Vector3d& a_W_m_s2,
+                                                  double sigma_m_s2) {
+  if (!a_W_m_s2.allFinite() || !std::isfinite(sigma_m_s2) || sigma_m_s2 < 0.0) {
+    have_linear_accel_ = false;
+    return;
+  }
+  have_linear_accel_ = true;
+  linear_accel_ns_ = device_ns;
+  linear_accel_W_ = a_W_m_s2;
+  linear_accel_sigma_ = sigma_m_s2;
+}
+
 void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& f_B) {
   if (!initialized_) {
     initialise(device_ns, f_B);
@@ -449,7 +484,17 @@ void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& 
     accel_still_ = (f_B - rest_accel_mean_).squaredNorm() < options_.rest_accel_m_s2 * options_.rest_accel_m_s2;
   }
 
-  const Eigen::Vector3d f_W = q_W_B_ * f_B;
+  // Linear-acceleration compensation: gravity is f_W - a_W when a current a_W estimate exists.
+  Eigen::Vector3d f_W = q_W_B_ * f_B;
+  double linear_sigma_rad_sqrt_s = 0.0;
+  if (have_linear_accel_) {
+    const double age_s = 1e-9 * static_cast<double>(device_ns - linear_accel_ns_);
+    if (std::abs(age_s) <= options_.linear_accel_timeout_s) {
+      f_W -= linear_accel_W_;
+      linear_sigma_rad_sqrt_s =
+          linear_accel_sigma_ / options_.gravity_m_s2 * std::sqrt(2.0 * options_.linear_accel_correlation_s);
+    }
+  }
   if (options_.accel_lowpass_s > 0.0) {
     if (dt_s != lp_dt_s_) {
       lp_dt_s_ = dt_s;
@@ -470,7 +515,7 @@ void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& 
   const double s = std::sqrt(a.x() * a.x() + a.y() * a.y());  // |a| = 1: no overflow
   const double scale = s < 0.1 ? 1.0 + s * s / 6.0 + 0.075 * s * s * s * s : std::atan2(s, a.z()) / s;
   const double sigma = options_.accel_tilt_noise_rad_sqrt_s * (1.0 + options_.accel_norm_inflation * deviation);
-  const double r = sigma * sigma / dt_s;
+  const double r = (sigma * sigma + linear_sigma_rad_sqrt_s * linear_sigma_rad_sqrt_s) / dt_s;
   Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
   const bool ok_x = kalman_scalar(P_, dx, 0, a.y() * scale, r, options_.accel_innovation_gate);
   const bool ok_y = kalman_scalar(P_, dx, 1, -a.x() * scale, r, options_.accel_innovation_gate);
@@ -478,8 +523,9 @@ void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& 
   apply_correction(dx);
 }
 
-void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_B) {
+void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_raw_B) {
   if (!initialized_) return;  // heading needs a level reference first
+  const Eigen::Vector3d m_B = m_raw_B - hi_offset_uT_;  // hard-iron offset (zero until calibrated)
   if (device_ns > t_ns_) {
     const std::int64_t dt_ns = device_ns - t_ns_;
     if (dt_ns <= options_.max_gap_ns) propagate(1e-9 * static_cast<double>(dt_ns), omega_raw_);
@@ -535,6 +581,12 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
   const double norm_err = std::abs(norm - reference_.total_uT) / reference_.total_uT;
   const double dip_err = std::abs(dip - reference_.inclination_rad);
   const bool undisturbed = !reference_final_ || (norm_err < options_.mag_norm_gate_rel && dip_err < options_.mag_dip_gate_rad);
+  // Hard-iron fit: every sample until the calibration is applied (the disturbance test is
+  // meaningless on an offset field; the fit rejects outliers itself), then undisturbed ones only.
+  if (options_.mag_hard_iron_calibration && hi_have_set_reference_ && (undisturbed || !hi_applied_)) {
+    hard_iron_add(device_ns, m_raw_B);
+    hard_iron_fit(device_ns);
+  }
 
   since_heading_update_s_ += dt_s;
   if (!undisturbed) {
@@ -587,6 +639,161 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
   } else {
     ++warnings_.mag_rejected;
   }
+}
+
+void OrientationFilter::hard_iron_add(std::int64_t device_ns, const Eigen::Vector3d& m_raw_B) {
+  constexpr std::int64_t kDecimation_ns = 100'000'000;  // 10 Hz: neighbouring samples add little
+  constexpr std::size_t kCapacity = 1200;              // 120 s of decimated samples
+  if (hi_have_add_ && device_ns - hi_last_add_ns_ < kDecimation_ns) return;
+  hi_have_add_ = true;
+  hi_last_add_ns_ = device_ns;
+  const HardIronSample sample{m_raw_B, q_W_B_.conjugate() * Eigen::Vector3d::UnitZ()};
+  if (hi_buffer_.size() < kCapacity) {
+    hi_buffer_.push_back(sample);
+  } else {
+    hi_buffer_[hi_head_] = sample;
+    hi_head_ = (hi_head_ + 1) % kCapacity;
+  }
+}
+
+void OrientationFilter::hard_iron_fit(std::int64_t device_ns) {
+  constexpr std::int64_t kFitPeriod_ns = 1'000'000'000;
+  constexpr std::size_t kMinSamples = 100;
+  if (hi_have_fit_ && device_ns - hi_last_fit_ns_ < kFitPeriod_ns) return;
+  hi_have_fit_ = true;
+  hi_last_fit_ns_ = device_ns;
+  const std::size_t n = hi_buffer_.size();
+  if (n < kMinSamples) return;
+  const double r = hi_set_reference_.total_uT;
+  const double sin_dip = std::sin(hi_set_reference_.inclination_rad);
+  const double cos_dip = std::cos(hi_set_reference_.inclination_rad);
+  const double z0 = -r * sin_dip;  // up component of the field
+
+  // Initial guess, linear: 2 m·b - |b|^2 = |m|^2 - r^2 (|b|^2 as a 4th unknown, rows scaled by
+  // 1/2r to µT) and up·b = up·m - z0.
+  Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d g = Eigen::Vector4d::Zero();
+  for (const HardIronSample& s : hi_buffer_) {
+    Eigen::Vector4d phi;
+    phi << s.m_B / r, -0.5 / r;
+    const double y = 0.5 * (s.m_B.squaredNorm() - r * r) / r;
+    A.noalias() += phi * phi.transpose();
+    g += phi * y;
+  }
+  // The sphere rows alone are the reference-free sphere fit (centre and radius both free):
+  // determined only when the samples spread in 3D, and then a check on the reference.
+  const Eigen::Matrix4d A_sphere = A;
+  const Eigen::Vector4d g_sphere = g;
+  for (const HardIronSample& s : hi_buffer_) {
+    Eigen::Vector4d psi;
+    psi << s.up_B, 0.0;
+    A.noalias() += psi * psi.transpose();
+    g += psi * (s.up_B.dot(s.m_B) - z0);
+  }
+  const Eigen::Vector4d theta = A.ldlt().solve(g);
+  if (!theta.allFinite()) return;
+  Eigen::Vector3d b = theta.head<3>();
+
+  // Gauss-Newton on the exact residuals, outliers (disturbances) dropped after two iterations.
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  double sigma = 0.1 * r;
+  double ss = 0.0, radius_sum = 0.0, radius_sq = 0.0, raw_sum = 0.0, raw_sq = 0.0;
+  std::size_t inliers = 0, residuals = 0;
+  for (int it = 0; it < 6; ++it) {
+    H.setZero();
+    Eigen::Vector3d grad = Eigen::Vector3d::Zero();
+    ss = 0.0;
+    radius_sum = radius_sq = raw_sum = raw_sq = 0.0;
+    inliers = residuals = 0;
+    const double gate = it < 2 ? 1e9 : 3.0 * std::max(sigma, 0.01 * r);
+    for (const HardIronSample& s : hi_buffer_) {
+      const Eigen::Vector3d d = s.m_B - b;
+      const double dn = d.norm();
+      if (!(dn > 1e-6)) continue;
+      const double e1 = s.up_B.dot(d) - z0;
+      const double e2 = dn - r;
+      if (std::abs(e1) > gate || std::abs(e2) > gate) continue;
+      const Eigen::Vector3d j2 = -d / dn;
+      H.noalias() += s.up_B * s.up_B.transpose() + j2 * j2.transpose();
+      grad += -s.up_B * e1 + j2 * e2;
+      ss += e1 * e1 + e2 * e2;
+      radius_sum += dn;
+      radius_sq += dn * dn;
+      const double raw = s.m_B.norm();
+      raw_sum += raw;
+      raw_sq += raw * raw;
+      ++inliers;
+      residuals += 2;
+    }
+    if (inliers < kMinSamples) return;
+    sigma = std::sqrt(ss / static_cast<double>(residuals - 3));
+    const Eigen::Vector3d step = -H.ldlt().solve(grad);
+    if (!step.allFinite()) return;
+    b += step;
+  }
+  if (!b.allFinite()) return;
+
+  // Confidence: enough inliers, small residual, strength consistent, and geometry worth at least
+  // min_spread of rotation about one axis: a uniform arc of angle 2a gives the sphere residual
+  // cos²(dip)·(1/2 - sin 2a / 4a) of information per sample across the arc (the weakest
+  // direction; the up residual covers the rotation axis).
+  const double a = 0.5 * options_.mag_hard_iron_min_spread_rad;
+  const double min_info = cos_dip * cos_dip * (0.5 - std::sin(2.0 * a) / (4.0 * a));
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(H);
+  const double lambda_min = eig.eigenvalues()(0);
+  // Decimated samples still share slowly varying errors: count them as 1 Hz for σ(b).
+  const double sigma_b = sigma * std::sqrt(10.0 / std::max(lambda_min, 1e-12));
+  const double ni = static_cast<double>(inliers);
+  const double mean_radius = radius_sum / ni;
+  const double radius_sd = std::sqrt(std::max(0.0, radius_sq / ni - mean_radius * mean_radius));
+  const double raw_mean = raw_sum / ni;
+  const double raw_sd = std::sqrt(std::max(0.0, raw_sq / ni - raw_mean * raw_mean));
+  const bool confident = inliers * 10 >= n * 7 && lambda_min >= min_info * static_cast<double>(inliers) &&
+                         sigma <= options_.mag_hard_iron_max_residual_rel * r &&
+                         sigma_b <= options_.mag_hard_iron_max_sigma_uT &&
+                         std::abs(mean_radius - r) <= options_.mag_hard_iron_radius_gate_rel * r;
+  if (!confident) return;
+  hi_estimate_uT_ = b;
+  if (!hi_applied_) {
+    // Calibrated fields (phones' TYPE_MAGNETIC_FIELD, BROAD) must stay untouched: the offset
+    // must be large and make the strength markedly steadier (a true offset leaves noise and
+    // soft iron: 0.2-0.3 of the raw spread when walking; the offsets that a nominal reference
+    // which does not fit the place "finds" on BROAD leave 0.66 or more of it). When the samples
+    // spread in 3D the reference-free sphere fit (centre and radius free) must agree as well.
+    constexpr double kMaxSpreadRatio = 0.4;
+    if (b.norm() < options_.mag_hard_iron_min_offset_uT || !(radius_sd < kMaxSpreadRatio * raw_sd)) return;
+    const Eigen::Matrix3d info_b = A_sphere.topLeftCorner<3, 3>() - A_sphere.topRightCorner<3, 1>() *
+                                   A_sphere.bottomLeftCorner<1, 3>() / A_sphere(3, 3);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig_free(info_b);
+    constexpr double kFreeInformative = 0.01;  // weakest direction's spread of m/|B| (variance)
+    if (eig_free.eigenvalues()(0) >= kFreeInformative * static_cast<double>(n)) {
+      const Eigen::Vector4d free = A_sphere.ldlt().solve(g_sphere);
+      if (!free.allFinite() || (free.head<3>() - b).norm() > 0.05 * r) return;
+    }
+    hi_applied_ = true;
+    hi_offset_uT_ = b;
+    // The strength/dip learned from the offset field are wrong: learn them again, and let the
+    // heading move to the corrected field.
+    if (options_.mag_learn_reference) {
+      reference_.total_uT = hi_set_reference_.total_uT;
+      reference_.inclination_rad = hi_set_reference_.inclination_rad;
+      reference_final_ = false;
+      learn_norm_sum_ = learn_dip_sum_ = 0.0;
+      learn_n_ = 0;
+      init_ns_ = device_ns;
+    }
+    candidate_valid_ = false;
+    // The heading, and the gyro bias about world up that the filter learned from the offset
+    // field's heading errors, are both suspect: widen them so the corrected field sets them anew
+    // (the tilt-observed bias components are left alone).
+    P_(2, 2) = std::max(P_(2, 2), 0.3 * 0.3);
+    const Eigen::Vector3d up_B = q_W_B_.conjugate() * Eigen::Vector3d::UnitZ();
+    const double b2 = options_.initial_bias_sigma_rad_s * options_.initial_bias_sigma_rad_s;
+    P_.bottomRightCorner<3, 3>() += b2 * up_B * up_B.transpose();
+    return;
+  }
+  const double alpha = std::min(1.0, 1e-9 * static_cast<double>(kFitPeriod_ns) / options_.mag_hard_iron_tau_s);
+  hi_offset_uT_ += alpha * (b - hi_offset_uT_);
 }
 
 void OrientationFilter::apply_correction(const Eigen::Matrix<double, 6, 1>& dx) {

@@ -343,8 +343,14 @@ TEST(ClosedLoopDisturbance, WalkSeed3) { AVE_REQUIRE_EGM96_GRID(); check_disturb
 // until the field has passed the test continuously for mag_relock_hold_s.
 TEST(ClosedLoopDisturbance, WalkSeed1Relock) { AVE_REQUIRE_EGM96_GRID(); check_disturbance(1); }
 
-// KNOWN GAP: the orientation filter has no hard/soft-iron estimation; with the simulator's default
-// (uncalibrated, hard iron σ 15 µT against |B_h| 23.7 µT) heading errors reach 9–27° RMS.
+// KNOWN GAP: the simulator's default magnetometer is uncalibrated (hard iron σ 15 µT against
+// |B_h| 23.7 µT, soft iron 3 % / 2 %). The filter's online hard-iron fit (mag_hard_iron_*) cuts
+// the heading RMS (after 30 s) from 14.3 / 8.5 / 3.4° (seeds 1/2/3, calibration off) to
+// 4.9 / 3.1 / 3.4°: it engages at 30–40 s in seeds 1 and 2; in seed 3 the offset barely changes
+// the strength under the walker's yaw-only motion, so the safety gate (strength must get markedly
+// steadier) keeps it off. Soft iron is not estimated (rotation about one axis cannot observe it):
+// it biases seed 1's offset by ~4 µT (1.8° with soft iron off in the simulator), so the bound
+// still fails there.
 TEST(ClosedLoopGaps, DISABLED_RawMagnetometerHeading) {
   AVE_REQUIRE_EGM96_GRID();
   for (std::uint64_t seed : {1u, 2u, 3u}) {
@@ -382,12 +388,22 @@ TEST(ClosedLoopVehicle, HeadingAndFrameTime) {
 // |f| - g ≈ a²/2g) tilt the attitude by 5° RMS (13° p99); a_W then errs by g·δθ ≈ 0.85 m/s², the
 // navigation filter rejects fixes (40–58 per run) and the horizontal position errs by 25–57 m RMS.
 // Through a 20 s outage the bound is ½·(g·δθ_tilt + |b_a|)·t² + σ_v·t with the tilt floor.
+// With PoseEstimator's linear-acceleration compensation (yaw rate × GNSS-aided velocity, GNSS
+// speed differences) the PoseEstimator's frame tilt is 0.97–1.58° RMS without an outage (the
+// bare filter, uncompensated, stays at 4.6–5.6°), 5 fixes rejected per run, horizontal 1.6–4.2 m
+// RMS; with this outage the tilt is 1.09/1.37/3.37° (seeds 1–3; bounds 1.08/2.00/2.13°), the
+// outage error 21/22/74 m, and the max horizontal error outside the outage 21–161 m (the
+// re-anchoring after it): still failing, so still disabled. The remaining along-track error is
+// the GNSS speed-difference lag (~1 s) and the unknown along-track acceleration in the outage.
+// The tilt is checked on the PoseEstimator's frames (fig.frame_tilt): fig.tilt is the bare
+// OrientationFilter, which has no a_W input.
 TEST(ClosedLoopGaps, DISABLED_VehicleTiltPositionOutage) {
   AVE_REQUIRE_EGM96_GRID();
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const ClosedLoopRun r = run(sim::Scenario::vehicle, seed, 120.0, {{70.0, 20.0}}, Mag::calibrated);
+    report("veh-outage", r);
     const double tilt0 = tilt_floor_rad(r.log);
-    EXPECT_LT(rms(r.fig.tilt), tilt0 + 0.5 * kDeg);
+    EXPECT_LT(rms(r.fig.frame_tilt), tilt0 + 0.5 * kDeg);
     EXPECT_LT(max_abs(r.fig.pos_h), 3.41 * 2.02);
     const double a_err = r.log.params.gravity_m_s2 * tilt0 + r.log.params.accel.turn_on_bias.norm();
     for (std::size_t i = 0; i < r.fig.pos_outage.size(); ++i) {

@@ -111,6 +111,10 @@ private:
   std::optional<OrientationEstimate> attitude_at(std::int64_t t_ns) const;
   std::optional<FramePose> pose_at(std::uint64_t frame_id, std::int64_t t_ns, OrientationAt* keep) const;
   void pump();
+  // Linear-acceleration compensation of the orientation filter's gravity reference (vehicle
+  // motion): a_W = ω_z e_z × v_h + (d|v_h|/dt) v̂_h from the GNSS-aided velocity and the gyro (see the .cpp).
+  void on_fix_velocity(const PositionFix& fix);
+  void feed_linear_acceleration(std::int64_t device_ns);
 
   PoseEstimatorOptions options_;
   GnssToWorld gnss_;
@@ -123,6 +127,15 @@ private:
   std::vector<FramePose> ready_;
   std::vector<OrientationAt> offline_frames_;  // offline: attitude of every posed frame
   PoseEstimatorWarnings warnings_;
+
+  // linear-acceleration compensation: along-track acceleration from GNSS speed differences
+  bool have_fix_speed_ = false;
+  std::int64_t fix_speed_ns_ = 0;
+  double fix_speed_m_s_ = 0.0;
+  bool have_along_accel_ = false;
+  std::int64_t along_accel_ns_ = 0;       // time of the newer fix of the pair
+  double along_accel_m_s2_ = 0.0;
+  double along_accel_sigma_m_s2_ = 0.0;
 };
 
 } // namespace ave::fusion

@@ -106,6 +106,34 @@ struct OrientationFilterOptions {
   std::int64_t max_gap_ns = 500'000'000;         // longer gaps are not integrated (counted)
   std::size_t history_capacity = 2048;           // states kept for estimate_at()
 
+  // --- magnetometer hard-iron calibration (online) -------------------------------------------
+  // Estimates a body-frame offset b (µT) from decimated samples by Gauss-Newton on two residuals
+  // per sample: |m - b| = |B| (sphere, radius = the SET reference strength, e.g. WMM) and
+  // up_B·(m - b) = -|B| sin(dip) (the vertical component; up_B from the filter's tilt, which does
+  // not depend on the magnetometer). The vertical residual makes rotation about one axis (a
+  // walker's yaw) enough. Used only with a set reference, when the samples' geometry is worth
+  // at least `min_spread_rad` of rotation and the fit's residual RMS and σ(b) are small. First
+  // applied only when |b| is above the deadband and the offset makes the field strength markedly
+  // steadier (and agrees with the reference-free sphere fit when the samples spread in 3D), so
+  // calibrated fields, as phones deliver, are left untouched; the heading and the gyro bias
+  // about up are then re-opened and the strength/dip re-learned. Later estimates are blended in
+  // slowly. Samples the disturbance test rejects are excluded once applied. Soft iron is not
+  // estimated (not observable from rotation about one axis; it is the residual error).
+  bool mag_hard_iron_calibration = true;
+  double mag_hard_iron_min_spread_rad = 1.0472;   // 60 degrees
+  double mag_hard_iron_max_residual_rel = 0.06;   // residual RMS / |B|
+  double mag_hard_iron_max_sigma_uT = 1.0;        // largest σ of b (residual-scaled)
+  double mag_hard_iron_min_offset_uT = 5.0;       // |b| deadband before the first application
+  double mag_hard_iron_radius_gate_rel = 0.25;    // mean |m - b| within this of |B|
+  double mag_hard_iron_tau_s = 30.0;              // later estimates are blended in this slowly
+
+  // --- linear-acceleration compensation (set_linear_acceleration_W) -------------------------
+  // An a_W estimate older (or newer) than this relative to an accelerometer sample is ignored.
+  double linear_accel_timeout_s = 1.0;
+  // Correlation time of the a_W estimate's error: its σ enters the tilt density as
+  // (σ/g)·sqrt(2τ) (a first-order Gauss-Markov error seen as white noise).
+  double linear_accel_correlation_s = 1.0;
+
   std::string to_string() const;
   // Parses "key=value" lines (as to_string writes; '#' starts a comment). Unknown keys and bad
   // values throw ave::InputError naming `source`.
@@ -177,10 +205,19 @@ public:
   // lies outside the history (older than history_capacity states, or newer than current()).
   std::optional<OrientationEstimate> estimate_at(std::int64_t device_ns) const;
 
+  // Linear acceleration of the device in W (this filter's W: ENU to true north, m/s², without
+  // gravity) at `device_ns`, with a 1-σ per axis. The accelerometer update then takes gravity
+  // from f_W - a_W instead of f_W, with σ added to its noise; an estimate further than
+  // linear_accel_timeout_s from an accelerometer sample is not used. Non-finite values or
+  // σ < 0 clear the estimate. Without calls the filter is unchanged.
+  void set_linear_acceleration_W(std::int64_t device_ns, const Eigen::Vector3d& a_W_m_s2, double sigma_m_s2);
+
   const OrientationWarnings& warnings() const { return warnings_; }
   const OrientationFilterOptions& options() const { return options_; }
   // Reference field the disturbance test uses now (learned or set).
   MagneticReference magnetic_reference() const { return reference_; }
+  // Hard-iron offset applied to the magnetometer (µT, body); zero until calibration engages.
+  Eigen::Vector3d mag_hard_iron_uT() const { return hi_offset_uT_; }
 
 private:
   enum class Kind : std::uint8_t { gyro = 0, accel = 1, mag = 2 };
@@ -255,6 +292,23 @@ private:
   double mag_pass_s_ = 0.0;               // time the field has passed the strength/dip test in a row
   bool mag_used_ = false;
 
+  // magnetometer hard-iron calibration (see mag_hard_iron_calibration)
+  struct HardIronSample {
+    Eigen::Vector3d m_B;   // raw field
+    Eigen::Vector3d up_B;  // world up in body at the sample
+  };
+  void hard_iron_add(std::int64_t device_ns, const Eigen::Vector3d& m_raw_B);
+  void hard_iron_fit(std::int64_t device_ns);
+  bool hi_have_set_reference_ = false;
+  MagneticReference hi_set_reference_;
+  std::vector<HardIronSample> hi_buffer_;   // ring of decimated samples
+  std::size_t hi_head_ = 0;
+  std::int64_t hi_last_add_ns_ = 0, hi_last_fit_ns_ = 0;
+  bool hi_have_add_ = false, hi_have_fit_ = false;
+  bool hi_applied_ = false;
+  Eigen::Vector3d hi_estimate_uT_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d hi_offset_uT_ = Eigen::Vector3d::Zero();   // applied: m = m_raw - offset
+
   // input bookkeeping
   std::vector<Pending> pending_;          // reorder buffer, sorted by (time, kind, seq)
   std::uint64_t seq_ = 0;
@@ -270,6 +324,12 @@ private:
   std::size_t history_size_ = 0;
 
   OrientationWarnings warnings_;
+
+  // linear-acceleration compensation of the accelerometer update
+  bool have_linear_accel_ = false;
+  std::int64_t linear_accel_ns_ = 0;
+  Eigen::Vector3d linear_accel_W_ = Eigen::Vector3d::Zero();
+  double linear_accel_sigma_ = 0.0;
 };
 
 } // namespace ave::fusion
