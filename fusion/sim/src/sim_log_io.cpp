@@ -229,6 +229,20 @@ void check_count(const CsvFile& f, const json& counts, const char* key) {
     throw InputError(f.path().string(), fmt::format("{} rows, but meta.json announces {} (truncated?)", f.rows(), expected));
 }
 
+// gyro, accel and mag share one layout: device_ns, host_ns, then one body-frame vector.
+template <class Sample>
+void read_vector_stream(const std::filesystem::path& path, std::string_view header, const json& counts, const char* key,
+                        Eigen::Vector3d Sample::*vector, std::vector<Sample>& out) {
+  CsvFile f(path, header, count_columns(header));
+  while (f.next_row()) {
+    Sample s;
+    s.t = {f.i64(0), f.i64(1)};
+    s.*vector = f.vec(2);
+    out.push_back(s);
+  }
+  check_count(f, counts, key);
+}
+
 } // namespace
 
 std::string sim_meta_json(const SimLog& log) {
@@ -358,36 +372,9 @@ SimLog read_sim_log(const std::filesystem::path& dir) {
       throw InputError(meta_path.string(), e.what());
     }
   }
-  {
-    CsvFile f(dir / "gyro.csv", kGyroHeader, count_columns(kGyroHeader));
-    while (f.next_row()) {
-      GyroSample s;
-      s.t = {f.i64(0), f.i64(1)};
-      s.omega_B_rad_s = f.vec(2);
-      log.gyro.push_back(s);
-    }
-    check_count(f, counts, "gyro");
-  }
-  {
-    CsvFile f(dir / "accel.csv", kAccelHeader, count_columns(kAccelHeader));
-    while (f.next_row()) {
-      AccelSample s;
-      s.t = {f.i64(0), f.i64(1)};
-      s.f_B_m_s2 = f.vec(2);
-      log.accel.push_back(s);
-    }
-    check_count(f, counts, "accel");
-  }
-  {
-    CsvFile f(dir / "mag.csv", kMagHeader, count_columns(kMagHeader));
-    while (f.next_row()) {
-      MagSample s;
-      s.t = {f.i64(0), f.i64(1)};
-      s.m_B_uT = f.vec(2);
-      log.mag.push_back(s);
-    }
-    check_count(f, counts, "mag");
-  }
+  read_vector_stream(dir / "gyro.csv", kGyroHeader, counts, "gyro", &GyroSample::omega_B_rad_s, log.gyro);
+  read_vector_stream(dir / "accel.csv", kAccelHeader, counts, "accel", &AccelSample::f_B_m_s2, log.accel);
+  read_vector_stream(dir / "mag.csv", kMagHeader, counts, "mag", &MagSample::m_B_uT, log.mag);
   {
     CsvFile f(dir / "gnss.csv", kGnssHeader, count_columns(kGnssHeader));
     while (f.next_row()) {
