@@ -25,6 +25,8 @@ add_subdirectory(ave/world)
 add_subdirectory(ave/photo)
 add_subdirectory(fusion)
 add_subdirectory(ingest)
+# What people look at: posed frames for the viewer (GL-free), the OpenGL renderer, the viewer.
+add_subdirectory(ave/scene)
 add_subdirectory(ave/cli)
 
 if(AVE_BUILD_TESTS)

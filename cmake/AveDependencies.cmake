@@ -38,3 +38,15 @@ endif()
 find_package(exiv2 REQUIRED CONFIG)
 find_package(libheif CONFIG)
 find_package(SQLite3 REQUIRED)
+
+# Rendering and the viewer: OpenGL through libepoxy, EGL for offscreen contexts, GLFW windows,
+# Dear ImGui (Debian's static library includes the GLFW and OpenGL 3 backends), OpenCV codecs.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+find_package(glfw3 3.3 REQUIRED)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs)
+add_library(ave_dep_opencv INTERFACE)
+target_include_directories(ave_dep_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(ave_dep_opencv INTERFACE ${OpenCV_LIBS})

@@ -18,6 +18,10 @@ packages=(
   osmium-tool nodejs
   # photos and the store
   libexiv2-dev libheif-dev libheif-examples libimage-exiftool-perl libsqlite3-dev sqlite3
+  # rendering and the viewer: GL through libepoxy, EGL offscreen on Mesa (llvmpipe), GLFW, ImGui,
+  # OpenCV image codecs; Xvfb for the window tests
+  libepoxy-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libgbm1 libglfw3-dev libimgui-dev libopencv-dev
+  xvfb xauth
 )
 
 missing=()

@@ -6,6 +6,7 @@
 #   terrain DEM (GDAL) -> terrain grid in the world frame, heights, terrain mesh
 #   export  binary glTF 2.0 and the viewer's compact cache
 #   synth   a synthetic town (OSM XML + GeoTIFF DEM) with known answers, for the demo and tests
+#   camera  pinhole intrinsics with radial distortion, poses T_W_C, people's yaw/pitch/roll
 #   build   the staged `world build` pipeline with its statistics
 add_subdirectory(model)
 add_subdirectory(osm)
@@ -14,4 +15,5 @@ add_subdirectory(mesh)
 add_subdirectory(terrain)
 add_subdirectory(export)
 add_subdirectory(synth)
+add_subdirectory(camera)
 add_subdirectory(build)

@@ -149,11 +149,32 @@ CREATE INDEX track_points_by_track_time ON track_points(track_id, host_ns, utc_n
 CREATE INDEX track_points_by_detection ON track_points(detection_id) WHERE detection_id IS NOT NULL;
 )SQL";
 
+// v2: textures baked from projected photos, per surface (a building by its OSM id, or the
+// terrain) of a world. The colour image and the per-texel source map are files in the image
+// store (content-addressed like frames' images); `sources_json` lists the frames the map indexes.
+constexpr std::string_view v2_sql = R"SQL(
+CREATE TABLE surface_textures (
+  id              INTEGER PRIMARY KEY,
+  world_id        INTEGER NOT NULL REFERENCES worlds(id) ON DELETE CASCADE,
+  surface         TEXT NOT NULL CHECK (length(surface) BETWEEN 1 AND 64),
+  width_px        INTEGER NOT NULL CHECK (width_px BETWEEN 1 AND 16384),
+  height_px       INTEGER NOT NULL CHECK (height_px BETWEEN 1 AND 16384),
+  colour_sha256   TEXT NOT NULL CHECK (length(colour_sha256) = 64),
+  colour_ext      TEXT NOT NULL,
+  sources_sha256  TEXT NOT NULL CHECK (length(sources_sha256) = 64),
+  sources_ext     TEXT NOT NULL,
+  sources_json    TEXT NOT NULL CHECK (json_valid(sources_json)),
+  updated_utc_ns  INTEGER NOT NULL,
+  UNIQUE (world_id, surface)
+) STRICT;
+)SQL";
+
 } // namespace
 
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> steps{
       {1, "sessions, devices, frames, worlds, poses, geo_poses, detections, tracks, track_points", v1_sql},
+      {2, "surface_textures (baked projections per building and terrain)", v2_sql},
   };
   return steps;
 }

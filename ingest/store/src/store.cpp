@@ -117,7 +117,8 @@ void ensure_dir(const fs::path& dir) {
 
 const std::vector<std::string>& table_names() {
   static const std::vector<std::string> names{"sessions", "devices", "frames", "worlds", "poses",
-                                              "geo_poses", "detections", "tracks", "track_points"};
+                                              "geo_poses", "detections", "tracks", "track_points",
+                                              "surface_textures"};
   return names;
 }
 
@@ -553,11 +554,13 @@ std::vector<FrameRecord> Store::frames_of_session(std::int64_t session_id) const
   return out;
 }
 
-std::vector<PoseRecord> Store::poses_of_frame(std::int64_t frame_id) const {
-  auto st = impl_->prepare(
-      "SELECT id, world_id, frame_id, session_id, source, host_ns, utc_ns, x_m, y_m, z_m, qw, qx, qy, qz, covariance, "
-      "created_utc_ns FROM poses WHERE frame_id = ? ORDER BY id");
-  st.bind(1, frame_id);
+namespace {
+
+constexpr std::string_view pose_columns =
+    "id, world_id, frame_id, session_id, source, host_ns, utc_ns, x_m, y_m, z_m, qw, qx, qy, qz, covariance, "
+    "created_utc_ns";
+
+std::vector<PoseRecord> read_poses(sql::Statement& st) {
   std::vector<PoseRecord> out;
   while (st.step()) {
     PoseRecord p;
@@ -578,6 +581,88 @@ std::vector<PoseRecord> Store::poses_of_frame(std::int64_t frame_id) const {
     }
     p.created_utc_ns = st.int64(15);
     out.push_back(p);
+  }
+  return out;
+}
+
+} // namespace
+
+std::vector<PoseRecord> Store::poses_of_frame(std::int64_t frame_id) const {
+  auto st = impl_->prepare(fmt::format("SELECT {} FROM poses WHERE frame_id = ? ORDER BY id", pose_columns));
+  st.bind(1, frame_id);
+  return read_poses(st);
+}
+
+std::vector<PoseRecord> Store::poses_after(std::int64_t after_pose_id) const {
+  auto st = impl_->prepare(fmt::format("SELECT {} FROM poses WHERE id > ? ORDER BY id", pose_columns));
+  st.bind(1, after_pose_id);
+  return read_poses(st);
+}
+
+std::vector<FrameRecord> Store::frames_after(std::int64_t after_frame_id) const {
+  auto st = impl_->prepare(fmt::format("SELECT {} FROM frames WHERE id > ? ORDER BY id", frame_columns));
+  st.bind(1, after_frame_id);
+  std::vector<FrameRecord> out;
+  while (st.step()) out.push_back(read_frame(st));
+  return out;
+}
+
+std::vector<WorldRecord> Store::worlds() const {
+  auto st = impl_->prepare(
+      "SELECT id, name, anchor_lat_deg, anchor_lon_deg, anchor_h_msl_m, utm_zone, northern FROM worlds ORDER BY id");
+  std::vector<WorldRecord> out;
+  while (st.step()) {
+    WorldRecord w;
+    w.id = st.int64(0);
+    w.name = st.text(1);
+    w.anchor_lat_deg = st.real(2);
+    w.anchor_lon_deg = st.real(3);
+    w.anchor_h_msl_m = st.real(4);
+    w.utm_zone = static_cast<int>(st.int64(5));
+    w.northern = st.int64(6) != 0;
+    out.push_back(w);
+  }
+  return out;
+}
+
+std::int64_t Store::upsert_surface_texture(const SurfaceTextureRecord& t) {
+  impl_->require_write_transaction();
+  auto st = impl_->prepare(
+      "INSERT INTO surface_textures (world_id, surface, width_px, height_px, colour_sha256, colour_ext, "
+      "sources_sha256, sources_ext, sources_json, updated_utc_ns) VALUES (?,?,?,?,?,?,?,?,?,?) "
+      "ON CONFLICT (world_id, surface) DO UPDATE SET width_px = excluded.width_px, height_px = excluded.height_px, "
+      "colour_sha256 = excluded.colour_sha256, colour_ext = excluded.colour_ext, "
+      "sources_sha256 = excluded.sources_sha256, sources_ext = excluded.sources_ext, "
+      "sources_json = excluded.sources_json, updated_utc_ns = excluded.updated_utc_ns RETURNING id");
+  st.bind(1, t.world_id).bind(2, std::string_view(t.surface)).bind(3, t.width_px).bind(4, t.height_px);
+  st.bind(5, std::string_view(t.colour_sha256)).bind(6, std::string_view(t.colour_ext));
+  st.bind(7, std::string_view(t.sources_sha256)).bind(8, std::string_view(t.sources_ext));
+  st.bind(9, std::string_view(json_text(t.sources)));
+  st.bind(10, t.updated_utc_ns != 0 ? t.updated_utc_ns : utc_now_ns());
+  if (!st.step()) throw InputError(impl_->name, "surface_textures: upsert returned no id");
+  return st.int64(0);
+}
+
+std::vector<SurfaceTextureRecord> Store::surface_textures(std::int64_t world_id) const {
+  auto st = impl_->prepare(
+      "SELECT id, world_id, surface, width_px, height_px, colour_sha256, colour_ext, sources_sha256, sources_ext, "
+      "sources_json, updated_utc_ns FROM surface_textures WHERE world_id = ? ORDER BY surface");
+  st.bind(1, world_id);
+  std::vector<SurfaceTextureRecord> out;
+  while (st.step()) {
+    SurfaceTextureRecord t;
+    t.id = st.int64(0);
+    t.world_id = st.int64(1);
+    t.surface = st.text(2);
+    t.width_px = static_cast<int>(st.int64(3));
+    t.height_px = static_cast<int>(st.int64(4));
+    t.colour_sha256 = st.text(5);
+    t.colour_ext = st.text(6);
+    t.sources_sha256 = st.text(7);
+    t.sources_ext = st.text(8);
+    t.sources = nlohmann::json::parse(st.text(9));
+    t.updated_utc_ns = st.int64(10);
+    out.push_back(std::move(t));
   }
   return out;
 }
@@ -634,6 +719,11 @@ StoreInfo Store::info(bool verify_hashes) const {
   std::set<std::string> referenced;
   auto fr = impl_->prepare("SELECT image_sha256, image_ext FROM frames WHERE image_sha256 IS NOT NULL");
   while (fr.step()) referenced.insert(fr.text(0) + std::string(".") + fr.text(1));
+  auto tx = impl_->prepare("SELECT colour_sha256, colour_ext, sources_sha256, sources_ext FROM surface_textures");
+  while (tx.step()) {
+    referenced.insert(tx.text(0) + std::string(".") + tx.text(1));
+    referenced.insert(tx.text(2) + std::string(".") + tx.text(3));
+  }
 
   std::set<std::string> present;
   std::error_code ec;

@@ -157,6 +157,20 @@ struct TrackPointRecord {
   std::array<double, 3> p_W_m{};
 };
 
+// A texture baked from projected photos onto one surface of a world (schema v2): `surface` is the
+// building's OSM id ("w123", "r45") or "terrain". The colour image and the per-texel source map are
+// files of the image store (put_image); `sources` lists the frames the map's indices refer to.
+struct SurfaceTextureRecord {
+  std::int64_t id = 0;
+  std::int64_t world_id = 0;
+  std::string surface;
+  int width_px = 0, height_px = 0;  // 1..16384
+  std::string colour_sha256, colour_ext;
+  std::string sources_sha256, sources_ext;
+  nlohmann::json sources = nlohmann::json::array();  // [[frame_id, time_ns], ...]
+  std::int64_t updated_utc_ns = 0;  // set by the store when 0
+};
+
 struct StoredImage {
   std::string sha256;  // 64 lower-case hex
   std::string ext;
@@ -256,6 +270,8 @@ public:
   std::int64_t add_detection(const DetectionRecord& detection);
   std::int64_t add_track(const TrackRecord& track);
   std::int64_t add_track_point(const TrackPointRecord& point);
+  // Adds or replaces (by world and surface) a baked texture; its files must have been put first.
+  std::int64_t upsert_surface_texture(const SurfaceTextureRecord& texture);
 
   // Reads.
   std::optional<FrameRecord> frame(std::int64_t id) const;
@@ -264,6 +280,10 @@ public:
   std::vector<PoseRecord> poses_of_frame(std::int64_t frame_id) const;
   std::vector<GeoPoseRecord> geo_poses_of_frame(std::int64_t frame_id) const;
   std::vector<std::string> frame_image_hashes() const;  // every frame's image hash, by frame id
+  std::vector<FrameRecord> frames_after(std::int64_t after_frame_id) const;  // id > after, by id
+  std::vector<PoseRecord> poses_after(std::int64_t after_pose_id) const;     // id > after, by id
+  std::vector<WorldRecord> worlds() const;                                    // by id
+  std::vector<SurfaceTextureRecord> surface_textures(std::int64_t world_id) const;  // by surface
 
   // Counts, sessions, image store size, orphans, PRAGMA integrity_check and foreign_key_check.
   // With verify_hashes every image file is re-hashed (reads them all).

@@ -1,0 +1,50 @@
+#pragma once
+// Frames of an AVE store, posed in one world: the viewer's and `ave render`'s store source, and
+// the write-back of manual poses.
+#include "ave/scene/posed_frame.hpp"
+#include "ave/world/world_model.hpp"
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace ave::store {
+class Store;
+}
+
+namespace ave::scene {
+
+// The store's `worlds` row for this world (matched by name and anchor), added when absent.
+// Throws ave::InputError when a world of that name exists with another anchor or zone.
+std::int64_t ensure_world_record(store::Store& store, const world::WorldModel& world, const std::string& name);
+
+// The best pose of one frame in `world`: manual > ekf > exif `poses` rows of that world, else one
+// derived from the frame's EXIF geo pose (position through the world frame, heading from the
+// compass when present, pitch/roll from EXIF when present, else 0 and pose_partial = true).
+// nullopt when the frame has no pose and no geo pose, or no intrinsics. Throws ave::InputError
+// naming the database when frame_id does not exist.
+std::optional<PosedFrame> load_posed_frame(const store::Store& store, const world::WorldModel& world,
+                                           std::int64_t frame_id);
+
+// Saves `pose` as a manual pose of `frame_id` (source 'manual', created now); returns its id.
+std::int64_t save_manual_pose(store::Store& store, std::int64_t world_id, std::int64_t frame_id,
+                              const world::CameraPose& pose);
+
+// Every posed frame of the store (all sessions), in time order, once; later polls return frames
+// whose pose rows were added since (e.g. a manual pose saved by another process).
+class StoreFrameSource final : public FrameSource {
+public:
+  // Opens the database read-only. Throws ave::InputError naming it.
+  StoreFrameSource(const std::filesystem::path& database, const world::WorldModel& world);
+  ~StoreFrameSource() override;
+  std::vector<PosedFrame> poll() override;
+  std::string describe() const override;
+  std::size_t frames_without_pose() const;  // skipped so far (no pose and no GPS)
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace ave::scene
