@@ -21,6 +21,7 @@ struct FusionBroadArgs {
   std::string options_file;
   bool json = false;
   bool six_d = false;
+  bool smooth = false;
 };
 
 nlohmann::json warnings_json(const fusion::OrientationWarnings& w) {
@@ -42,10 +43,10 @@ void run_fusion_broad(const FusionBroadArgs& args) {
   }
   if (args.six_d) options.mode = fusion::OrientationMode::imu_6d;
   const fusion::BroadTrial trial = fusion::read_broad_csv(args.file);
-  const fusion::BroadRun run = fusion::run_broad(trial, options);
+  const fusion::BroadRun run = fusion::run_broad(trial, options, args.smooth);
   const char* mode = options.mode == fusion::OrientationMode::imu_6d ? "imu_6d" : "marg_9d";
   if (args.json) {
-    const nlohmann::json j = {{"trial", run.trial},
+    nlohmann::json j = {{"trial", run.trial},
                               {"file", args.file},
                               {"mode", mode},
                               {"samples", run.samples},
@@ -55,6 +56,12 @@ void run_fusion_broad(const FusionBroadArgs& args) {
                               {"inclination_rmse_deg", run.errors.inclination_rmse_deg},
                               {"output_hash", fmt::format("{:016x}", run.output_hash)},
                               {"warnings", warnings_json(run.warnings)}};
+    if (run.smoothed_errors) {
+      j["smoothed"] = {{"total_rmse_deg", run.smoothed_errors->total_rmse_deg},
+                       {"heading_rmse_deg", run.smoothed_errors->heading_rmse_deg},
+                       {"inclination_rmse_deg", run.smoothed_errors->inclination_rmse_deg},
+                       {"output_hash", fmt::format("{:016x}", run.smoothed_hash)}};
+    }
     std::fputs((j.dump() + "\n").c_str(), stdout);
     return;
   }
@@ -68,6 +75,13 @@ void run_fusion_broad(const FusionBroadArgs& args) {
                              run.warnings.mag_reference_changes)
                  .c_str(),
              stdout);
+  if (run.smoothed_errors) {
+    std::fputs(fmt::format("  RTS smoothed (offline): total RMSE {:.2f} deg, heading {:.2f} deg, inclination {:.2f} deg\n",
+                           run.smoothed_errors->total_rmse_deg, run.smoothed_errors->heading_rmse_deg,
+                           run.smoothed_errors->inclination_rmse_deg)
+                   .c_str(),
+               stdout);
+  }
 }
 
 } // namespace
@@ -82,6 +96,8 @@ void register_fusion_commands(CLI::App& app) {
   broad->add_flag("--json", args->json, "print one JSON object");
   broad->add_option("--options", args->options_file, "OrientationFilterOptions key=value file");
   broad->add_flag("--6d", args->six_d, "no magnetometer");
+  broad->add_flag("--smooth", args->smooth,
+                  "offline: also report the RMSE of the Rauch-Tung-Striebel smoothed orientation");
   broad->callback([args] { run_fusion_broad(*args); });
 }
 

@@ -90,10 +90,16 @@ void NavigationOptions::validate() const {
   need(pos(initial_velocity_sigma_m_s), "initial_velocity_sigma_m_s must be > 0");
   need(pos(min_position_sigma_m), "min_position_sigma_m must be > 0");
   need(pos(min_velocity_sigma_m_s), "min_velocity_sigma_m_s must be > 0");
+  need(std::isfinite(gnss_correlated_fraction) && gnss_correlated_fraction >= 0.0 && gnss_correlated_fraction <= 1.0,
+       "gnss_correlated_fraction must be in [0, 1]");
   need(std::isfinite(gate_probability) && gate_probability > 0.0 && gate_probability < 1.0,
        "gate_probability must be in (0, 1)");
   need(max_consecutive_rejections >= 0, "max_consecutive_rejections must be >= 0");
   need(nonneg(outage_s), "outage_s must be >= 0");
+  need(nonneg(nonholonomic_sigma_m_s), "nonholonomic_sigma_m_s must be >= 0");
+  need(nonneg(nonholonomic_relative_sigma), "nonholonomic_relative_sigma must be >= 0");
+  need(pos(nonholonomic_interval_s), "nonholonomic_interval_s must be > 0");
+  need(nonholonomic_sigma_m_s > 0.0 || nonholonomic_relative_sigma > 0.0, "nonholonomic sigmas must not both be 0");
   need(nonneg(dead_reckoning_velocity_tau_s), "dead_reckoning_velocity_tau_s must be >= 0");
   need(max_input_gap_ns > 0, "max_input_gap_ns must be > 0");
   need(pos(gap_accel_sigma_m_s2), "gap_accel_sigma_m_s2 must be > 0");
@@ -112,9 +118,13 @@ std::string NavigationOptions::to_string() const {
   d("initial_velocity_sigma_m_s", initial_velocity_sigma_m_s);
   d("min_position_sigma_m", min_position_sigma_m);
   d("min_velocity_sigma_m_s", min_velocity_sigma_m_s);
+  d("gnss_correlated_fraction", gnss_correlated_fraction);
   d("gate_probability", gate_probability);
   i("max_consecutive_rejections", max_consecutive_rejections);
   d("outage_s", outage_s);
+  d("nonholonomic_sigma_m_s", nonholonomic_sigma_m_s);
+  d("nonholonomic_relative_sigma", nonholonomic_relative_sigma);
+  d("nonholonomic_interval_s", nonholonomic_interval_s);
   d("dead_reckoning_velocity_tau_s", dead_reckoning_velocity_tau_s);
   i("max_input_gap_ns", max_input_gap_ns);
   d("gap_accel_sigma_m_s2", gap_accel_sigma_m_s2);
@@ -135,9 +145,13 @@ NavigationOptions NavigationOptions::parse(const std::string& text, const std::s
     else if (k == "initial_velocity_sigma_m_s") o.initial_velocity_sigma_m_s = parse_double(kv, source);
     else if (k == "min_position_sigma_m") o.min_position_sigma_m = parse_double(kv, source);
     else if (k == "min_velocity_sigma_m_s") o.min_velocity_sigma_m_s = parse_double(kv, source);
+    else if (k == "gnss_correlated_fraction") o.gnss_correlated_fraction = parse_double(kv, source);
     else if (k == "gate_probability") o.gate_probability = parse_double(kv, source);
     else if (k == "max_consecutive_rejections") o.max_consecutive_rejections = parse_int64(kv, source);
     else if (k == "outage_s") o.outage_s = parse_double(kv, source);
+    else if (k == "nonholonomic_sigma_m_s") o.nonholonomic_sigma_m_s = parse_double(kv, source);
+    else if (k == "nonholonomic_relative_sigma") o.nonholonomic_relative_sigma = parse_double(kv, source);
+    else if (k == "nonholonomic_interval_s") o.nonholonomic_interval_s = parse_double(kv, source);
     else if (k == "dead_reckoning_velocity_tau_s") o.dead_reckoning_velocity_tau_s = parse_double(kv, source);
     else if (k == "max_input_gap_ns") o.max_input_gap_ns = parse_int64(kv, source);
     else if (k == "gap_accel_sigma_m_s2") o.gap_accel_sigma_m_s2 = parse_double(kv, source);
@@ -216,10 +230,16 @@ NavigationFilter::NavigationFilter(NavigationOptions options) : options_(options
   options_.validate();
   gate_pos_ = chi_square_quantile(3, options_.gate_probability);
   gate_pos_vel_ = chi_square_quantile(6, options_.gate_probability);
+  gate_1_ = chi_square_quantile(1, options_.gate_probability);
 }
 
 void NavigationFilter::add_accel(std::int64_t t_ns, const Eigen::Vector3d& f_B_m_s2, const Eigen::Quaterniond& q_W_B,
                                  const Eigen::Matrix3d& rotation_cov_W_rad2) {
+  add_accel(t_ns, f_B_m_s2, q_W_B, rotation_cov_W_rad2, Eigen::Vector3d::Zero());
+}
+
+void NavigationFilter::add_accel(std::int64_t t_ns, const Eigen::Vector3d& f_B_m_s2, const Eigen::Quaterniond& q_W_B,
+                                 const Eigen::Matrix3d& rotation_cov_W_rad2, const Eigen::Vector3d& forward_B) {
   const double qn = q_W_B.norm();
   // 1000 m/s² is beyond any accelerometer's range: such a value is corrupt.
   if (!f_B_m_s2.allFinite() || f_B_m_s2.norm() > 1000.0 || !q_W_B.coeffs().allFinite() || !(qn > 0.5 && qn < 2.0) ||
@@ -242,6 +262,8 @@ void NavigationFilter::add_accel(std::int64_t t_ns, const Eigen::Vector3d& f_B_m
   const Eigen::Matrix3d cov = 0.5 * (rotation_cov_W_rad2 + rotation_cov_W_rad2.transpose());
   const double n2 = options_.accel_noise_density_m_s2_rt_hz * options_.accel_noise_density_m_s2_rt_hz;
   in.psd_W = n2 * Eigen::Matrix3d::Identity() + 2.0 * options_.attitude_error_correlation_s * J * cov * J.transpose();
+  const double fn = forward_B.norm();
+  in.forward_B = forward_B.allFinite() && fn > 0.5 ? Eigen::Vector3d(forward_B / fn) : Eigen::Vector3d::Zero();
   inputs_.push_back(in);
   ++input_seq_;
   advance();
@@ -360,6 +382,8 @@ void NavigationFilter::initialise_from(const Fix& f) {
   r.repaired = false;
   r.consecutive_rejections = 0;
   r.last_accepted_ns = r.t_ns;
+  r.gnss_consider = options_.gnss_correlated_fraction * f.fix.cov_p_m2;
+  r.last_nhc_ns = r.t_ns;
   records_.push_back(r);
   count(r, +1);
 }
@@ -401,6 +425,8 @@ NavigationFilter::Record NavigationFilter::propagate(const Record& from, std::in
   r.repaired = false;
   r.consecutive_rejections = from.consecutive_rejections;
   r.last_accepted_ns = from.last_accepted_ns;
+  r.gnss_consider = from.gnss_consider;
+  r.last_nhc_ns = from.last_nhc_ns;
   r.v_decay = 1.0;
   if (options_.dead_reckoning_velocity_tau_s > 0.0 &&
       static_cast<double>(t_ns - from.last_accepted_ns) / kNsPerS > options_.outage_s) {
@@ -483,6 +509,7 @@ void NavigationFilter::apply_fix(Record& r, const Fix& f) {
     r.chain_break = true;
     r.consecutive_rejections = 0;
     r.last_accepted_ns = r.t_ns;
+    r.gnss_consider = options_.gnss_correlated_fraction * f.fix.cov_p_m2;
     return;
   }
   // Joseph form: stays symmetric positive semi-definite under rounding.
@@ -494,6 +521,32 @@ void NavigationFilter::apply_fix(Record& r, const Fix& f) {
   r.verdict = Verdict::accepted;
   r.consecutive_rejections = 0;
   r.last_accepted_ns = r.t_ns;
+  r.gnss_consider = options_.gnss_correlated_fraction * f.fix.cov_p_m2;
+}
+
+void NavigationFilter::apply_nonholonomic(Record& r, const Input& in) const {
+  if (in.forward_B.isZero() || static_cast<double>(r.t_ns - r.last_nhc_ns) / kNsPerS < options_.nonholonomic_interval_s)
+    return;
+  r.last_nhc_ns = r.t_ns;
+  // Two body axes across the forward one; their velocity components are measured as zero.
+  const Eigen::Vector3d f = in.forward_B;
+  const Eigen::Vector3d a = std::abs(f.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d e1 = f.cross(a).normalized();
+  const Eigen::Vector3d e2 = f.cross(e1);
+  const double speed = r.x.segment<3>(3).norm();
+  const double sigma = options_.nonholonomic_sigma_m_s + options_.nonholonomic_relative_sigma * speed;
+  const double gate = gate_1_;
+  for (const Eigen::Vector3d& e : {e1, e2}) {
+    const Eigen::Vector3d h = in.R_W_B * e;  // velocity along the body axis e: hᵀ v_W
+    const double y = -h.dot(r.x.segment<3>(3));
+    const Eigen::Matrix<double, 9, 1> Ph = r.P.middleCols<3>(3) * h;
+    const double s = h.dot(Ph.segment<3>(3)) + sigma * sigma;
+    if (!(s > 0.0) || y * y > gate * s) continue;  // a turn the constraint does not fit: skip
+    const Eigen::Matrix<double, 9, 1> k = Ph / s;
+    r.x += k * y;
+    r.P -= k * Ph.transpose();
+    r.P = 0.5 * (r.P + r.P.transpose());
+  }
 }
 
 void NavigationFilter::advance() {
@@ -534,6 +587,7 @@ void NavigationFilter::advance() {
       Record r = propagate(last, next_input->t_ns, u);
       r.kind = 0;
       r.seq = input_seq_ - (inputs_.size() - u);
+      apply_nonholonomic(r, inputs_[u]);
       repair(r, last);
       records_.push_back(r);
       count(records_.back(), +1);
@@ -567,6 +621,7 @@ NavState NavigationFilter::to_state(const Record& r) {
   s.v_W_m_s = r.x.segment<3>(3);
   s.accel_bias_B_m_s2 = r.x.segment<3>(6);
   s.P = r.P;
+  s.P.block<3, 3>(0, 0) += r.gnss_consider;
   return s;
 }
 
@@ -627,6 +682,7 @@ std::vector<NavState> NavigationFilter::smooth() const {
     s.v_W_m_s = xs.segment<3>(3);
     s.accel_bias_B_m_s2 = xs.segment<3>(6);
     s.P = Ps;
+    s.P.block<3, 3>(0, 0) += r.gnss_consider;
   }
   return out;
 }

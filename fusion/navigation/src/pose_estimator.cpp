@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -51,6 +52,7 @@ std::string PoseEstimatorOptions::to_string() const {
   s += fmt::format("imu_device={}\n", imu_device);
   s += fmt::format("max_pending_frames={}\n", max_pending_frames);
   s += fmt::format("offline={}\n", offline ? "true" : "false");
+  s += fmt::format("vehicle={}\n", vehicle ? "true" : "false");
   std::string r, t;
   for (int i = 0; i < 3; ++i) {
     // Appended piecewise: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
@@ -87,6 +89,7 @@ PoseEstimatorOptions PoseEstimatorOptions::parse(const std::string& text, const 
       if (v < 1 || v > 100'000) throw InputError(source, fmt::format("line {}: max_pending_frames out of range", kv.line));
       o.max_pending_frames = static_cast<std::size_t>(v);
     } else if (kv.key == "offline") o.offline = parse_bool(kv, source);
+    else if (kv.key == "vehicle") o.vehicle = parse_bool(kv, source);
     else if (kv.key == "extrinsics.R_B_C") {
       const auto v = parse_numbers(kv, 9, source);
       R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
@@ -112,7 +115,11 @@ PoseEstimator::PoseEstimator(PoseEstimatorOptions options, geo::WorldFrame world
                              std::shared_ptr<const geo::Egm96Geoid> geoid)
     : options_(std::move(options)),
       gnss_(std::move(world), std::move(geoid)),
-      orientation_(options_.orientation),
+      orientation_([&] {
+        OrientationFilterOptions o = options_.orientation;
+        if (options_.offline) o.keep_smoother_history = true;
+        return o;
+      }()),
       navigation_([&] {
         NavigationOptions n = options_.navigation;
         if (options_.offline) n.keep_full_history = true;
@@ -229,7 +236,10 @@ void PoseEstimator::add_gnss(std::string_view device, const GnssFix& fix) {
 //    by the 1 Hz fixes, and enters only multiplied by the yaw rate);
 //  - along-track: the difference of consecutive GNSS Doppler speeds over their interval (σ from
 //    the reported velocity accuracy), held until the next pair; in a GNSS outage it is unknown
-//    and taken as zero with a vehicle's typical σ (the filter then holds tilt on the gyro).
+//    (σ = ∞): the orientation filter then drops the tilt component it corrupts (the pitch about
+//    the cross-track axis runs on the gyro, its variance growing) and keeps the other.
+// The two directions have separate σ (set_linear_acceleration_W with along_W), so an unknown or
+// lagging along-track acceleration does not weaken the roll correction.
 // Only above kMinSpeed: slower (pedestrian, handheld) the device's yaw is not the path's and the
 // GNSS acceleration is mostly noise, so those scenarios stay uncompensated, exactly as before.
 namespace {
@@ -238,12 +248,20 @@ constexpr double kMaxFixInterval_s = 3.0;
 constexpr double kAlongAccelTimeout_s = 2.0;
 constexpr double kUnknownAlongSigma_m_s2 = 1.0;
 constexpr double kRelativeSigma = 0.1;  // model error (lever arm, yaw-rate/velocity timing)
+constexpr std::uint64_t kMinForwardFixes = 3;  // vehicle: fixes before the mount's axis is used
 } // namespace
 
 void PoseEstimator::on_fix_velocity(const PositionFix& fix) {
   if (!fix.v_W_m_s || !fix.v_W_m_s->allFinite()) return;
   if (have_fix_speed_ && fix.t_ns <= fix_speed_ns_) return;  // out of order: ignored
   const double speed = fix.v_W_m_s->head<2>().norm();
+  if (options_.vehicle && speed >= kMinSpeed_m_s) {
+    // The mount's forward axis: the travel direction seen in B (grade and noise average out).
+    if (const auto att = attitude_at(fix.t_ns)) {
+      forward_sum_B_ += att->q_W_B.conjugate() * (*fix.v_W_m_s / fix.v_W_m_s->norm());
+      ++forward_count_;
+    }
+  }
   if (have_fix_speed_) {
     const double dt_s = 1e-9 * static_cast<double>(fix.t_ns - fix_speed_ns_);
     const double var_v = 0.5 * (fix.cov_v_m2_s2(0, 0) + fix.cov_v_m2_s2(1, 1));
@@ -272,14 +290,24 @@ void PoseEstimator::feed_linear_acceleration(std::int64_t device_ns) {
   // The orientation filter's W is ENU to true north; the navigation filter's is grid north.
   const Eigen::Vector2d v_h = (q_grid_true_.conjugate() * nav->v_W_m_s).head<2>();
   const double speed = v_h.norm();
-  if (!(speed >= kMinSpeed_m_s)) return;
-  const Eigen::Vector2d u = v_h / speed;
   const double yaw_rate = (att->q_W_B * att->omega_B_rad_s).z();
-  const Eigen::Vector2d a_h = yaw_rate * Eigen::Vector2d(-v_h.y(), v_h.x()) + along * u;
+  Eigen::Vector2d u;
+  if (options_.vehicle && forward_count_ >= kMinForwardFixes) {
+    // Vehicle: the track is the mount's forward axis, known at any speed (stopped included).
+    const Eigen::Vector2d fwd = (att->q_W_B * forward_sum_B_.normalized()).head<2>();
+    if (!(fwd.norm() > 0.3)) return;  // the axis points (nearly) up: no along-track direction
+    u = fwd.normalized();
+  } else {
+    if (!(speed >= kMinSpeed_m_s)) return;
+    u = v_h / speed;
+  }
+  const Eigen::Vector2d a_cross = yaw_rate * Eigen::Vector2d(-v_h.y(), v_h.x());
+  const Eigen::Vector2d a_h = a_cross + along * u;
   const double var_v = std::max(0.5 * (nav->P(3, 3) + nav->P(4, 4)), 0.0);
-  const double sigma = std::sqrt(along_sigma * along_sigma + yaw_rate * yaw_rate * var_v +
-                                 kRelativeSigma * kRelativeSigma * a_h.squaredNorm());
-  orientation_.set_linear_acceleration_W(device_ns, Eigen::Vector3d(a_h.x(), a_h.y(), 0.0), sigma);
+  const double sigma_cross = std::sqrt(yaw_rate * yaw_rate * var_v + kRelativeSigma * kRelativeSigma * a_cross.squaredNorm());
+  const double sigma_along = std::sqrt(along_sigma * along_sigma + kRelativeSigma * kRelativeSigma * along * along);
+  orientation_.set_linear_acceleration_W(device_ns, Eigen::Vector3d(a_h.x(), a_h.y(), 0.0), sigma_cross,
+                                         Eigen::Vector3d(u.x(), u.y(), 0.0), sigma_along);
 }
 
 void PoseEstimator::add_frame(std::string_view device, const FrameTiming& frame) {
@@ -310,8 +338,12 @@ std::optional<FramePose> PoseEstimator::pose_at(std::uint64_t frame_id, std::int
   const auto att = attitude_at(t_ns);
   const auto nav = navigation_.state_at(t_ns);
   if (!att || !nav) return std::nullopt;
-  if (keep) *keep = OrientationAt{frame_id, t_ns, att->q_W_B, att->rotation_cov_rad2};
-  return compose_frame_pose(frame_id, t_ns, att->q_W_B, att->rotation_cov_rad2, nav->p_W_m,
+  // The frame's attitude covariance includes the unmodelled accelerometer errors (not fed to the
+  // navigation filter: see unmodelled_rotation_cov_rad2).
+  const Eigen::Matrix3d Rz = q_grid_true_.toRotationMatrix();
+  const Eigen::Matrix3d cov = att->rotation_cov_rad2 + Rz * orientation_.unmodelled_rotation_cov_rad2() * Rz.transpose();
+  if (keep) *keep = OrientationAt{frame_id, t_ns, att->q_W_B, cov};
+  return compose_frame_pose(frame_id, t_ns, att->q_W_B, cov, nav->p_W_m,
                             nav->P.block<3, 3>(0, 0), options_.extrinsics, "fusion:forward");
 }
 
@@ -327,7 +359,10 @@ void PoseEstimator::pump() {
       ++warnings_.accel_without_attitude;
       continue;
     }
-    navigation_.add_accel(s.t.device_ns, s.f_B_m_s2, att->q_W_B, att->rotation_cov_rad2);
+    if (options_.vehicle && forward_count_ >= kMinForwardFixes)
+      navigation_.add_accel(s.t.device_ns, s.f_B_m_s2, att->q_W_B, att->rotation_cov_rad2, forward_sum_B_.normalized());
+    else
+      navigation_.add_accel(s.t.device_ns, s.f_B_m_s2, att->q_W_B, att->rotation_cov_rad2);
   }
   // Frames in arrival order: one not covered yet holds back those behind it, so a camera's poses
   // come out in its order.
@@ -368,12 +403,22 @@ std::vector<FramePose> PoseEstimator::finish() {
   if (!options_.offline) return take_poses();
   ready_.clear();
   const NavTrajectory smoothed(navigation_.smooth());
+  // The attitude from the orientation filter's RTS smoother (turned into AVE's grid-north W as
+  // attitude_at() does); the forward attitude where the smoother has no state.
+  const std::vector<OrientationEstimate> attitude = orientation_.smooth();
+  const Eigen::Matrix3d Rz = q_grid_true_.toRotationMatrix();
   std::vector<FramePose> out;
   out.reserve(offline_frames_.size());
   for (const OrientationAt& f : offline_frames_) {
     const auto nav = smoothed.at(f.t_ns);
     if (!nav) continue;  // cannot happen: the frame was posed from these states
-    out.push_back(compose_frame_pose(f.frame_id, f.t_ns, f.q_W_B, f.rotation_cov_W, nav->p_W_m, nav->P.block<3, 3>(0, 0),
+    Eigen::Quaterniond q = f.q_W_B;
+    Eigen::Matrix3d cov = f.rotation_cov_W;
+    if (const auto att = interpolate_estimate(attitude, f.t_ns)) {
+      q = (q_grid_true_ * att->q_W_B).normalized();
+      cov = Rz * (att->rotation_cov_rad2 + orientation_.unmodelled_rotation_cov_rad2()) * Rz.transpose();
+    }
+    out.push_back(compose_frame_pose(f.frame_id, f.t_ns, q, cov, nav->p_W_m, nav->P.block<3, 3>(0, 0),
                                      options_.extrinsics, "fusion:smoothed"));
   }
   return out;

@@ -99,9 +99,10 @@ BroadSampleError broad_error(const Eigen::Quaterniond& q_est, const Eigen::Quate
   return out;
 }
 
-BroadRun run_broad(const BroadTrial& trial, const OrientationFilterOptions& options) {
+BroadRun run_broad(const BroadTrial& trial, const OrientationFilterOptions& options, bool smooth) {
   OrientationFilterOptions o = options;
   o.history_capacity = 0;  // not needed here
+  if (smooth) o.keep_smoother_history = true;
   OrientationFilter filter(o);
   // BROAD's reference frame has its "north" along the lab's horizontal field: no declination.
   MagneticReference reference;
@@ -137,6 +138,36 @@ BroadRun run_broad(const BroadTrial& trial, const OrientationFilterOptions& opti
   run.errors.evaluated_samples = n;
   run.warnings = filter.warnings();
   run.output_hash = hash;
+  if (smooth) {
+    // One smoothed state per synchronous step (update() propagates once per row), so the states
+    // line up with the rows from the filter's initialisation on; earlier rows get identity.
+    const std::vector<OrientationEstimate> states = filter.smooth();
+    BroadErrors e;
+    double st = 0.0, sh = 0.0, si = 0.0;
+    std::uint64_t h = 1469598103934665603ull;
+    std::size_t j = 0;
+    for (const BroadSample& s : trial.samples) {
+      while (j < states.size() && states[j].device_ns < s.device_ns) ++j;
+      const bool have = j < states.size() && states[j].device_ns == s.device_ns;
+      const Eigen::Quaterniond q = have ? states[j].q_W_B : Eigen::Quaterniond::Identity();
+      h = fnv1a(fnv1a(fnv1a(fnv1a(h, q.w()), q.x()), q.y()), q.z());
+      if (!s.movement || !s.q_ref_wxyz.allFinite()) continue;
+      const Eigen::Quaterniond q_ref(s.q_ref_wxyz(0), s.q_ref_wxyz(1), s.q_ref_wxyz(2), s.q_ref_wxyz(3));
+      const BroadSampleError err = broad_error(q, q_ref);
+      st += err.total_rad * err.total_rad;
+      sh += err.heading_rad * err.heading_rad;
+      si += err.inclination_rad * err.inclination_rad;
+      ++e.evaluated_samples;
+    }
+    if (e.evaluated_samples > 0) {
+      const double m = static_cast<double>(e.evaluated_samples);
+      e.total_rmse_deg = std::sqrt(st / m) * kRadToDeg;
+      e.heading_rmse_deg = std::sqrt(sh / m) * kRadToDeg;
+      e.inclination_rmse_deg = std::sqrt(si / m) * kRadToDeg;
+    }
+    run.smoothed_errors = e;
+    run.smoothed_hash = h;
+  }
   return run;
 }
 

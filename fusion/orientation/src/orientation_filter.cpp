@@ -47,6 +47,15 @@ Eigen::Quaterniond quat_exp(const Eigen::Vector3d& v) {
   return Eigen::Quaterniond(c, s * v.x(), s * v.y(), s * v.z());
 }
 
+// Log map of a unit quaternion to a rotation vector (the shorter rotation).
+Eigen::Vector3d quat_log(const Eigen::Quaterniond& q_in) {
+  Eigen::Quaterniond q = q_in;
+  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+  const double vn = q.vec().norm();
+  if (vn < 1e-9) return 2.0 * q.vec() / q.w();
+  return (2.0 * std::atan2(vn, q.w()) / vn) * q.vec();
+}
+
 
 // One scalar Kalman update with H = e_index on an accumulated correction dx (so several
 // scalars of one measurement form a joint update). Returns false if gated out.
@@ -57,6 +66,20 @@ bool kalman_scalar(Eigen::Matrix<double, 6, 6>& P, Eigen::Matrix<double, 6, 1>& 
   if (!(s > 0.0)) return false;
   if (innovation * innovation > gate_sigma * gate_sigma * s) return false;
   const Eigen::Matrix<double, 6, 1> p = P.col(index);
+  const Eigen::Matrix<double, 6, 1> k = p / s;
+  dx.noalias() += k * innovation;
+  P.noalias() -= k * p.transpose();
+  return true;
+}
+
+// The same with H = (h(0), h(1), 0, 0, 0, 0): a tilt component about a rotated horizontal axis.
+bool kalman_tilt(Eigen::Matrix<double, 6, 6>& P, Eigen::Matrix<double, 6, 1>& dx, const Eigen::Vector2d& h, double y,
+                 double r, double gate_sigma) {
+  const double innovation = y - (h(0) * dx(0) + h(1) * dx(1));
+  const Eigen::Matrix<double, 6, 1> p = P.col(0) * h(0) + P.col(1) * h(1);
+  const double s = h(0) * p(0) + h(1) * p(1) + r;
+  if (!(s > 0.0)) return false;
+  if (innovation * innovation > gate_sigma * gate_sigma * s) return false;
   const Eigen::Matrix<double, 6, 1> k = p / s;
   dx.noalias() += k * innovation;
   P.noalias() -= k * p.transpose();
@@ -77,6 +100,8 @@ void visit_options(Options& o, F&& f) {
   f("accel_norm_gate_m_s2", o.accel_norm_gate_m_s2);
   f("accel_norm_inflation", o.accel_norm_inflation);
   f("accel_innovation_gate", o.accel_innovation_gate);
+  f("accel_bias_sigma_m_s2", o.accel_bias_sigma_m_s2);
+  f("accel_misalignment_sigma_rad", o.accel_misalignment_sigma_rad);
   f("linear_accel_timeout_s", o.linear_accel_timeout_s);
   f("linear_accel_correlation_s", o.linear_accel_correlation_s);
   f("mag_heading_noise_rad_sqrt_s", o.mag_heading_noise_rad_sqrt_s);
@@ -99,6 +124,7 @@ void visit_options(Options& o, F&& f) {
   f("reorder_window_ns", o.reorder_window_ns);
   f("max_gap_ns", o.max_gap_ns);
   f("history_capacity", o.history_capacity);
+  f("keep_smoother_history", o.keep_smoother_history);
   f("mag_hard_iron_calibration", o.mag_hard_iron_calibration);
   f("mag_hard_iron_min_spread_rad", o.mag_hard_iron_min_spread_rad);
   f("mag_hard_iron_max_residual_rel", o.mag_hard_iron_max_residual_rel);
@@ -123,6 +149,8 @@ void validate(const OrientationFilterOptions& o) {
   positive(o.accel_norm_gate_m_s2);
   non_negative(o.accel_norm_inflation);
   positive(o.accel_innovation_gate);
+  non_negative(o.accel_bias_sigma_m_s2);
+  non_negative(o.accel_misalignment_sigma_rad);
   non_negative(o.linear_accel_timeout_s);
   non_negative(o.linear_accel_correlation_s);
   positive(o.mag_heading_noise_rad_sqrt_s);
@@ -367,9 +395,11 @@ void OrientationFilter::initialise(std::int64_t device_ns, const Eigen::Vector3d
   t_ns_ = device_ns;
   init_ns_ = device_ns;
   initialized_ = true;
+  if (options_.keep_smoother_history) smoother_open(Eigen::Matrix3d::Zero(), true, device_ns);
 }
 
-void OrientationFilter::propagate(double dt_s, const Eigen::Vector3d& omega_B) {
+void OrientationFilter::propagate(double dt_s, const Eigen::Vector3d& omega_B, std::int64_t to_ns) {
+  if (options_.keep_smoother_history) [[unlikely]] smoother_close();
   const Eigen::Matrix3d R = q_W_B_.toRotationMatrix();
   q_W_B_ = q_W_B_ * quat_exp((omega_B - bias_) * dt_s);
   q_W_B_.normalize();
@@ -393,6 +423,7 @@ void OrientationFilter::propagate(double dt_s, const Eigen::Vector3d& omega_B) {
   P_.topRightCorner<3, 3>() = Bn;
   P_.bottomLeftCorner<3, 3>() = Bn.transpose();
   P_.diagonal().tail<3>().array() += qb;
+  if (options_.keep_smoother_history) [[unlikely]] smoother_open(G, false, to_ns);
 }
 
 void OrientationFilter::on_gyro(std::int64_t device_ns, const Eigen::Vector3d& omega_B) {
@@ -409,11 +440,13 @@ void OrientationFilter::on_gyro(std::int64_t device_ns, const Eigen::Vector3d& o
     // an unknown handheld motion could do (tilt returns through the accelerometer, heading
     // through the magnetometer).
     ++warnings_.gaps;
+    if (options_.keep_smoother_history) smoother_close();
     for (int i = 0; i < 3; ++i) P_(i, i) = std::min(P_(i, i) + 0.25, kPi * kPi);
+    if (options_.keep_smoother_history) smoother_open(Eigen::Matrix3d::Zero(), false, device_ns);
     rest_time_s_ = 0.0;
     at_rest_ = false;
   } else if (dt_ns > 0) {
-    propagate(1e-9 * static_cast<double>(dt_ns), omega_B);
+    propagate(1e-9 * static_cast<double>(dt_ns), omega_B, device_ns);
   }
   if (dt_ns > 0) t_ns_ = device_ns;
   omega_raw_ = omega_B;
@@ -452,9 +485,23 @@ void OrientationFilter::set_linear_acceleration_W(std::int64_t device_ns, const 
     return;
   }
   have_linear_accel_ = true;
+  have_linear_along_ = false;
   linear_accel_ns_ = device_ns;
   linear_accel_W_ = a_W_m_s2;
   linear_accel_sigma_ = sigma_m_s2;
+}
+
+void OrientationFilter::set_linear_acceleration_W(std::int64_t device_ns, const Eigen::Vector3d& a_W_m_s2,
+                                                  double sigma_m_s2, const Eigen::Vector3d& along_W,
+                                                  double along_sigma_m_s2) {
+  set_linear_acceleration_W(device_ns, a_W_m_s2, sigma_m_s2);
+  if (!have_linear_accel_) return;
+  const Eigen::Vector2d u = along_W.head<2>();
+  const double n = u.norm();
+  if (!u.allFinite() || !(n > 1e-6) || std::isnan(along_sigma_m_s2) || along_sigma_m_s2 < 0.0) return;
+  have_linear_along_ = true;
+  linear_along_W_ = u / n;
+  linear_along_sigma_ = along_sigma_m_s2;
 }
 
 void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& f_B) {
@@ -464,7 +511,7 @@ void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& 
   }
   if (device_ns > t_ns_) {
     const std::int64_t dt_ns = device_ns - t_ns_;
-    if (dt_ns <= options_.max_gap_ns) propagate(1e-9 * static_cast<double>(dt_ns), omega_raw_);
+    if (dt_ns <= options_.max_gap_ns) propagate(1e-9 * static_cast<double>(dt_ns), omega_raw_, device_ns);
     t_ns_ = device_ns;
   }
   double dt_s = 1e-9 * static_cast<double>(device_ns - last_accel_ns_);
@@ -487,12 +534,18 @@ void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& 
   // Linear-acceleration compensation: gravity is f_W - a_W when a current a_W estimate exists.
   Eigen::Vector3d f_W = q_W_B_ * f_B;
   double linear_sigma_rad_sqrt_s = 0.0;
+  bool split = false;                     // along/cross-track tilt components (vehicle)
+  double along_sigma_rad_sqrt_s = 0.0;    // may be +inf
   if (have_linear_accel_) {
     const double age_s = 1e-9 * static_cast<double>(device_ns - linear_accel_ns_);
     if (std::abs(age_s) <= options_.linear_accel_timeout_s) {
       f_W -= linear_accel_W_;
-      linear_sigma_rad_sqrt_s =
-          linear_accel_sigma_ / options_.gravity_m_s2 * std::sqrt(2.0 * options_.linear_accel_correlation_s);
+      const double k = std::sqrt(2.0 * options_.linear_accel_correlation_s) / options_.gravity_m_s2;
+      linear_sigma_rad_sqrt_s = linear_accel_sigma_ * k;
+      if (have_linear_along_) {
+        split = true;
+        along_sigma_rad_sqrt_s = linear_along_sigma_ * k;
+      }
     }
   }
   if (options_.accel_lowpass_s > 0.0) {
@@ -517,9 +570,25 @@ void OrientationFilter::on_accel(std::int64_t device_ns, const Eigen::Vector3d& 
   const double sigma = options_.accel_tilt_noise_rad_sqrt_s * (1.0 + options_.accel_norm_inflation * deviation);
   const double r = (sigma * sigma + linear_sigma_rad_sqrt_s * linear_sigma_rad_sqrt_s) / dt_s;
   Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
-  const bool ok_x = kalman_scalar(P_, dx, 0, a.y() * scale, r, options_.accel_innovation_gate);
-  const bool ok_y = kalman_scalar(P_, dx, 1, -a.x() * scale, r, options_.accel_innovation_gate);
-  if (!ok_x || !ok_y) ++warnings_.accel_rejected;
+  if (split) [[unlikely]] {
+    // An along-track acceleration error e (direction u) moves the measured tilt (y_x, y_y) =
+    // (a.y, -a.x)·scale by (e/g)·(u_y, -u_x) = (e/g)·w: the component along w takes that
+    // variance, the one along u (the tilt about the along-track axis) only the cross-track one.
+    const Eigen::Vector2d u = linear_along_W_;
+    const Eigen::Vector2d w(u.y(), -u.x());
+    const Eigen::Vector2d y(a.y() * scale, -a.x() * scale);
+    const bool ok_u = kalman_tilt(P_, dx, u, u.dot(y), r, options_.accel_innovation_gate);
+    bool ok_w = true;
+    if (std::isfinite(along_sigma_rad_sqrt_s)) {
+      const double r_w = r + along_sigma_rad_sqrt_s * along_sigma_rad_sqrt_s / dt_s;
+      ok_w = kalman_tilt(P_, dx, w, w.dot(y), r_w, options_.accel_innovation_gate);
+    }
+    if (!ok_u || !ok_w) ++warnings_.accel_rejected;
+  } else {
+    const bool ok_x = kalman_scalar(P_, dx, 0, a.y() * scale, r, options_.accel_innovation_gate);
+    const bool ok_y = kalman_scalar(P_, dx, 1, -a.x() * scale, r, options_.accel_innovation_gate);
+    if (!ok_x || !ok_y) ++warnings_.accel_rejected;
+  }
   apply_correction(dx);
 }
 
@@ -528,7 +597,7 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
   const Eigen::Vector3d m_B = m_raw_B - hi_offset_uT_;  // hard-iron offset (zero until calibrated)
   if (device_ns > t_ns_) {
     const std::int64_t dt_ns = device_ns - t_ns_;
-    if (dt_ns <= options_.max_gap_ns) propagate(1e-9 * static_cast<double>(dt_ns), omega_raw_);
+    if (dt_ns <= options_.max_gap_ns) propagate(1e-9 * static_cast<double>(dt_ns), omega_raw_, device_ns);
     t_ns_ = device_ns;
   }
   double dt_s = have_mag_ ? 1e-9 * static_cast<double>(device_ns - last_mag_ns_) : 0.01;
@@ -558,10 +627,12 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
     // First usable sample: set the heading directly (the prior is uniform).
     Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
     dx(2) = y;
+    if (options_.keep_smoother_history) smoother_close();
     apply_correction(dx);
     P_.row(2).setZero();
     P_.col(2).setZero();
     P_(2, 2) = 0.1 * 0.1;
+    if (options_.keep_smoother_history) smoother_open(Eigen::Matrix3d::Zero(), true, device_ns);
     heading_initialised_ = true;
     since_heading_update_s_ = 0.0;
   }
@@ -630,7 +701,11 @@ void OrientationFilter::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_
     ++warnings_.mag_rejected;
     return;
   }
-  if (relock) P_(2, 2) = std::max(P_(2, 2), y * y);
+  if (relock) {
+    if (options_.keep_smoother_history) smoother_close();
+    P_(2, 2) = std::max(P_(2, 2), y * y);
+    if (options_.keep_smoother_history) smoother_open(Eigen::Matrix3d::Zero(), false, device_ns);
+  }
   Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
   if (kalman_scalar(P_, dx, 2, y, r, relock ? 1e9 : options_.mag_innovation_gate)) {
     apply_correction(dx);
@@ -786,10 +861,12 @@ void OrientationFilter::hard_iron_fit(std::int64_t device_ns) {
     // The heading, and the gyro bias about world up that the filter learned from the offset
     // field's heading errors, are both suspect: widen them so the corrected field sets them anew
     // (the tilt-observed bias components are left alone).
+    if (options_.keep_smoother_history) smoother_close();
     P_(2, 2) = std::max(P_(2, 2), 0.3 * 0.3);
     const Eigen::Vector3d up_B = q_W_B_.conjugate() * Eigen::Vector3d::UnitZ();
     const double b2 = options_.initial_bias_sigma_rad_s * options_.initial_bias_sigma_rad_s;
     P_.bottomRightCorner<3, 3>() += b2 * up_B * up_B.transpose();
+    if (options_.keep_smoother_history) smoother_open(Eigen::Matrix3d::Zero(), false, device_ns);
     return;
   }
   const double alpha = std::min(1.0, 1e-9 * static_cast<double>(kFitPeriod_ns) / options_.mag_hard_iron_tau_s);
@@ -810,6 +887,7 @@ void OrientationFilter::guard_covariance() {
   const double sum = P_.sum() + q_W_B_.coeffs().sum() + bias_.sum();
   if (std::isfinite(sum) && (P_.diagonal().array() > 0.0).all()) return;
   ++warnings_.covariance_repairs;
+  if (options_.keep_smoother_history) smoother_close();
   if (!q_W_B_.coeffs().allFinite()) q_W_B_.setIdentity();
   if (!bias_.allFinite()) bias_.setZero();
   P_.setZero();
@@ -817,6 +895,112 @@ void OrientationFilter::guard_covariance() {
   P_(2, 2) = kPi * kPi;
   const double b2 = options_.initial_bias_sigma_rad_s * options_.initial_bias_sigma_rad_s;
   P_(3, 3) = P_(4, 4) = P_(5, 5) = b2;
+  if (options_.keep_smoother_history && initialized_) smoother_open(Eigen::Matrix3d::Zero(), true, t_ns_);
+}
+
+Eigen::Matrix3d OrientationFilter::unmodelled_rotation_cov_rad2() const {
+  const double b = options_.accel_bias_sigma_m_s2 / options_.gravity_m_s2;
+  const double s2 = b * b + options_.accel_misalignment_sigma_rad * options_.accel_misalignment_sigma_rad;
+  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+  c(0, 0) = c(1, 1) = s2;
+  if (options_.mode == OrientationMode::marg_9d && heading_initialised_) {
+    const double t = std::tan(std::clamp(reference_.inclination_rad, -1.4, 1.4));  // |dip| <= 80°
+    c(2, 2) = t * t * s2;
+  }
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Offline smoother
+
+void OrientationFilter::smoother_close() {
+  if (smoother_.empty()) return;
+  SmootherEvent& e = smoother_.back();
+  e.post.q = q_W_B_;
+  e.post.b = bias_;
+  e.post.P = P_;
+}
+
+void OrientationFilter::smoother_open(const Eigen::Matrix3d& G, bool chain_break, std::int64_t device_ns) {
+  SmootherEvent e;
+  e.device_ns = device_ns;
+  e.chain_break = chain_break;
+  e.G = G;
+  e.prior = SmootherNominal{q_W_B_, bias_, P_};
+  e.post = e.prior;
+  e.omega_raw = omega_raw_;
+  smoother_.push_back(e);
+}
+
+std::vector<OrientationEstimate> OrientationFilter::smooth() const {
+  std::vector<OrientationEstimate> out;
+  const std::size_t n = smoother_.size();
+  if (n == 0 || !initialized_) return out;
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  // The filtered state after event k's updates: stored at the next event, the current state
+  // for the last one.
+  auto filtered = [&](std::size_t k) {
+    return k + 1 < n ? smoother_[k].post : SmootherNominal{q_W_B_, bias_, P_};
+  };
+  std::vector<SmootherNominal> s(n);
+  s[n - 1] = filtered(n - 1);
+  for (std::size_t k = n - 1; k-- > 0;) {
+    const SmootherEvent& next = smoother_[k + 1];
+    const SmootherNominal f = filtered(k);
+    if (next.chain_break) {
+      s[k] = f;
+      continue;
+    }
+    Mat6 F = Mat6::Identity();
+    F.topRightCorner<3, 3>() = next.G;
+    // C = P_k Fᵀ P_prior⁻¹, computed as (P_prior⁻¹ F P_k)ᵀ with both P symmetric.
+    const Eigen::LDLT<Mat6> ldlt(next.prior.P);
+    const Mat6 C = ldlt.solve(F * f.P).transpose();
+    // Smoothed error of the next event's prior nominal state, mapped back through the gain.
+    Vec6 d;
+    d.head<3>() = quat_log(s[k + 1].q * next.prior.q.conjugate());
+    d.tail<3>() = s[k + 1].b - next.prior.b;
+    const Vec6 dk = C * d;
+    if (!dk.allFinite()) {
+      s[k] = f;
+      continue;
+    }
+    s[k].q = (quat_exp(dk.head<3>()) * f.q).normalized();
+    s[k].b = f.b + dk.tail<3>();
+    const Mat6 Ps = f.P + C * (s[k + 1].P - next.prior.P) * C.transpose();
+    s[k].P = 0.5 * (Ps + Ps.transpose());
+  }
+  out.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    // Several events at one time (a propagation and an inflation): the last one holds the state.
+    if (k + 1 < n && smoother_[k + 1].device_ns == smoother_[k].device_ns) continue;
+    OrientationEstimate e;
+    e.device_ns = smoother_[k].device_ns;
+    e.q_W_B = s[k].q;
+    e.gyro_bias_rad_s = s[k].b;
+    e.rotation_cov_rad2 = s[k].P.topLeftCorner<3, 3>();
+    e.omega_B_rad_s = smoother_[k].omega_raw - s[k].b;
+    out.push_back(e);
+  }
+  return out;
+}
+
+std::optional<OrientationEstimate> interpolate_estimate(const std::vector<OrientationEstimate>& states,
+                                                        std::int64_t device_ns) {
+  if (states.empty() || device_ns < states.front().device_ns || device_ns > states.back().device_ns) return std::nullopt;
+  const auto hi = std::lower_bound(states.begin(), states.end(), device_ns,
+                                   [](const OrientationEstimate& e, std::int64_t t) { return e.device_ns < t; });
+  const OrientationEstimate& b = *hi;
+  if (b.device_ns == device_ns || hi == states.begin()) return b;
+  const OrientationEstimate& a = *(hi - 1);
+  const double u = static_cast<double>(device_ns - a.device_ns) / static_cast<double>(b.device_ns - a.device_ns);
+  OrientationEstimate e = u < 0.5 ? a : b;
+  e.device_ns = device_ns;
+  e.q_W_B = a.q_W_B.slerp(u, b.q_W_B).normalized();
+  e.gyro_bias_rad_s = a.gyro_bias_rad_s + u * (b.gyro_bias_rad_s - a.gyro_bias_rad_s);
+  e.omega_B_rad_s = a.omega_B_rad_s + u * (b.omega_B_rad_s - a.omega_B_rad_s);
+  e.rotation_cov_rad2 = a.rotation_cov_rad2 + u * (b.rotation_cov_rad2 - a.rotation_cov_rad2);
+  return e;
 }
 
 // ---------------------------------------------------------------------------------------------

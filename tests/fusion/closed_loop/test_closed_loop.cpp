@@ -15,7 +15,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <string>
@@ -104,11 +106,13 @@ struct Figures {
   std::vector<double> pos_h, pos_v;               // m: horizontal norm, vertical
   std::vector<double> pos_outage;                 // m: 3D error inside the GNSS outage
   std::vector<double> outage_t;                   // s since the outage began
+  std::vector<double> outage_sigma_h;             // m: reported horizontal σ (√(σx² + σy²)) there
   std::vector<double> time_err;                   // s: estimator mid-exposure - truth
   std::vector<double> nees_rot, nees_pos;
   std::size_t frames = 0, poses = 0;
   std::uint64_t mag_rejected = 0;
   std::uint64_t fixes_rejected = 0;
+  std::uint64_t fixes_reanchored = 0;
 };
 
 struct ClosedLoopRun {
@@ -123,8 +127,9 @@ constexpr double kConvergence_s = 30.0;
 // calibrated TYPE_MAGNETIC_FIELD delivers after its hard/soft-iron fit (no residual here).
 enum class Mag { raw, calibrated };
 
+// `offline`: PoseEstimatorOptions::offline, and the poses are finish()'s (both RTS smoothers).
 ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s, const std::vector<sim::TimeWindow>& outages = {},
-                  Mag mag = Mag::raw) {
+                  Mag mag = Mag::raw, bool offline = false) {
   sim::SimOptions o;
   if (mag == Mag::calibrated) {
     o.mag.hard_iron_sigma_uT = 0.0;
@@ -144,6 +149,8 @@ ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s,
 
   PoseEstimatorOptions po;
   po.imu_device = "phone";
+  po.vehicle = scenario == sim::Scenario::vehicle;  // the platform is configured, as a deployment would
+  po.offline = offline;
   auto geoid = std::make_shared<const geo::Egm96Geoid>(o.geoid_grid);
   PoseEstimator est(po, geo::WorldFrame(o.anchor), geoid);
   est.set_magnetic_reference(ref);
@@ -191,14 +198,25 @@ ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s,
           }
         },
         a.sample);
-    for (FramePose& p : est.take_poses()) poses.push_back(std::move(p));
+    for (FramePose& p : est.take_poses())
+      if (!offline) poses.push_back(std::move(p));  // offline: finish() returns every pose again
   }
   for (FramePose& p : est.finish()) poses.push_back(std::move(p));
   fig.frames = log.frames.size();
   fig.poses = poses.size();
   fig.mag_rejected = orient.warnings().mag_rejected;
   fig.fixes_rejected = est.navigation().warnings().fixes_rejected;
+  fig.fixes_reanchored = est.navigation().warnings().fixes_reanchored;
 
+  // Dead reckoning ends when the first fix after each outage window has ARRIVED (true time of its
+  // host arrival, ~0.15 s after its epoch): frames posed before that are dead-reckoned poses.
+  std::vector<double> resume(outages.size(), std::numeric_limits<double>::infinity());
+  for (const GnssFix& g : log.gnss) {
+    const double epoch = to_s(log.truth_at_device(g.t.device_ns).true_ns);
+    const double arrival = to_s(g.t.host_ns - log.params.host_epoch_ns);
+    for (std::size_t k = 0; k < outages.size(); ++k)
+      if (epoch >= outages[k].start_s + outages[k].duration_s) resume[k] = std::min(resume[k], arrival);
+  }
   const Eigen::Matrix3d R_B_C = po.extrinsics.R_B_C;
   for (const FramePose& p : poses) {
     const std::size_t i = p.frame_id;  // frame ids count from 0 and index log.frames
@@ -208,11 +226,13 @@ ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s,
     const Eigen::Matrix3d R_true = tr.q_W_B.toRotationMatrix() * R_B_C;
     const Eigen::Vector3d dp = tr.p_W_m + tr.q_W_B * po.extrinsics.t_B_C_m - p.T_W_C.translation();
     bool outage = false;
-    for (const auto& w : outages)
-      if (w.contains(t)) {
+    // Dead reckoning lasts from the window's start until the first fix after it.
+    for (std::size_t k = 0; k < outages.size(); ++k)
+      if (const auto& w = outages[k]; t >= w.start_s && t < resume[k]) {
         outage = true;
         fig.pos_outage.push_back(dp.norm());
         fig.outage_t.push_back(t - w.start_s);
+        fig.outage_sigma_h.push_back(std::sqrt(p.covariance(3, 3) + p.covariance(4, 4)));
       }
     if (t < kConvergence_s) continue;
     const Eigen::Vector3d d = world_error(tr.q_W_B, Eigen::Quaterniond(p.T_W_C.linear() * R_B_C.transpose()));
@@ -343,6 +363,176 @@ TEST(ClosedLoopDisturbance, WalkSeed3) { AVE_REQUIRE_EGM96_GRID(); check_disturb
 // until the field has passed the test continuously for mag_relock_hold_s.
 TEST(ClosedLoopDisturbance, WalkSeed1Relock) { AVE_REQUIRE_EGM96_GRID(); check_disturbance(1); }
 
+// ---------------------------------------------------------------------------------------------
+// Offline orientation: OrientationFilter's RTS smoother (keep_smoother_history) against its own
+// forward output on the same samples (host arrival order, a calibrated magnetometer), at every
+// forward state after the convergence time.
+struct SmootherFigures {
+  std::vector<double> fwd_heading, fwd_tilt, sm_heading, sm_tilt;  // rad
+  std::vector<double> nees_sm;                                      // smoothed rotation NEES
+  bool forward_identical = true;  // the bookkeeping left the forward output bit-identical
+  std::size_t states = 0;
+};
+
+// `matched`: the simulator's errors that the orientation model lacks (accelerometer turn-on bias,
+// scale and misalignment; gyro scale and misalignment) are switched off, so the filter's model is
+// the truth's; otherwise the default phone-grade sensors.
+SmootherFigures run_orientation_smoother(sim::Scenario scenario, std::uint64_t seed, bool matched) {
+  sim::SimOptions o;
+  if (matched) {
+    o.accel.turn_on_bias_sigma_m_s2 = 0.0;
+    o.accel.scale_factor_sigma = 0.0;
+    o.accel.misalignment_sigma_rad = 0.0;
+    o.gyro.scale_factor_sigma = 0.0;
+    o.gyro.misalignment_sigma_rad = 0.0;
+  }
+  o.mag.hard_iron_sigma_uT = 0.0;
+  o.mag.soft_iron_diagonal_sigma = 0.0;
+  o.mag.soft_iron_off_diagonal_sigma = 0.0;
+  o.scenario = scenario;
+  o.seed = seed;
+  o.duration_s = 120.0;
+  const sim::SimLog log = sim::simulate(o);
+  const MagneticReference ref = wmm_reference(log);
+  const Eigen::Quaterniond q_grid_true(Eigen::AngleAxisd(log.params.grid_convergence_rad, Eigen::Vector3d::UnitZ()));
+  OrientationFilterOptions fo;
+  fo.keep_smoother_history = true;
+  OrientationFilter f(fo);
+  OrientationFilter plain{OrientationFilterOptions{}};
+  f.set_magnetic_reference(ref);
+  plain.set_magnetic_reference(ref);
+  SmootherFigures fig;
+  std::vector<OrientationEstimate> forward;
+  auto keep = [&] {
+    const auto e = f.current();
+    const auto p = plain.current();
+    if (!e || !p) return;
+    if (e->q_W_B.coeffs() != p->q_W_B.coeffs() || e->rotation_cov_rad2 != p->rotation_cov_rad2) fig.forward_identical = false;
+    if (forward.empty() || forward.back().device_ns != e->device_ns) forward.push_back(*e);
+  };
+  for (const Arrival& a : arrivals(log)) {
+    std::visit(
+        [&](const auto& s) {
+          using T = std::decay_t<decltype(s)>;
+          if constexpr (std::is_same_v<T, GyroSample>) {
+            f.add_gyro(s);
+            plain.add_gyro(s);
+          } else if constexpr (std::is_same_v<T, AccelSample>) {
+            f.add_accel(s);
+            plain.add_accel(s);
+          } else if constexpr (std::is_same_v<T, MagSample>) {
+            f.add_mag(s);
+            plain.add_mag(s);
+          }
+        },
+        a.sample);
+    keep();
+  }
+  f.flush();
+  plain.flush();
+  keep();
+  const std::vector<OrientationEstimate> smoothed = f.smooth();
+  fig.states = smoothed.size();
+  for (const OrientationEstimate& e : forward) {
+    const sim::TruthSample tr = log.truth_at_device(e.device_ns);
+    if (to_s(tr.true_ns) < kConvergence_s) continue;
+    const auto s = interpolate_estimate(smoothed, e.device_ns);
+    if (!s) continue;
+    const Eigen::Vector3d d = world_error(tr.q_W_B, (q_grid_true * e.q_W_B).normalized());
+    const Eigen::Vector3d ds = world_error(tr.q_W_B, (q_grid_true * s->q_W_B).normalized());
+    fig.fwd_heading.push_back(d.z());
+    fig.fwd_tilt.push_back(std::hypot(d.x(), d.y()));
+    fig.sm_heading.push_back(ds.z());
+    fig.sm_tilt.push_back(std::hypot(ds.x(), ds.y()));
+    const Eigen::Matrix3d Rz = q_grid_true.toRotationMatrix();
+    const Eigen::Matrix3d cov = Rz * s->rotation_cov_rad2 * Rz.transpose();
+    fig.nees_sm.push_back(ds.dot(cov.ldlt().solve(ds)));
+  }
+  return fig;
+}
+
+// Bound: the smoother combines the forward estimate with the backward one from the later
+// samples. For the noise-driven part of the error (gyro random walk against accelerometer and
+// magnetometer noise) the two are independent and of equal variance in steady state, so the
+// variance halves (RMS ratio 1/√2 = 0.71), and the forward filter's lag after motion changes
+// disappears as well. With the simulator's errors that the model lacks switched off (`matched`)
+// the heading error is noise-driven: pooled over the six runs, smoothed RMS <= 0.71 x forward
+// (measured 0.41: the lag removal adds to the 1/√2), and every run's heading and tilt RMS must
+// improve (ratio < 1). The walk's matched tilt error is mostly handheld linear acceleration
+// leaking through the 2 s low-pass (~0.35°, correlated over the gait, the same on both sides),
+// so its ratio stays near 0.9 (measured 0.86–0.92; pan 0.46–0.58).
+// With the default phone-grade sensors the error is dominated by unmodelled, slowly varying
+// causes (accelerometer turn-on bias σ 0.1 m/s² -> a tilt floor of 0.58° per axis; the heading
+// error it induces through the dip) that are the same on both sides and do not shrink: there
+// the pooled RMS over the runs must still be below the forward one (ratio < 1; single runs at
+// the floor may come out at ~1.0–1.1).
+// The smoother's bookkeeping must not change the causal output (bit-identical forward states).
+TEST(ClosedLoopSmoother, OrientationRtsBeatsForward) {
+  AVE_REQUIRE_EGM96_GRID();
+  for (const bool matched : {true, false}) {
+    double fh = 0, sh = 0, ft = 0, st = 0;
+    for (const auto scenario : {sim::Scenario::walk, sim::Scenario::pan}) {
+      for (std::uint64_t seed : {1u, 2u, 3u}) {
+        const SmootherFigures f = run_orientation_smoother(scenario, seed, matched);
+        EXPECT_TRUE(f.forward_identical);
+        ASSERT_GT(f.fwd_heading.size(), 10000u);
+        const double rh = rms(f.sm_heading) / rms(f.fwd_heading), rt = rms(f.sm_tilt) / rms(f.fwd_tilt);
+        std::printf("smoother %-7s %-5s seed %llu | heading rms fwd %.3f sm %.3f deg (ratio %.2f) | tilt rms fwd "
+                    "%.3f sm %.3f deg (ratio %.2f) | smoothed NEES rot %.2f | states %zu\n",
+                    matched ? "matched" : "phone", std::string(sim::to_string(scenario)).c_str(),
+                    static_cast<unsigned long long>(seed), rms(f.fwd_heading) / kDeg, rms(f.sm_heading) / kDeg, rh,
+                    rms(f.fwd_tilt) / kDeg, rms(f.sm_tilt) / kDeg, rt, mean(f.nees_sm), f.states);
+        if (matched) {
+          EXPECT_LT(rh, 1.0);
+          EXPECT_LT(rt, 1.0);
+        }
+        fh += std::pow(rms(f.fwd_heading), 2);
+        sh += std::pow(rms(f.sm_heading), 2);
+        ft += std::pow(rms(f.fwd_tilt), 2);
+        st += std::pow(rms(f.sm_tilt), 2);
+      }
+    }
+    const double rh = std::sqrt(sh / fh), rt = std::sqrt(st / ft);
+    std::printf("smoother %-7s pooled ratio heading %.2f tilt %.2f\n", matched ? "matched" : "phone", rh, rt);
+    record(matched ? "smoother_matched_heading_ratio" : "smoother_phone_heading_ratio", rh);
+    record(matched ? "smoother_matched_tilt_ratio" : "smoother_phone_tilt_ratio", rt);
+    EXPECT_LT(rh, matched ? 1.0 / std::sqrt(2.0) : 1.0);
+    EXPECT_LT(rt, 1.0);
+  }
+}
+
+// The offline path (PoseEstimatorOptions::offline): finish()'s frame poses carry the smoothed
+// attitude (orientation RTS) and position (navigation RTS). Same bounds as the bare-filter test
+// above with the default phone-grade sensors: the attitude error is dominated by the tilt floor,
+// which smoothing cannot remove, so the pooled frame heading and tilt RMS over the six runs must
+// be below the forward (online) ones (measured ratios printed); the frame count is the same.
+TEST(ClosedLoopSmoother, OfflineFramePosesBeatOnline) {
+  AVE_REQUIRE_EGM96_GRID();
+  double fh = 0, sh = 0, ft = 0, st = 0;
+  for (const auto scenario : {sim::Scenario::walk, sim::Scenario::pan}) {
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+      const ClosedLoopRun on = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated, false);
+      const ClosedLoopRun off = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated, true);
+      EXPECT_EQ(off.fig.poses, on.fig.poses);
+      std::printf("offline %-5s seed %llu | frame heading rms online %.3f offline %.3f | tilt %.3f %.3f deg | "
+                  "pos h rms %.2f %.2f m\n",
+                  std::string(sim::to_string(scenario)).c_str(), static_cast<unsigned long long>(seed),
+                  rms(on.fig.frame_heading) / kDeg, rms(off.fig.frame_heading) / kDeg, rms(on.fig.frame_tilt) / kDeg,
+                  rms(off.fig.frame_tilt) / kDeg, rms(on.fig.pos_h), rms(off.fig.pos_h));
+      fh += std::pow(rms(on.fig.frame_heading), 2);
+      sh += std::pow(rms(off.fig.frame_heading), 2);
+      ft += std::pow(rms(on.fig.frame_tilt), 2);
+      st += std::pow(rms(off.fig.frame_tilt), 2);
+    }
+  }
+  const double rh = std::sqrt(sh / fh), rt = std::sqrt(st / ft);
+  std::printf("offline frame poses: pooled ratio heading %.2f tilt %.2f\n", rh, rt);
+  record("offline_frame_heading_ratio", rh);
+  record("offline_frame_tilt_ratio", rt);
+  EXPECT_LT(rh, 1.0);
+  EXPECT_LT(rt, 1.0);
+}
+
 // KNOWN GAP: the simulator's default magnetometer is uncalibrated (hard iron σ 15 µT against
 // |B_h| 23.7 µT, soft iron 3 % / 2 %). The filter's online hard-iron fit (mag_hard_iron_*) cuts
 // the heading RMS (after 30 s) from 14.3 / 8.5 / 3.4° (seeds 1/2/3, calibration off) to
@@ -360,17 +550,51 @@ TEST(ClosedLoopGaps, DISABLED_RawMagnetometerHeading) {
   }
 }
 
-// KNOWN GAP: the covariance is over-confident (mean NEES 5–40 rotation, 10–53 position in walk/pan).
-TEST_P(ClosedLoop, DISABLED_NeesWithinBand) {
-  const auto [scenario, seed] = GetParam();
-  const ClosedLoopRun r = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated);
-  EXPECT_GT(mean(r.fig.nees_rot), 0.9);
-  EXPECT_LT(mean(r.fig.nees_rot), 9.0);
-  EXPECT_GT(mean(r.fig.nees_pos), 0.9);
-  EXPECT_LT(mean(r.fig.nees_pos), 9.0);
+// Covariance honesty (NEES of the frame pose, 3 dof each for rotation and position). Before:
+// mean NEES 5–41 rotation, 10–53 position (over-confident). Causes and fixes:
+//  - rotation: the orientation filter's tilt inherits the unmodelled accelerometer turn-on bias
+//    (σ 0.1 m/s² -> 0.58° per tilt axis) and misalignment, and the magnetometer heading inherits
+//    tan(dip) times that; nothing in the filter reduces them, so the frame pose now carries them
+//    as a consider covariance (OrientationFilter::unmodelled_rotation_cov_rad2; the filter's gains,
+//    BROAD and the navigation filter's input are unchanged);
+//  - position: the GNSS error is mostly Gauss-Markov (1.9 m, τ 60 s, of 2.02 m per axis), which
+//    the filter's white-fix updates cannot average away; the reported position covariance now
+//    adds that fraction of the last fix's covariance (NavigationOptions::gnss_correlated_fraction).
+// Band. Within one run both errors are dominated by single draws of slowly varying errors (one
+// accelerometer bias per axis; the GNSS error has ~1.5 independent values over the 90 s), so a
+// run's mean NEES behaves like a χ² with few degrees of freedom scaled to mean 3: anything in
+// [0.1, 11] is consistent, and a per-run lower bound would be a coin toss. Per run only the
+// over-confidence check: mean NEES < 11.3 (χ²₃ 99 %). Pooled over the six runs (three
+// independent seeds; walk and pan share a seed's sensor draws, ~6–9 dof): mean within
+// [0.3·3, 3·3] = [0.9, 9].
+TEST(ClosedLoopNees, WithinBand) {
+  AVE_REQUIRE_EGM96_GRID();
+  double rot = 0.0, pos = 0.0;
+  int n = 0;
+  for (const auto scenario : {sim::Scenario::walk, sim::Scenario::pan}) {
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+      const ClosedLoopRun r = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated);
+      report("nees", r);
+      ASSERT_GT(r.fig.nees_rot.size(), 1000u);
+      EXPECT_LT(mean(r.fig.nees_rot), 11.3);
+      EXPECT_LT(mean(r.fig.nees_pos), 11.3);
+      rot += mean(r.fig.nees_rot);
+      pos += mean(r.fig.nees_pos);
+      ++n;
+    }
+  }
+  rot /= n;
+  pos /= n;
+  std::printf("pooled mean NEES: rotation %.2f position %.2f (band [0.9, 9])\n", rot, pos);
+  record("nees_rot_pooled", rot);
+  record("nees_pos_pooled", pos);
+  EXPECT_GT(rot, 0.9);
+  EXPECT_LT(rot, 9.0);
+  EXPECT_GT(pos, 0.9);
+  EXPECT_LT(pos, 9.0);
 }
 
-// Vehicle: heading and frame time hold; tilt and position do not (KNOWN GAP below).
+// Vehicle: heading and frame time (tilt and position: ClosedLoopVehicle.TiltPositionOutage).
 TEST(ClosedLoopVehicle, HeadingAndFrameTime) {
   AVE_REQUIRE_EGM96_GRID();
   for (std::uint64_t seed : {1u, 2u, 3u}) {
@@ -384,32 +608,49 @@ TEST(ClosedLoopVehicle, HeadingAndFrameTime) {
     EXPECT_LT(max_abs(r.fig.time_err), 5.0 * kStampSigma_s);
   }
 }
-// KNOWN GAP: sustained vehicle accelerations (lateral <= 3 m/s², the norm gate sees only
-// |f| - g ≈ a²/2g) tilt the attitude by 5° RMS (13° p99); a_W then errs by g·δθ ≈ 0.85 m/s², the
-// navigation filter rejects fixes (40–58 per run) and the horizontal position errs by 25–57 m RMS.
-// Through a 20 s outage the bound is ½·(g·δθ_tilt + |b_a|)·t² + σ_v·t with the tilt floor.
-// With PoseEstimator's linear-acceleration compensation (yaw rate × GNSS-aided velocity, GNSS
-// speed differences) the PoseEstimator's frame tilt is 0.97–1.58° RMS without an outage (the
-// bare filter, uncompensated, stays at 4.6–5.6°), 5 fixes rejected per run, horizontal 1.6–4.2 m
-// RMS; with this outage the tilt is 1.09/1.37/3.37° (seeds 1–3; bounds 1.08/2.00/2.13°), the
-// outage error 21/22/74 m, and the max horizontal error outside the outage 21–161 m (the
-// re-anchoring after it): still failing, so still disabled. The remaining along-track error is
-// the GNSS speed-difference lag (~1 s) and the unknown along-track acceleration in the outage.
-// The tilt is checked on the PoseEstimator's frames (fig.frame_tilt): fig.tilt is the bare
-// OrientationFilter, which has no a_W input.
-TEST(ClosedLoopGaps, DISABLED_VehicleTiltPositionOutage) {
+// Vehicle with a 20 s GNSS outage (70–90 s; dead reckoning lasts until the first fix after it,
+// epoch 90.25 s, has arrived ~0.15 s later: the frames posed before are dead-reckoned). Before: the attitude tilted by the uncompensated along-track acceleration (starts
+// and stops below 3 m/s, and the isotropic σ of an unknown along-track acceleration), the
+// navigation covariance grew as if the attitude error were white over 1 s, and nothing held
+// the dead-reckoned velocity to the vehicle's heading: outage error 21/22/74 m, 5–15 fixes
+// rejected per run and a re-anchoring (161 m) after the outage. Now (PoseEstimatorOptions::vehicle):
+// the mount's forward axis is learned from GNSS velocities, the linear-acceleration compensation
+// uses it at every speed with separate along/cross-track σ (the tilt component about the
+// cross-track axis takes the along-track uncertainty, the other does not), the navigation
+// filter applies the non-holonomic constraint (no lateral/vertical body velocity), and the
+// attitude error's effect on a_W is modelled with τ = 10 s (it is bias-like over an outage).
+// Bounds (derived, as the others):
+//  - tilt: RMS <= tilt_floor + 0.5° (as for walk/pan: the compensation removes the vehicle's
+//    sustained accelerations);
+//  - position outside dead reckoning: max horizontal error <= 3.41·σ_h = 6.9 m (GNSS, as above);
+//  - the first fix after the outage is accepted and blended: no re-anchoring, and at most one
+//    fix rejected per run (the 0.9999 gate over ~110 fixes: 1 % chance of one false rejection);
+//  - honest covariance growth: at every dead-reckoned frame, the horizontal error <= 3.03·σ_h
+//    reported (χ² 2 dof, 99 %), and the kinematic envelope 6.9 m + σ_v·t + ½·a_err·t² with
+//    σ_v = 0.15 m/s (Doppler) and a_err = g·tilt_floor + |b_a| (the attitude error, and the
+//    accelerometer bias it does not cancel).
+TEST(ClosedLoopVehicle, TiltPositionOutage) {
   AVE_REQUIRE_EGM96_GRID();
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const ClosedLoopRun r = run(sim::Scenario::vehicle, seed, 120.0, {{70.0, 20.0}}, Mag::calibrated);
     report("veh-outage", r);
     const double tilt0 = tilt_floor_rad(r.log);
+    ASSERT_GT(r.fig.pos_outage.size(), 500u);
     EXPECT_LT(rms(r.fig.frame_tilt), tilt0 + 0.5 * kDeg);
     EXPECT_LT(max_abs(r.fig.pos_h), 3.41 * 2.02);
+    EXPECT_EQ(r.fig.fixes_reanchored, 0u);
+    EXPECT_LE(r.fig.fixes_rejected, 1u);
     const double a_err = r.log.params.gravity_m_s2 * tilt0 + r.log.params.accel.turn_on_bias.norm();
+    double worst_ratio = 0.0;
     for (std::size_t i = 0; i < r.fig.pos_outage.size(); ++i) {
       const double t = r.fig.outage_t[i];
       EXPECT_LT(r.fig.pos_outage[i], 3.41 * 2.02 + 0.15 * t + 0.5 * a_err * t * t);
+      worst_ratio = std::max(worst_ratio, r.fig.pos_outage[i] / r.fig.outage_sigma_h[i]);
     }
+    std::printf("veh-outage seed %llu: max error / reported sigma_h in dead reckoning %.2f (bound 3.03)\n",
+                static_cast<unsigned long long>(seed), worst_ratio);
+    record("outage_max_m", max_abs(r.fig.pos_outage));
+    EXPECT_LT(worst_ratio, 3.03);
   }
 }
 

@@ -59,6 +59,7 @@ double raw_fix_horizontal_rms(const std::vector<SimEvent>& events, const test::T
 NavigationOptions full_history() {
   NavigationOptions o;
   o.keep_full_history = true;
+  o.gnss_correlated_fraction = 0.0;  // nav_sim's fixes are white: nothing correlated to carry
   return o;
 }
 

@@ -89,6 +89,46 @@ TEST(Broad, SixTrialsAgainstPublishedFilters) {
   EXPECT_LT(ours["32_disturbed_attached_magnet_1cm"], reference.at("32_disturbed_attached_magnet_1cm").vqf_total);
 }
 
+// Offline mode: the RTS smoother over the six trials, same single parameter set. The smoothed
+// states use the samples on both sides of each instant: for the noise-driven part of the error
+// the variance halves (steady state of a random walk observed in white noise: P_s = P_f / 2, an
+// RMS ratio of 1/√2). Errors of unmodelled causes do not shrink and can grow: the filter's
+// model trusts the gyro's integrated heading change (no scale-factor noise, the setting the
+// causal BROAD results need), so where the lab field's heading errors and the gyro's scale
+// errors disagree the smoother spreads the disagreement over the trial (heading worse on 01, 15
+// and 30: 0.90/0.91/1.70 -> 2.59/1.07/3.04 deg). Bounds: the mean total and the mean
+// inclination RMSE over the six trials below the forward filter's (measured 2.40 -> 2.31 and
+// 1.13 -> 0.91 deg), and the forward output bit-identical with the bookkeeping on.
+TEST(Broad, SmootherBeatsForwardFilterOnAverage) {
+  const ave::fusion::OrientationFilterOptions options;
+  double fwd_total = 0, fwd_incl = 0, sm_total = 0, sm_incl = 0;
+  for (const char* name : kTrials) {
+    AVE_REQUIRE_SHARED_FILE(csv, std::string("data/imu/broad/") + name + ".csv");
+    const auto trial = ave::fusion::read_broad_csv(csv);
+    const auto plain = ave::fusion::run_broad(trial, options);
+    const auto run = ave::fusion::run_broad(trial, options, true);
+    EXPECT_EQ(run.output_hash, plain.output_hash) << name;
+    EXPECT_EQ(run.errors.total_rmse_deg, plain.errors.total_rmse_deg) << name;
+    EXPECT_FALSE(plain.smoothed_errors.has_value());
+    ASSERT_TRUE(run.smoothed_errors.has_value());
+    const auto& s = *run.smoothed_errors;
+    EXPECT_EQ(s.evaluated_samples, run.errors.evaluated_samples);
+    std::printf("%-44s forward total %.2f heading %.2f incl %.2f | smoothed %.2f %.2f %.2f deg (ratio %.2f)\n", name,
+                run.errors.total_rmse_deg, run.errors.heading_rmse_deg, run.errors.inclination_rmse_deg,
+                s.total_rmse_deg, s.heading_rmse_deg, s.inclination_rmse_deg,
+                s.total_rmse_deg / run.errors.total_rmse_deg);
+    fwd_total += run.errors.total_rmse_deg;
+    fwd_incl += run.errors.inclination_rmse_deg;
+    sm_total += s.total_rmse_deg;
+    sm_incl += s.inclination_rmse_deg;
+  }
+  const double n = std::size(kTrials);
+  std::printf("mean: forward total %.2f incl %.2f | smoothed total %.2f incl %.2f deg\n", fwd_total / n, fwd_incl / n,
+              sm_total / n, sm_incl / n);
+  EXPECT_LT(sm_total, fwd_total);
+  EXPECT_LT(sm_incl, fwd_incl);
+}
+
 TEST(Broad, MetricMatchesDefinition) {
   const Eigen::Quaterniond ref(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
   // A pure heading error of 5 degrees (about world z, applied on the left).

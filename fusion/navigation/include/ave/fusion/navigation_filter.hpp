@@ -8,7 +8,13 @@
 // between two inputs the acceleration is taken linear in time (trapezoidal integration).
 // Process noise: the accelerometer's white-noise density, a bias random walk, and the attitude
 // error's effect on a_W (|f| δθ, the main dead-reckoning error), modelled as white noise of
-// density 2 σ² τ (a first-order Gauss-Markov error of variance σ² and correlation time τ).
+// density 2 σ² τ (a first-order Gauss-Markov error of variance σ² and correlation time τ; the
+// default τ = 10 s because over an outage the attitude error is bias-like: with τ = 1 s the
+// covariance grew ~3x too slowly and the first fix after a 20 s outage was rejected).
+// Vehicles: an optional non-holonomic constraint (zero lateral and vertical body velocity,
+// see NavigationOptions) for inputs that carry the vehicle's forward axis.
+// Reported covariance: the position block of NavState::P adds the correlated part of the GNSS
+// error (gnss_correlated_fraction), which the white-fix updates cannot average away.
 // Measurements: GNSS positions in W with the receiver's reported accuracies (and velocities when
 // reported), gated by the Mahalanobis distance against a chi-square quantile.
 //
@@ -44,10 +50,18 @@ struct NavigationOptions {
   double accel_noise_density_m_s2_rt_hz = 0.02;   // white noise on f_B, m/s²/√Hz
   double accel_bias_walk_m_s3_rt_hz = 2e-4;       // bias random walk, m/s² per √s
   double initial_accel_bias_sigma_m_s2 = 0.1;     // prior on each bias axis
-  double attitude_error_correlation_s = 1.0;      // τ of the attitude error's effect on a_W (>= 0)
+  double attitude_error_correlation_s = 10.0;     // τ of the attitude error's effect on a_W (>= 0)
   double initial_velocity_sigma_m_s = 5.0;        // prior when the first fix has no velocity
   double min_position_sigma_m = 0.3;              // floor on reported position accuracies
   double min_velocity_sigma_m_s = 0.05;           // floor on reported speed accuracies
+  // Fraction of a fix's reported position variance that is slowly varying (multipath, atmosphere,
+  // ephemeris: correlated over a minute or more), which no averaging of fixes removes: the
+  // estimate inherits it. The updates treat the fixes as white (unchanged); the reported
+  // position covariance (NavState::P's position block, hence frame poses) adds this fraction of
+  // the last accepted fix's covariance (a consider covariance). 0: fixes are white. Default:
+  // phone GNSS, where the correlated part dominates (the simulator's model: 0.88 horizontal,
+  // 0.84 vertical).
+  double gnss_correlated_fraction = 0.85;
   // Gate: a fix whose Mahalanobis distance² exceeds the chi-square quantile of this probability
   // (3 degrees of freedom for a position, 6 with velocity) is rejected.
   double gate_probability = 0.9999;
@@ -55,6 +69,15 @@ struct NavigationOptions {
   // velocity reset to the fix, counted): a filter that has drifted must not reject the truth forever.
   std::int64_t max_consecutive_rejections = 5;
   double outage_s = 5.0;                          // no accepted fix this long: dead reckoning
+  // Non-holonomic constraint (vehicles): for inputs that carry the vehicle's forward axis in B
+  // (add_accel with forward_B), the body-frame velocity across it (lateral and vertical) is
+  // measured as 0 every `nonholonomic_interval_s`, with σ = nonholonomic_sigma_m_s +
+  // nonholonomic_relative_sigma·|v| (sideslip, the grade that the mount does not follow, the
+  // forward axis' estimation error, counted as white at that interval). It keeps a dead-reckoned
+  // velocity along the vehicle's heading in outages. Inputs without a forward axis: no effect.
+  double nonholonomic_sigma_m_s = 0.1;
+  double nonholonomic_relative_sigma = 0.03;
+  double nonholonomic_interval_s = 0.5;
   double dead_reckoning_velocity_tau_s = 0.0;     // velocity damping in outages; 0 = off
   // Inputs further apart than this are a gap: no acceleration is integrated across it and the
   // velocity uncertainty grows with `gap_accel_sigma_m_s2` instead (counted).
@@ -85,7 +108,9 @@ struct NavState {
   Eigen::Vector3d p_W_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_W_m_s = Eigen::Vector3d::Zero();
   Eigen::Vector3d accel_bias_B_m_s2 = Eigen::Vector3d::Zero();
-  Eigen::Matrix<double, 9, 9> P = Eigen::Matrix<double, 9, 9>::Identity();  // [p, v, b_a]
+  // [p, v, b_a]; the position block includes the consider covariance of the correlated GNSS
+  // error (NavigationOptions::gnss_correlated_fraction).
+  Eigen::Matrix<double, 9, 9> P = Eigen::Matrix<double, 9, 9>::Identity();
 };
 
 // Position and velocity between two states by cubic Hermite interpolation (exact for constant
@@ -143,6 +168,10 @@ public:
   // others are dropped and counted, as are non-finite ones.
   void add_accel(std::int64_t t_ns, const Eigen::Vector3d& f_B_m_s2, const Eigen::Quaterniond& q_W_B,
                  const Eigen::Matrix3d& rotation_cov_W_rad2);
+  // The same for a vehicle: `forward_B` is the vehicle's forward axis in B (unit; the
+  // non-holonomic constraint uses it, see NavigationOptions). A zero or non-finite axis: none.
+  void add_accel(std::int64_t t_ns, const Eigen::Vector3d& f_B_m_s2, const Eigen::Quaterniond& q_W_B,
+                 const Eigen::Matrix3d& rotation_cov_W_rad2, const Eigen::Vector3d& forward_B);
 
   // A fix at its measurement time. The first fix initialises the filter. Returns what became of
   // it now: processed (gated, applied or rejected: see warnings/counters), pending (newer than
@@ -175,6 +204,7 @@ private:
     Eigen::Vector3d a_W;         // R f - g: acceleration with zero bias
     Eigen::Matrix3d R_W_B;
     Eigen::Matrix3d psd_W;       // acceleration noise density matrix, (m/s²)²/Hz
+    Eigen::Vector3d forward_B;   // vehicle forward axis (unit) or zero: no constraint
   };
   struct Fix {
     PositionFix fix;
@@ -196,6 +226,8 @@ private:
     bool repaired;               // non-finite result replaced by the last good state
     std::int64_t consecutive_rejections;
     std::int64_t last_accepted_ns;
+    Eigen::Matrix3d gnss_consider;  // correlated GNSS error the estimate carries (reported only)
+    std::int64_t last_nhc_ns;       // time of the last non-holonomic update
   };
 
   void advance();
@@ -205,6 +237,7 @@ private:
   // after t_ns.
   Record propagate(const Record& from, std::int64_t t_ns, std::size_t upper) const;
   void apply_fix(Record& r, const Fix& f);
+  void apply_nonholonomic(Record& r, const Input& in) const;
   void count(const Record& r, int sign);
   void repair(Record& r, const Record& previous) const;
   void trim();
@@ -215,6 +248,7 @@ private:
   NavigationOptions options_;
   double gate_pos_ = 0.0;        // chi-square quantiles for 3 and 6 degrees of freedom
   double gate_pos_vel_ = 0.0;
+  double gate_1_ = 0.0;          // 1 degree of freedom (non-holonomic updates)
   std::deque<Input> inputs_;
   std::deque<Fix> fixes_;        // sorted by (t, seq)
   std::deque<Record> records_;

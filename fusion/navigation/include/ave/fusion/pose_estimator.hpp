@@ -12,8 +12,9 @@
 // 0.01° per km, negligible over a world).
 //
 // Frames wait in a bounded queue until both filters have passed their mid-exposure time.
-// Offline (`offline`), finish() runs the RTS smoother and returns every frame's pose again with
-// smoothed positions.
+// Offline (`offline`), finish() runs both RTS smoothers (navigation: position/velocity/accel
+// bias; orientation: attitude/gyro bias, with orientation.keep_smoother_history forced on) and
+// returns every frame's pose again with smoothed attitude and position.
 //
 // Thread safety: none inside. No global state; the same input sequence gives bit-identical output.
 #include "ave/core/sensor_samples.hpp"
@@ -39,6 +40,12 @@ struct PoseEstimatorOptions {
   std::string imu_device = "imu";        // the device whose gyro/accel/mag drive the filters
   std::size_t max_pending_frames = 64;   // frames waiting for the filters; the oldest is dropped
   bool offline = false;                  // keep the whole navigation history; finish() smooths
+  // The device rides in a vehicle mount (fixed in the vehicle, travelling forward). The mount's
+  // forward axis in B is learned from the GNSS velocities (above 3 m/s) and then defines the
+  // along-track direction of the linear-acceleration compensation at every speed: starts and
+  // stops below walking speed are compensated too, and in a GNSS outage the tilt component that
+  // the unknown along-track acceleration corrupts runs on the gyro alone.
+  bool vehicle = false;
   CameraExtrinsics extrinsics = CameraExtrinsics::android(CameraFacing::back, ScreenRotation::rotation_0);
   ClockModelOptions clock;
   OrientationFilterOptions orientation;
@@ -82,7 +89,7 @@ public:
   // A frame's pose now, or nullopt when the filters do not (yet, or any more) cover its time.
   std::optional<FramePose> pose_for(std::string_view device, const FrameTiming& frame) const;
   // Processes everything still buffered; offline, returns every frame's pose with RTS-smoothed
-  // positions (source "fusion:smoothed"), otherwise the poses take_poses() would return.
+  // attitude and position (source "fusion:smoothed"), otherwise the poses take_poses() would return.
   std::vector<FramePose> finish();
 
   // The clock model of a device; null before its first sample.
@@ -136,6 +143,9 @@ private:
   std::int64_t along_accel_ns_ = 0;       // time of the newer fix of the pair
   double along_accel_m_s2_ = 0.0;
   double along_accel_sigma_m_s2_ = 0.0;
+  // vehicle: sum of the unit GNSS velocities in B (the mount's forward axis), and their count
+  Eigen::Vector3d forward_sum_B_ = Eigen::Vector3d::Zero();
+  std::uint64_t forward_count_ = 0;
 };
 
 } // namespace ave::fusion

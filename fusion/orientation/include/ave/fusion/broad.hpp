@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,11 +55,16 @@ struct BroadRun {
   BroadErrors errors;
   OrientationWarnings warnings;
   std::uint64_t output_hash = 0;      // FNV-1a over the bits of every output quaternion
+  // Offline (run_broad with smooth): the same metric over the RTS-smoothed states.
+  std::optional<BroadErrors> smoothed_errors;
+  std::uint64_t smoothed_hash = 0;    // FNV-1a over the smoothed quaternions (0 without smooth)
 };
 
 // Runs a fresh filter with `options` over the whole trial from sample 0 (synchronous update()
 // per row, the magnetometer only in marg_9d mode) and evaluates the RMSE over movement samples
-// with a reference, as the benchmark does.
-BroadRun run_broad(const BroadTrial& trial, const OrientationFilterOptions& options);
+// with a reference, as the benchmark does. With `smooth` the filter also keeps its smoother
+// history (keep_smoother_history; the forward output is unchanged, bit for bit) and the RMSE of
+// the Rauch-Tung-Striebel smoothed states is reported as well (offline mode for recorded logs).
+BroadRun run_broad(const BroadTrial& trial, const OrientationFilterOptions& options, bool smooth = false);
 
 } // namespace ave::fusion

@@ -18,6 +18,9 @@
 // more than the window (or on flush()). A gyro sample at t covers the interval since the
 // previous gyro sample (rates are averages over the sample period, as IMU drivers deliver them).
 //
+// Offline: with keep_smoother_history, smooth() runs a Rauch-Tung-Striebel smoother on the error
+// state over everything processed (see smooth()).
+//
 // Thread safety: none inside; one instance per thread. No global state; for the same input
 // sequence the output is bit-identical.
 #include "ave/core/sensor_samples.hpp"
@@ -66,6 +69,15 @@ struct OrientationFilterOptions {
   double accel_norm_gate_m_s2 = 2.0;             // | |f_lowpassed| - g | beyond this: rejected
   double accel_norm_inflation = 0.5;             // sigma *= 1 + this * | |f_lowpassed| - g | (per m/s^2)
   double accel_innovation_gate = 5.0;            // chi gate (sigmas) on each tilt innovation
+  // Unmodelled accelerometer errors (consider covariance): the filter does not estimate the
+  // accelerometer's zero-g offset and axis misalignment, and its tilt reference inherits them
+  // (a bias b tilts it by b_⊥/g; the magnetometer heading then errs by tan(dip) times the tilt
+  // about the field's horizontal direction). They are not reduced by any update here, so they are
+  // reported in unmodelled_rotation_cov_rad2() for those who publish an attitude's covariance
+  // (frame poses), and leave the filter's gains alone. Defaults: phone-grade, ~10 mg zero-g offset
+  // after factory calibration, ±1 % cross-axis sensitivity (0.1°).
+  double accel_bias_sigma_m_s2 = 0.1;
+  double accel_misalignment_sigma_rad = 0.002;
 
   // --- magnetometer (heading) ----------------------------------------------------------------
   double mag_heading_noise_rad_sqrt_s = 0.05;    // heading measurement density
@@ -105,6 +117,12 @@ struct OrientationFilterOptions {
   std::int64_t reorder_window_ns = 20'000'000;   // out-of-order tolerance
   std::int64_t max_gap_ns = 500'000'000;         // longer gaps are not integrated (counted)
   std::size_t history_capacity = 2048;           // states kept for estimate_at()
+  // Offline: keep what a Rauch-Tung-Striebel smoother needs (smooth()): at every propagation
+  // or covariance change the nominal state and error covariance before and after it and the
+  // error-state transition, about 800 bytes per event (one event per synchronous step; per
+  // gyro, accelerometer and magnetometer sample on the asynchronous path). Off in the causal
+  // path: it costs one predictable branch per propagation there.
+  bool keep_smoother_history = false;
 
   // --- magnetometer hard-iron calibration (online) -------------------------------------------
   // Estimates a body-frame offset b (µT) from decimated samples by Gauss-Newton on two residuals
@@ -176,6 +194,11 @@ struct OrientationWarnings {
   std::uint64_t total() const;
 };
 
+// The state at `device_ns` from states sorted by time (e.g. OrientationFilter::smooth()): slerp
+// of the attitude, linear interpolation of bias, rate and covariance; nullopt outside them.
+std::optional<OrientationEstimate> interpolate_estimate(const std::vector<OrientationEstimate>& states,
+                                                        std::int64_t device_ns);
+
 class OrientationFilter {
 public:
   explicit OrientationFilter(OrientationFilterOptions options = {});
@@ -211,9 +234,36 @@ public:
   // linear_accel_timeout_s from an accelerometer sample is not used. Non-finite values or
   // σ < 0 clear the estimate. Without calls the filter is unchanged.
   void set_linear_acceleration_W(std::int64_t device_ns, const Eigen::Vector3d& a_W_m_s2, double sigma_m_s2);
+  // The same with one horizontal direction of different uncertainty: `sigma_m_s2` across it,
+  // `along_sigma_m_s2` along the horizontal unit vector `along_W` (a vehicle's track, whose
+  // along-track acceleration comes from GNSS speed differences, or is unknown in an outage). The
+  // tilt update is then split into its components about the along- and cross-track axes; an
+  // infinite along_sigma drops the one the along-track acceleration corrupts (the tilt about the
+  // cross-track axis, i.e. the pitch of a vehicle, then runs on the gyro and its variance grows
+  // honestly). A non-finite or zero along_W gives the isotropic form with sigma_m_s2.
+  void set_linear_acceleration_W(std::int64_t device_ns, const Eigen::Vector3d& a_W_m_s2, double sigma_m_s2,
+                                 const Eigen::Vector3d& along_W, double along_sigma_m_s2);
+
+  // Offline (keep_smoother_history): the Rauch-Tung-Striebel smoothed states, one per distinct
+  // device time of the kept events, in increasing time. The backward pass runs on the error
+  // state [δθ_W, δb_g] with the multiplicative correction q_s = Exp(δθ_s) ⊗ q_filtered; it does
+  // not reach back across a chain break (initialisation, the first heading, a covariance repair),
+  // where the smoothed state restarts from the filtered one. Covariance inflations (gyro gaps,
+  // the magnetometer relock, the hard-iron application) are transitions with F = I and Q the
+  // added covariance. Empty without keep_smoother_history or before initialisation.
+  std::vector<OrientationEstimate> smooth() const;
+  // Number of smoother events kept (0 without keep_smoother_history).
+  std::size_t smoother_events() const { return smoother_.size(); }
 
   const OrientationWarnings& warnings() const { return warnings_; }
   const OrientationFilterOptions& options() const { return options_; }
+  // Covariance (rad², this filter's W) of the attitude error from the unmodelled accelerometer
+  // errors (accel_bias_sigma_m_s2, accel_misalignment_sigma_rad): per tilt axis s² = (σ_b/g)² +
+  // σ_m², and tan²(dip)·s² on the heading while the magnetometer sets it (marg_9d, heading
+  // initialised). Add it to rotation_cov_rad2 for an honest attitude covariance; it is not part
+  // of the filter's own covariance, so the navigation filter, where the accelerometer bias and the
+  // tilt it causes cancel in the horizontal acceleration, is not fed it.
+  Eigen::Matrix3d unmodelled_rotation_cov_rad2() const;
   // Reference field the disturbance test uses now (learned or set).
   MagneticReference magnetic_reference() const { return reference_; }
   // Hard-iron offset applied to the magnetometer (µT, body); zero until calibration engages.
@@ -242,7 +292,7 @@ private:
   void on_gyro(std::int64_t device_ns, const Eigen::Vector3d& omega_B);
   void on_accel(std::int64_t device_ns, const Eigen::Vector3d& f_B);
   void on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_B);
-  void propagate(double dt_s, const Eigen::Vector3d& omega_B);
+  void propagate(double dt_s, const Eigen::Vector3d& omega_B, std::int64_t to_ns);
   void update_rest(double dt_s, const Eigen::Vector3d& omega_B, const Eigen::Vector3d& f_B);
   // Scalar Kalman update with H = e_index (the error state is chosen so that every measurement
   // has a unit H row); returns false (and changes nothing) when the gate rejects it.
@@ -251,6 +301,25 @@ private:
   void guard_covariance();
   void record_history();
   OrientationEstimate make_estimate() const;
+
+  // Smoother bookkeeping (keep_smoother_history): smoother_close() before an event stores the
+  // state after the previous event's updates; smoother_open() after it stores the new prior.
+  struct SmootherNominal {
+    Eigen::Quaterniond q;
+    Eigen::Vector3d b;
+    Mat6 P;
+  };
+  struct SmootherEvent {
+    std::int64_t device_ns;
+    bool chain_break;          // nothing flows back across this event
+    Eigen::Matrix3d G;         // F = [[I, G], [0, I]] for the step into this event (-R dt)
+    SmootherNominal prior;     // just after the event (propagation / inflation)
+    SmootherNominal post;      // after the updates that followed (until the next event)
+    Eigen::Vector3d omega_raw; // the gyro sample held at the event
+  };
+  void smoother_close();
+  void smoother_open(const Eigen::Matrix3d& G, bool chain_break, std::int64_t device_ns);
+  std::vector<SmootherEvent> smoother_;
 
   OrientationFilterOptions options_;
   MagneticReference reference_;
@@ -330,6 +399,9 @@ private:
   std::int64_t linear_accel_ns_ = 0;
   Eigen::Vector3d linear_accel_W_ = Eigen::Vector3d::Zero();
   double linear_accel_sigma_ = 0.0;
+  bool have_linear_along_ = false;
+  Eigen::Vector2d linear_along_W_ = Eigen::Vector2d::UnitX();   // unit, horizontal
+  double linear_along_sigma_ = 0.0;                               // may be +inf
 };
 
 } // namespace ave::fusion
