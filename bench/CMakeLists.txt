@@ -7,3 +7,4 @@ ave_target_defaults(bench_world_build)
 
 add_subdirectory(exif)
 add_subdirectory(fusion)
+add_subdirectory(render)

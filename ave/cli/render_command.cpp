@@ -1,0 +1,187 @@
+// `ave render`: see render_command.hpp.
+#include "render_command.hpp"
+
+#include "commands.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/geo/world_frame.hpp"
+#include "ave/render/gl_context.hpp"
+#include "ave/render/scene_renderer.hpp"
+#include "ave/scene/store_frames.hpp"
+#include "ave/store/store.hpp"
+#include "ave/world/world_cache.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace ave::cli {
+namespace {
+
+struct RenderArgs {
+  std::string world;
+  std::string db;
+  std::string camera;
+  std::optional<std::int64_t> from_frame;
+  std::string out;
+  std::string size = "1280x720";
+  std::string style = "osm";
+  bool frusta = false;
+  bool no_projectors = false;
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fputs(fmt::format("ave render: {}\n", why).c_str(), stderr);
+  throw CommandExit{ExitCode::usage};
+}
+
+std::vector<double> parse_numbers(const std::string& text, std::size_t count, const char* what) {
+  std::vector<double> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(item, &used);
+      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
+      out.push_back(v);
+    } catch (const std::exception&) {
+      usage(fmt::format("{}: '{}' is not a number", what, item));
+    }
+  }
+  if (out.size() != count) usage(fmt::format("{} needs {} comma-separated numbers, got {}", what, count, out.size()));
+  return out;
+}
+
+render::ViewCamera camera_from_people(const world::WorldModel& world, const std::string& text, int w, int h) {
+  const std::vector<double> v = parse_numbers(text, 7, "--camera lat,lon,alt,yaw,pitch,roll,hfov");
+  if (v[0] < -90 || v[0] > 90 || v[1] < -180 || v[1] > 180) usage("--camera: latitude/longitude out of range");
+  if (!(v[6] > 0 && v[6] <= 179)) usage("--camera: hfov must be in (0, 179] degrees");
+  const geo::Geodetic anchor{world.anchor.lat_deg, world.anchor.lon_deg};
+  const geo::WorldFrame frame(anchor, geo::UtmZone{world.anchor.utm_zone, world.anchor.northern_hemisphere});
+  const geo::Geodetic at{v[0], v[1]};
+  render::ViewCamera camera;
+  camera.intrinsics = world::CameraIntrinsics::from_hfov(w, h, v[6]);
+  const Eigen::Vector2d xy = frame.to_local_m(at);
+  camera.pose.p_W_m = Eigen::Vector3d(xy.x(), xy.y(), v[2]);
+  camera.pose.q_W_C = world::rotation_from_people_angles({v[3], v[4], v[5]}, frame.grid_convergence_rad(at));
+  camera.near_m = 0.5;
+  camera.far_m = 50000.0;
+  return camera;
+}
+
+render::SurfaceStyle parse_style(const std::string& s) {
+  if (s == "osm") return render::SurfaceStyle::osm_colours;
+  if (s == "facades") return render::SurfaceStyle::procedural_facades;
+  if (s == "plain") return render::SurfaceStyle::plain;
+  usage(fmt::format("--style must be osm, facades or plain (got '{}')", s));
+}
+
+void run_render(const RenderArgs& args) {
+  int w = 0, h = 0;
+  {
+    const auto x = args.size.find('x');
+    if (x == std::string::npos) usage("--size must be WxH, e.g. 1280x720");
+    const std::vector<double> wh = parse_numbers(args.size.substr(0, x) + "," + args.size.substr(x + 1), 2, "--size WxH");
+    if (wh[0] < 1 || wh[1] < 1 || wh[0] > 16384 || wh[1] > 16384 || wh[0] != std::floor(wh[0]) || wh[1] != std::floor(wh[1]))
+      usage("--size: width and height must be whole numbers in [1, 16384]");
+    w = static_cast<int>(wh[0]), h = static_cast<int>(wh[1]);
+  }
+  if (args.camera.empty() == !args.from_frame) usage("give exactly one of --camera and --from-frame");
+  if (args.from_frame && args.db.empty()) usage("--from-frame needs --db");
+  const render::SurfaceStyle style = parse_style(args.style);
+
+  const world::WorldModel world = world::read_world_cache(args.world);
+  render::ViewCamera camera;
+  std::optional<store::Store> store;
+  if (!args.db.empty()) {
+    store::OpenOptions options;
+    options.mode = store::OpenMode::read_only;
+    store.emplace(store::Store::open(args.db, options));
+  }
+  if (args.from_frame) {
+    const std::optional<scene::PosedFrame> frame = scene::load_posed_frame(*store, world, *args.from_frame);
+    if (!frame) throw InputError(args.db, fmt::format("frame {} has no pose in this world", *args.from_frame));
+    const auto& k = frame->intrinsics;
+    const int fh = std::max(1, static_cast<int>(std::lround(static_cast<double>(w) * k.height_px / k.width_px)));
+    camera.intrinsics = k.scaled_to(w, fh);
+    camera.intrinsics.k1 = camera.intrinsics.k2 = 0.0;  // the view itself is drawn as a pinhole
+    camera.pose = frame->pose;
+  } else {
+    camera = camera_from_people(world, args.camera, w, h);
+  }
+
+  render::OffscreenContext context = [] {
+    try {
+      return render::OffscreenContext::create();
+    } catch (const render::RenderError& e) {
+      std::fputs(fmt::format("ave render: {}\n", e.what()).c_str(), stderr);
+      throw CommandExit{ExitCode::failure};
+    }
+  }();
+  render::RendererOptions options;
+  render::SceneRenderer renderer(world, options);
+
+  std::size_t projectors = 0, unreadable = 0;
+  if (store && !args.no_projectors) {
+    scene::StoreFrameSource source(args.db, world);
+    for (scene::PosedFrame& f : source.poll()) {
+      if (f.image_path.empty()) continue;
+      render::Projector p;
+      p.frame_id = f.frame_id;
+      p.time_ns = f.time_ns;
+      p.intrinsics = f.intrinsics;
+      p.pose = f.pose;
+      try {
+        p.image = render::downsample_to(render::read_image(f.image_path), options.projector_image_max_side_px);
+      } catch (const InputError& e) {
+        // One bad image must not hide the rest of the store; it is reported and counted.
+        std::fputs(fmt::format("ave render: warning: frame {}: {}\n", f.frame_id, e.what()).c_str(), stderr);
+        ++unreadable;
+        continue;
+      }
+      renderer.set_projector(std::move(p));
+      ++projectors;
+    }
+  }
+  render::DrawOptions draw;
+  draw.style = style;
+  draw.frusta = args.frusta;
+  draw.projectors = !args.no_projectors;
+  const render::Rgba8Image image = renderer.render_image(camera, draw);
+  render::write_png(args.out, image);
+  std::fputs(fmt::format("wrote {} ({}x{}, {} projectors{}, {})\n", args.out, image.width_px, image.height_px, projectors,
+                         unreadable > 0 ? fmt::format(", {} unreadable images", unreadable) : std::string(),
+                         context.renderer())
+                 .c_str(),
+             stdout);
+}
+
+} // namespace
+
+void register_render_command(CLI::App& app) {
+  auto args = std::make_shared<RenderArgs>();
+  CLI::App* cmd = app.add_subcommand("render", "Render one image of a world (headless), with a store's photos projected");
+  cmd->add_option("--world", args->world, "World cache (.aveworld) from `ave world build --cache`")->required();
+  cmd->add_option("--db", args->db, "AVE store: its posed frames are projected onto the world");
+  cmd->add_option("--camera", args->camera,
+                  "lat,lon,alt,yaw,pitch,roll,hfov: degrees, metres above sea level, yaw clockwise from true north, "
+                  "pitch up, roll clockwise, horizontal field of view");
+  cmd->add_option("--from-frame", args->from_frame, "Render from this store frame's pose and intrinsics");
+  cmd->add_option("--out", args->out, "PNG output, written atomically")->required();
+  cmd->add_option("--size", args->size, "Image size WxH in pixels")->capture_default_str();
+  cmd->add_option("--style", args->style, "Surface style: osm (lit OSM colours), facades (synthetic), plain")
+      ->capture_default_str();
+  cmd->add_flag("--frusta", args->frusta, "Draw each projector's frustum");
+  cmd->add_flag("--no-projectors", args->no_projectors, "Do not project the store's photos");
+  cmd->callback([args] { run_render(*args); });
+}
+
+} // namespace ave::cli

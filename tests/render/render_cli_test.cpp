@@ -1,0 +1,179 @@
+// `ave render` through a driver with only that command (render_cli_driver.cpp): output, sizes,
+// exit codes 2 / 3 / 4.
+#include "render_test_support.hpp"
+
+#include "ave/scene/store_frames.hpp"
+#include "ave/store/store.hpp"
+#include "ave/world/world_cache.hpp"
+#include "test_support.hpp"
+
+#include <fstream>
+#include <iterator>
+
+namespace ave::render::test {
+namespace {
+
+const std::string driver = AVE_RENDER_CLI_DRIVER;
+
+world::WorldModel anchored_world() {
+  world::WorldModel w = block_world();
+  w.anchor.lat_deg = 43.7384;
+  w.anchor.lon_deg = 7.4246;
+  w.anchor.utm_zone = 32;
+  w.anchor.northern_hemisphere = true;
+  return w;
+}
+
+// From 60 m south of the anchor, 15 m above sea level, looking north and a little down.
+std::string camera_south() {
+  return std::to_string(43.7384 - 60.0 / 111132.0) + ",7.4246,15,0,-10,0,60";
+}
+
+TEST_F(RenderTest, CliRendersAPngFromPeoplesAngles) {
+  ave::test::ScratchDir dir;
+  world::write_world_cache(anchored_world(), dir / "w.aveworld");
+  const auto out = dir / "view.png";
+  const auto r = ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--camera",
+                                         camera_south(), "--out", out.string(), "--size", "320x180", "--style", "facades"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("wrote"), std::string::npos);
+  const Rgba8Image img = read_image(out);
+  EXPECT_EQ(img.width_px, 320);
+  EXPECT_EQ(img.height_px, 180);
+  // Looking north at the block: the centre is a building or the ground, the top row is sky.
+  const std::uint8_t* centre = img.pixel(160, 120);
+  EXPECT_FALSE(centre[0] == 158 && centre[1] == 189 && centre[2] == 219);
+  const std::uint8_t* top = img.pixel(160, 0);
+  EXPECT_EQ(top[0], 158);
+  EXPECT_EQ(top[2], 219);
+  // Yaw 180 looks south, away from the town: only ground and sky, different from the first image.
+  const auto away = dir / "away.png";
+  std::string cam = camera_south();
+  cam.replace(cam.find(",0,-10,"), 7, ",180,-10,");
+  ASSERT_EQ(ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--camera", cam, "--out",
+                                    away.string(), "--size", "320x180", "--style", "facades"})
+                .exit_code,
+            0);
+  EXPECT_NE(read_image(away).rgba, img.rgba);
+}
+
+TEST(RenderCli, ExitCodes) {
+  ave::test::ScratchDir dir;
+  world::write_world_cache(anchored_world(), dir / "w.aveworld");
+  const std::string world = (dir / "w.aveworld").string();
+  // 2: bad command line.
+  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--out", (dir / "a.png").string()}).exit_code, 2);
+  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--camera", "1,2,3", "--out",
+                                    (dir / "a.png").string()})
+                .exit_code,
+            2);
+  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--camera", camera_south(), "--style", "neon",
+                                    "--out", (dir / "a.png").string()})
+                .exit_code,
+            2);
+  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--from-frame", "3", "--out",
+                                    (dir / "a.png").string()})
+                .exit_code,
+            2);  // --from-frame without --db
+  // 3: the world cannot be read (named in the message).
+  std::ofstream(dir / "bad.aveworld") << "not a world";
+  const auto bad = ave::test::run_process({driver, "render", "--world", (dir / "bad.aveworld").string(), "--camera",
+                                           camera_south(), "--out", (dir / "a.png").string()});
+  EXPECT_EQ(bad.exit_code, 3);
+  EXPECT_NE(bad.err.find("bad.aveworld"), std::string::npos) << bad.err;
+  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--db", (dir / "none.db").string(),
+                                    "--camera", camera_south(), "--out", (dir / "a.png").string()})
+                .exit_code,
+            3);  // the store does not exist
+  // 4: the output cannot be written (needs a context; without one it is 1).
+  const auto out = ave::test::run_process({driver, "render", "--world", world, "--camera", camera_south(), "--size",
+                                           "64x36", "--out", (dir / "missing_dir" / "a.png").string()});
+  EXPECT_TRUE(out.exit_code == 4 || out.exit_code == 1) << out.exit_code << " " << out.err;
+}
+
+
+// End to end through the store: a frame whose image is the facade world seen from its pose is
+// rendered from that frame (--from-frame) on the plain world with the store's frames projected:
+// the result is the photo again.
+TEST_F(RenderTest, CliFromFrameWithStoreProjectorsReproducesThePhoto) {
+  ave::test::ScratchDir dir;
+  const world::WorldModel world = anchored_world();
+  world::write_world_cache(world, dir / "w.aveworld");
+  const ViewCamera pc = look_at({-45, -50, 12}, {0, 0, 6}, 320, 240, 70);
+  Rgba8Image photo;
+  {
+    SceneRenderer renderer(world);
+    DrawOptions facades;
+    facades.style = SurfaceStyle::procedural_facades;
+    facades.lighting = false;
+    photo = renderer.render_image(pc, facades);
+  }
+  write_png(dir / "photo.png", photo);
+  std::ifstream in(dir / "photo.png", std::ios::binary);
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::int64_t frame_id = 0;
+  {
+    store::Store db = store::Store::open(dir / "ave.db");
+    const std::int64_t world_id = scene::ensure_world_record(db, world, "block");
+    const store::StoredImage image = db.put_image(bytes, "png");
+    store::Transaction tx(db);
+    store::SessionRecord session;
+    session.started_utc_ns = 1;
+    store::FrameRecord f;
+    f.session_id = db.add_session(session);
+    f.utc_ns = 1'000'000'000;
+    f.image_sha256 = image.sha256;
+    f.image_ext = "png";
+    f.image_bytes = image.bytes;
+    f.width_px = 320;
+    f.height_px = 240;
+    f.intrinsics = store::FrameIntrinsics{pc.intrinsics.fx_px, pc.intrinsics.fy_px, pc.intrinsics.cx_px,
+                                          pc.intrinsics.cy_px, "test"};
+    frame_id = db.add_frame(f).frame_id;
+    store::PoseRecord pose;
+    pose.world_id = world_id;
+    pose.frame_id = frame_id;
+    pose.source = store::PoseSource::manual;
+    pose.p_W_m = {pc.pose.p_W_m.x(), pc.pose.p_W_m.y(), pc.pose.p_W_m.z()};
+    pose.q_W_C = {pc.pose.q_W_C.w(), pc.pose.q_W_C.x(), pc.pose.q_W_C.y(), pc.pose.q_W_C.z()};
+    db.add_pose(pose);
+    tx.commit();
+  }
+  const auto out = dir / "again.png";
+  const auto r = ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--db",
+                                         (dir / "ave.db").string(), "--from-frame", std::to_string(frame_id), "--out",
+                                         out.string(), "--size", "320x100", "--style", "plain"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("1 projectors"), std::string::npos) << r.out;
+  const Rgba8Image again = read_image(out);
+  ASSERT_EQ(again.width_px, 320);
+  ASSERT_EQ(again.height_px, 240);  // the frame's aspect, not --size's
+  double sum = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < photo.rgba.size(); i += 4) {
+    if (photo.rgba[i] == 158 && photo.rgba[i + 1] == 189 && photo.rgba[i + 2] == 219) continue;  // sky
+    ++n;
+    for (std::size_t c = 0; c < 3; ++c) sum += std::abs(photo.rgba[i + c] - again.rgba[i + c]);
+  }
+  ASSERT_GT(n, 320u * 240u / 3);
+  EXPECT_LT(sum / (3.0 * static_cast<double>(n)), 2.0);
+  // --no-projectors: the plain world.
+  const auto bare = ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--db",
+                                            (dir / "ave.db").string(), "--from-frame", std::to_string(frame_id),
+                                            "--out", out.string(), "--size", "320x100", "--style", "plain",
+                                            "--no-projectors"});
+  ASSERT_EQ(bare.exit_code, 0) << bare.err;
+  const Rgba8Image bare_img = read_image(out);
+  const std::uint8_t* g = bare_img.pixel(160, 200);  // lit plain grey: r = g = b
+  EXPECT_EQ(g[0], g[1]);
+  EXPECT_EQ(g[1], g[2]);
+  EXPECT_NE(bare_img.rgba, again.rgba);
+  // A frame that does not exist: exit 3.
+  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--db",
+                                    (dir / "ave.db").string(), "--from-frame", "999", "--out", out.string()})
+                .exit_code,
+            3);
+}
+
+} // namespace
+} // namespace ave::render::test
