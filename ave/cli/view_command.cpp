@@ -1,0 +1,89 @@
+// `ave view`: see view_command.hpp.
+#include "view_command.hpp"
+
+#include "commands.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/render/gl_context.hpp"
+#include "ave/viewer/viewer.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <memory>
+#include <charconv>
+#include <string>
+
+namespace ave::cli {
+namespace {
+
+struct ViewArgs {
+  ave::viewer::ViewerOptions options;
+  std::string world, db, snapshot_dir, screenshot, size, snapshot_size;
+  long long frames = 0;
+  bool print_options = false;
+};
+
+std::pair<int, int> parse_size(const std::string& text, const std::string& option) {
+  // Parsed by hand: std::regex trips GCC 12's -Wmaybe-uninitialized inside libstdc++ at -O2.
+  const auto bad = [&] { return InputError(option, "expected WIDTHxHEIGHT, e.g. 1280x720, got '" + text + "'"); };
+  const auto x = text.find('x');
+  if (x == std::string::npos || x == 0 || x + 1 >= text.size() || x > 5 || text.size() - x - 1 > 5) throw bad();
+  int w = 0, h = 0;
+  const char* end = text.data() + text.size();
+  const auto rw = std::from_chars(text.data(), text.data() + x, w);
+  const auto rh = std::from_chars(text.data() + x + 1, end, h);
+  if (rw.ec != std::errc() || rw.ptr != text.data() + x || rh.ec != std::errc() || rh.ptr != end) throw bad();
+  return {w, h};
+}
+
+void run_view(ViewArgs& a) {
+  viewer::ViewerOptions& o = a.options;
+  o.world_file = a.world;
+  if (!a.db.empty()) o.database = a.db;
+  if (!a.snapshot_dir.empty()) o.snapshot_dir = a.snapshot_dir;
+  if (!a.screenshot.empty()) o.screenshot = a.screenshot;
+  if (a.frames != 0) o.max_frames = a.frames;
+  if (!a.size.empty()) std::tie(o.window_width_px, o.window_height_px) = parse_size(a.size, "--size");
+  if (!a.snapshot_size.empty())
+    std::tie(o.snapshot_width_px, o.snapshot_height_px) = parse_size(a.snapshot_size, "--snapshot-size");
+  if (a.print_options) {
+    std::fputs(o.resolved().to_string().c_str(), stdout);
+    return;
+  }
+  try {
+    const viewer::ViewerResult r = viewer::run_viewer(o);
+    if (!r.windowed)
+      for (const auto& f : r.snapshots.files) std::printf("%s\n", f.string().c_str());
+  } catch (const render::RenderError& e) {
+    spdlog::error("OpenGL: {}", e.what());
+    throw CommandExit{ExitCode::failure};
+  }
+}
+
+} // namespace
+
+void register_view_command(CLI::App& app) {
+  auto args = std::make_shared<ViewArgs>();
+  CLI::App* view = app.add_subcommand("view", "Interactive 3D viewer of a world and the store's posed photos");
+  view->add_option("--world", args->world, "world cache (.aveworld) from `ave world build`")->required();
+  view->add_option("--db", args->db, "AVE store: its posed frames are projected (manual poses are saved here)");
+  view->add_option("--world-name", args->options.world_name, "the store's world record (default: the world file's stem)");
+  view->add_flag("--fullscreen", args->options.fullscreen, "fullscreen on --monitor");
+  view->add_option("--monitor", args->options.monitor, "monitor index for --fullscreen (0-based)");
+  view->add_flag("--span", args->options.span, "one borderless window spanning all monitors");
+  view->add_flag("--no-ui", args->options.no_ui, "no panels (wall display)");
+  view->add_flag("--tour", args->options.tour, "unattended tour: camera viewpoints and an orbit of the area");
+  view->add_flag("--kiosk", args->options.kiosk, "fullscreen, no UI, tour, hidden cursor; only Ctrl+Q quits");
+  view->add_option("--snapshot-dir", args->snapshot_dir, "render PNG snapshots offscreen into DIR (no window)");
+  view->add_option("--frames", args->frames, "quit after N displayed frames (tests)")->check(CLI::PositiveNumber);
+  view->add_option("--screenshot", args->screenshot, "write the last displayed frame to FILE.png");
+  view->add_option("--size", args->size, "window size WIDTHxHEIGHT (default 1280x720)");
+  view->add_option("--snapshot-size", args->snapshot_size, "snapshot size WIDTHxHEIGHT (default 1280x720)");
+  view->add_option("--projector-size", args->options.projector_max_side_px, "photos are downsampled to this longer side (px)");
+  view->add_flag("--vsync,!--no-vsync", args->options.vsync, "wait for the display's refresh (default; --no-vsync: draw as fast as possible)");
+  view->add_flag("--print-options", args->print_options, "print the resolved options and exit");
+  view->callback([args] { run_view(*args); });
+}
+
+} // namespace ave::cli

@@ -1,0 +1,24 @@
+# The viewer in two libraries:
+#   ave_viewer_core  GL-free: camera controller, tour, wall layout, timeline playback, manual
+#                    alignment, options (unit-tested without a display)
+#   ave_viewer       the GLFW + Dear ImGui window, the projector feed and headless snapshots
+# render::ViewCamera is a plain struct in scene_renderer.hpp; the core uses the header only and
+# never links the renderer.
+ave_library(ave_viewer_core
+  SOURCES src/camera_controller.cpp src/tour.cpp src/wall_layout.cpp src/playback.cpp
+          src/manual_alignment.cpp src/viewer_options.cpp src/key_bindings.cpp
+  PUBLIC_DEPS ave_scene ave_world_camera ave_world_model Eigen3::Eigen
+  PRIVATE_DEPS ave_core ave_geo ave_store fmt::fmt)
+target_include_directories(ave_viewer_core PUBLIC ${PROJECT_SOURCE_DIR}/ave/render/include)
+
+ave_library(ave_viewer
+  SOURCES src/projector_feed.cpp src/snapshots.cpp src/window.cpp src/run_viewer.cpp
+  PUBLIC_DEPS ave_viewer_core ave_render ave_scene
+  PRIVATE_DEPS glfw PkgConfig::IMGUI PkgConfig::EPOXY ave_core ave_world_export ave_store spdlog::spdlog fmt::fmt)
+# GLFW's and Dear ImGui's headers are third-party: never let their warnings fail our build.
+foreach(dep glfw PkgConfig::IMGUI PkgConfig::EPOXY)
+  get_target_property(_dirs ${dep} INTERFACE_INCLUDE_DIRECTORIES)
+  if(_dirs)
+    target_include_directories(ave_viewer SYSTEM PRIVATE ${_dirs})
+  endif()
+endforeach()

@@ -1,0 +1,59 @@
+#pragma once
+// Manual alignment of one frame: the operator nudges the camera's position (east/north/up
+// offsets in W), its yaw/pitch/roll (people's convention, degrees, yaw from TRUE north) and its
+// horizontal field of view, sees the projection follow, and saves the result as a 'manual' pose.
+// GL-free.
+#include "ave/scene/posed_frame.hpp"
+#include "ave/world/camera_model.hpp"
+#include "ave/world/world_model.hpp"
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace ave::viewer {
+
+// What the operator edits, relative to the frame's pose when editing began.
+struct AlignmentEdit {
+  double east_m = 0, north_m = 0, up_m = 0;  // offset of the camera centre in W (grid axes)
+  world::PeopleAngles angles;                // absolute yaw/pitch/roll, degrees
+  double hfov_deg = 60;                      // absolute horizontal field of view, (1, 179)
+};
+
+// Edits one frame. The meridian convergence at the camera (from the world's anchor and zone)
+// turns people's true-north yaw into W's grid.
+class ManualAlignment {
+public:
+  ManualAlignment(const world::WorldModel& world, const scene::PosedFrame& frame);
+
+  const scene::PosedFrame& original() const { return original_; }
+  // The edit that reproduces the original pose (zero offsets, its angles and field of view).
+  const AlignmentEdit& initial() const { return initial_; }
+  AlignmentEdit& edit() { return edit_; }
+  const AlignmentEdit& edit() const { return edit_; }
+  void reset() { edit_ = initial_; }
+  bool changed() const;
+
+  // The edited pose and intrinsics (the field of view changes the focal lengths, keeping the
+  // image size, principal point, aspect of the pixels and distortion). Throws
+  // std::invalid_argument when hfov is outside (1, 179) degrees.
+  world::CameraPose pose() const;
+  world::CameraIntrinsics intrinsics() const;
+  // The original frame with the edited pose and intrinsics, kind 'manual', no longer partial.
+  scene::PosedFrame edited_frame() const;
+
+private:
+  scene::PosedFrame original_;
+  double grid_convergence_rad_ = 0;
+  AlignmentEdit initial_, edit_;
+};
+
+// Saves `pose` as a manual pose of `frame_id` in the store at `database` (opened read-write),
+// in the world record named `world_name` (added when absent, scene::ensure_world_record). Returns
+// the new pose's id. Throws ave::InputError naming the database when it cannot be opened for
+// writing or the frame does not exist; ave::OutputError when the write fails.
+std::int64_t save_manual_alignment(const std::filesystem::path& database, const world::WorldModel& world,
+                                   const std::string& world_name, std::int64_t frame_id,
+                                   const world::CameraPose& pose);
+
+} // namespace ave::viewer

@@ -1,0 +1,44 @@
+// ViewerOptions; see viewer.hpp.
+#include "ave/viewer/viewer.hpp"
+
+#include "ave/core/error.hpp"
+
+#include <fmt/format.h>
+
+namespace ave::viewer {
+
+ViewerOptions ViewerOptions::resolved() const {
+  ViewerOptions o = *this;
+  if (o.kiosk) {
+    o.fullscreen = !o.span;  // a kiosk on a wall of monitors spans them; otherwise fullscreen on one
+    o.no_ui = true;
+    o.tour = true;
+  }
+  if (o.world_file.empty()) throw InputError("--world", "a world file (.aveworld) is required");
+  if (o.monitor < 0) throw InputError("--monitor", fmt::format("must be >= 0, got {}", o.monitor));
+  if (o.fullscreen && o.span && !o.kiosk) throw InputError("--span", "use either --fullscreen or --span, not both");
+  if (o.max_frames && *o.max_frames <= 0) throw InputError("--frames", fmt::format("must be > 0, got {}", *o.max_frames));
+  if (o.window_width_px <= 0 || o.window_height_px <= 0)
+    throw InputError("--size", fmt::format("window size must be > 0, got {}x{}", o.window_width_px, o.window_height_px));
+  if (o.snapshot_width_px <= 0 || o.snapshot_height_px <= 0)
+    throw InputError("--snapshot-size", fmt::format("must be > 0, got {}x{}", o.snapshot_width_px, o.snapshot_height_px));
+  if (o.projector_max_side_px < 16)
+    throw InputError("--projector-size", fmt::format("must be >= 16, got {}", o.projector_max_side_px));
+  if (o.screenshot && o.screenshot->extension() != ".png")
+    throw InputError(o.screenshot->string(), "a screenshot is written as PNG: give a .png file name");
+  if (o.world_name.empty()) o.world_name = o.world_file.stem().string();
+  return o;
+}
+
+std::string ViewerOptions::to_string() const {
+  const auto opt_path = [](const std::optional<std::filesystem::path>& p) { return p ? p->string() : std::string("-"); };
+  return fmt::format(
+      "world_file = {}\ndatabase = {}\nworld_name = {}\nfullscreen = {}\nmonitor = {}\nspan = {}\nno_ui = {}\n"
+      "tour = {}\nkiosk = {}\nsnapshot_dir = {}\nmax_frames = {}\nscreenshot = {}\nwindow = {}x{}\n"
+      "snapshot = {}x{}\nprojector_max_side_px = {}\nvsync = {}\n",
+      world_file.string(), opt_path(database), world_name, fullscreen, monitor, span, no_ui, tour, kiosk,
+      opt_path(snapshot_dir), max_frames ? std::to_string(*max_frames) : std::string("-"), opt_path(screenshot),
+      window_width_px, window_height_px, snapshot_width_px, snapshot_height_px, projector_max_side_px, vsync);
+}
+
+} // namespace ave::viewer

@@ -1,0 +1,209 @@
+#pragma once
+// Fixtures for the viewer's GL tests: a world file, a store with posed photos, a private Xvfb.
+#include "ave/geo/world_frame.hpp"
+#include "ave/render/image.hpp"
+#include "ave/store/store.hpp"
+#include "ave/world/world_cache.hpp"
+#include "test_support.hpp"
+#include "viewer_test_world.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char** environ;
+
+namespace ave::viewer::test {
+
+// A checkerboard photo (orange and blue, 16 px squares) so a projection is easy to recognise.
+inline render::Rgba8Image checkerboard(int w, int h) {
+  render::Rgba8Image img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      std::uint8_t* p = img.pixel(x, y);
+      const bool a = ((x / 16) + (y / 16)) % 2 == 0;
+      p[0] = a ? 250 : 20;
+      p[1] = a ? 140 : 60;
+      p[2] = a ? 20 : 230;
+      p[3] = 255;
+    }
+  return img;
+}
+
+struct TestFrame {
+  std::int64_t frame_id = 0;
+  Eigen::Vector2d position_W_m;  // camera on the ground plane, 1.7 m up
+  double heading_true_deg = 0;
+};
+
+// One photo session in a new store: each photo has an EXIF-like geo pose with a compass heading
+// and no tilt (a partial pose). Returns the frames' ids in the order given.
+inline std::vector<std::int64_t> make_store(const std::filesystem::path& db, const std::filesystem::path& scratch,
+                                            const world::WorldModel& world,
+                                            const std::vector<std::pair<Eigen::Vector2d, double>>& cameras) {
+  const render::Rgba8Image photo = checkerboard(320, 240);
+  store::Store s = store::Store::open(db);
+  const geo::WorldFrame frame(geo::Geodetic{world.anchor.lat_deg, world.anchor.lon_deg},
+                              geo::UtmZone{world.anchor.utm_zone, world.anchor.northern_hemisphere});
+  std::vector<std::int64_t> ids;
+  store::Transaction tx(s);
+  store::SessionRecord session;
+  session.kind = store::SessionKind::photo_ingest;
+  session.label = "viewer test";
+  session.started_utc_ns = 1'700'000'000'000'000'000;
+  const std::int64_t session_id = s.add_session(session);
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    // Each photo differs (a marker row) so the content-addressed store keeps them apart.
+    render::Rgba8Image img = photo;
+    for (int x = 0; x < static_cast<int>(i) + 1; ++x) img.pixel(x, 0)[1] = 255;
+    const std::filesystem::path png = scratch / ("photo_" + std::to_string(i) + ".png");
+    render::write_png(png, img);
+    std::ifstream in(png, std::ios::binary);
+    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const store::StoredImage stored = s.put_image(bytes, "png");
+    store::FrameRecord f;
+    f.session_id = session_id;
+    f.source = store::FrameSource::photo;
+    f.utc_ns = session.started_utc_ns + static_cast<std::int64_t>(i) * 10'000'000'000;
+    f.image_sha256 = stored.sha256;
+    f.image_ext = "png";
+    f.image_bytes = stored.bytes;
+    f.source_path = png.string();
+    f.width_px = 320;
+    f.height_px = 240;
+    const auto k = world::CameraIntrinsics::from_hfov(320, 240, 60.0);
+    f.intrinsics = store::FrameIntrinsics{k.fx_px, k.fy_px, k.cx_px, k.cy_px, "test"};
+    const std::int64_t id = s.add_frame(f).frame_id;
+    store::GeoPoseRecord g;
+    g.frame_id = id;
+    g.source = store::GeoPoseSource::exif;
+    const geo::Geodetic ll = frame.to_geodetic(cameras[i].first);
+    g.lat_deg = ll.lat_deg;
+    g.lon_deg = ll.lon_deg;
+    g.h_msl_m = 1.7;
+    g.heading_deg = cameras[i].second;
+    g.heading_true_north = true;
+    s.add_geo_pose(g);
+    ids.push_back(id);
+  }
+  tx.commit();
+  return ids;
+}
+
+// A private X server for one test: Xvfb on a free display number, killed at the end.
+class Xvfb {
+public:
+  Xvfb() {
+    if (!ave::test::program_available("Xvfb")) {
+      reason_ = "Xvfb is not installed (apt-get install xvfb)";
+      return;
+    }
+    for (int n = 91; n < 200; ++n) {
+      const std::string socket = "/tmp/.X11-unix/X" + std::to_string(n);
+      const std::string lock = "/tmp/.X" + std::to_string(n) + "-lock";
+      if (std::filesystem::exists(socket) || std::filesystem::exists(lock)) continue;
+      const std::string display = ":" + std::to_string(n);
+      std::vector<std::string> args{"Xvfb", display, "-screen", "0", "1280x720x24", "-nolisten", "tcp"};
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      posix_spawn_file_actions_t actions;
+      posix_spawn_file_actions_init(&actions);
+      posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+      posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+      const int rc = posix_spawnp(&pid_, "Xvfb", &actions, nullptr, argv.data(), environ);
+      posix_spawn_file_actions_destroy(&actions);
+      if (rc != 0) {
+        reason_ = "cannot start Xvfb";
+        pid_ = -1;
+        return;
+      }
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+      while (std::chrono::steady_clock::now() < deadline) {
+        if (std::filesystem::exists(socket)) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(200));
+          display_ = display;
+          return;
+        }
+        int status = 0;
+        if (waitpid(pid_, &status, WNOHANG) == pid_) {  // lost a race for this number: try the next
+          pid_ = -1;
+          break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+      if (pid_ > 0) {
+        stop();
+        reason_ = "Xvfb did not create its socket within 15 s";
+        return;
+      }
+    }
+    if (reason_.empty()) reason_ = "no free X display number";
+  }
+  ~Xvfb() { stop(); }
+  Xvfb(const Xvfb&) = delete;
+  Xvfb& operator=(const Xvfb&) = delete;
+
+  const std::optional<std::string>& display() const { return display_; }
+  const std::string& reason() const { return reason_; }
+
+private:
+  void stop() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGTERM);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
+  pid_t pid_ = -1;
+  std::optional<std::string> display_;
+  std::string reason_;
+};
+
+// Sets (or, with nullopt, unsets) an environment variable for one scope.
+class ScopedEnv {
+public:
+  ScopedEnv(std::string name, const std::optional<std::string>& value) : name_(std::move(name)) {
+    if (const char* old = std::getenv(name_.c_str())) old_ = old;
+    if (value) setenv(name_.c_str(), value->c_str(), 1);
+    else unsetenv(name_.c_str());
+  }
+  ~ScopedEnv() {
+    if (old_) setenv(name_.c_str(), old_->c_str(), 1);
+    else unsetenv(name_.c_str());
+  }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+private:
+  std::string name_;
+  std::optional<std::string> old_;
+};
+
+// Fraction of pixels that are not the renderer's default sky colour (0.62, 0.74, 0.86).
+inline double non_sky_fraction(const render::Rgba8Image& img) {
+  std::size_t n = 0;
+  for (int y = 0; y < img.height_px; ++y)
+    for (int x = 0; x < img.width_px; ++x) {
+      const std::uint8_t* p = img.pixel(x, y);
+      const bool sky = std::abs(p[0] - 158) <= 6 && std::abs(p[1] - 189) <= 6 && std::abs(p[2] - 219) <= 6;
+      n += sky ? 0 : 1;
+    }
+  return static_cast<double>(n) / (static_cast<double>(img.width_px) * img.height_px);
+}
+
+} // namespace ave::viewer::test
