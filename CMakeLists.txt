@@ -27,6 +27,8 @@ add_subdirectory(fusion)
 add_subdirectory(ingest)
 # What people look at: posed frames for the viewer (GL-free), the OpenGL renderer, the viewer.
 add_subdirectory(ave/scene)
+add_subdirectory(ave/render)
+add_subdirectory(ave/viewer)
 add_subdirectory(ave/cli)
 
 if(AVE_BUILD_TESTS)

@@ -4,6 +4,11 @@
 #include "ave/core/atomic_file.hpp"
 #include "ave/core/json_text.hpp"
 #include "ave/core/shared_data.hpp"
+#include "ave/ingest/synthetic_session.hpp"
+#include "ave/render/gl_context.hpp"
+#include "ave/render/scene_renderer.hpp"
+#include "ave/store/store.hpp"
+#include "ave/viewer/viewer.hpp"
 #include "ave/world/gltf_export.hpp"
 #include "ave/world/synth_town.hpp"
 #include "ave/world/world_builder.hpp"
@@ -29,7 +34,22 @@ fs::path executable_path() {
   return ec ? fs::current_path() : p;
 }
 
-void run_demo(const fs::path& out_dir) {
+struct DemoOptions {
+  std::string out_dir = "build/demo";
+  bool headless = false;           // snapshots even when a display is available
+  std::int64_t max_frames = 0;     // windowed: quit after this many displayed frames (0: until closed)
+  double session_s = 45.0;         // length of the simulated phone session
+};
+
+// The demo's store is its own output: made anew on every run so the session is the same each time.
+void remove_store(const fs::path& db) {
+  std::error_code ec;
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(fs::path(db.string() + suffix), ec);
+  fs::remove_all(fs::path(db.string() + ".images"), ec);
+}
+
+void run_demo(const DemoOptions& demo) {
+  const fs::path out_dir = demo.out_dir;
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) throw OutputError(out_dir.string(), ec.message());
@@ -62,16 +82,53 @@ void run_demo(const fs::path& out_dir) {
               built.stats.building_parts, built.stats.triangles, glb.bytes);
   std::printf("  world:  %s\n  cache:  %s\n  stats:  %s\n", (out_dir / "world.glb").c_str(), (out_dir / "world.aveworld").c_str(),
               stats_path.c_str());
-  std::printf("  The live viewer arrives with the viewer issue; open world.glb in Blender or three.js meanwhile.\n");
+
+  // A simulated phone standing in a street of the world, posed by the fusion pipeline, its photos
+  // rendered by the synthetic camera: the session the viewer then shows.
+  const fs::path db = out_dir / "demo.db";
+  remove_store(db);
+  {
+    auto context = render::OffscreenContext::create();
+    spdlog::info("demo: rendering the synthetic camera with {} ({})", context.renderer(), context.platform());
+    render::SceneRenderer facades(built.world);
+    auto store = store::Store::open(db);
+    ingest::SyntheticSessionOptions session;
+    session.duration_s = demo.session_s;
+    session.world_name = "demo";
+    const auto result = ingest::write_synthetic_session(store, built.world, facades, session);
+    std::printf("  store:  %s (%zu posed photos; pose error RMS %.2f m, %.2f deg against the simulator's truth)\n", db.c_str(),
+                result.photos, result.rms_position_error_m, result.rms_rotation_error_deg);
+  }
+
+  viewer::ViewerOptions view;
+  view.world_file = out_dir / "world.aveworld";
+  view.database = db;
+  view.world_name = "demo";
+  if (demo.max_frames > 0) view.max_frames = demo.max_frames;
+  if (demo.headless || !viewer::display_available()) view.snapshot_dir = out_dir / "snapshots";
+  const auto shown = viewer::run_viewer(view);
+  if (shown.windowed) {
+    std::printf("  viewer: %lld frames displayed, %zu projectors\n", static_cast<long long>(shown.displayed_frames), shown.projectors);
+  } else {
+    std::printf("  no display: %zu snapshots in %s (renderer %s)\n", shown.snapshots.files.size(),
+                (out_dir / "snapshots").c_str(), shown.snapshots.renderer.c_str());
+  }
 }
 
 } // namespace
 
 void register_demo_commands(CLI::App& app, CLI::App& world_cmd) {
-  auto demo_dir = std::make_shared<std::string>("build/demo");
-  CLI::App* demo = app.add_subcommand("demo", "Run the main job on its default input (Monaco from ../shared, else a synthetic town)");
-  demo->add_option("--out-dir", *demo_dir, "Where the outputs go")->capture_default_str();
-  demo->callback([demo_dir] { run_demo(*demo_dir); });
+  auto demo_options = std::make_shared<DemoOptions>();
+  CLI::App* demo = app.add_subcommand(
+      "demo", "Run the main job on its default input: the world (Monaco from ../shared, else a synthetic town), a simulated "
+              "phone session posed by the fusion pipeline, shown in the viewer (headless snapshots without a display)");
+  demo->add_option("--out-dir", demo_options->out_dir, "Where the outputs go")->capture_default_str();
+  demo->add_flag("--headless", demo_options->headless, "Write snapshots even when a display is available");
+  demo->add_option("--frames", demo_options->max_frames, "Quit the viewer after this many displayed frames")->check(CLI::PositiveNumber);
+  demo->add_option("--session-s", demo_options->session_s, "Length of the simulated session, seconds")
+      ->check(CLI::Range(20.0, 600.0))
+      ->capture_default_str();
+  demo->callback([demo_options] { run_demo(*demo_options); });
 
   auto synth_dir = std::make_shared<std::string>();
   auto seed = std::make_shared<unsigned>(1);

@@ -3,6 +3,8 @@
 #include "store_command.hpp"
 #include "fusion_command.hpp"
 #include "sim_command.hpp"
+#include "render_command.hpp"
+#include "view_command.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -40,6 +42,8 @@ int main(int argc, char** argv) {
   ave::cli::register_store_commands(app);
   ave::cli::register_fusion_commands(app);
   ave::cli::register_sim_commands(app);
+  ave::cli::register_render_command(app);
+  ave::cli::register_view_command(app);
 
   app.parse_complete_callback([&] { configure_logging(log_level); });
   try {

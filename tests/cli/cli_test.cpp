@@ -125,10 +125,23 @@ TEST(Cli, MonacoBuildsAValidGltf) {
 
 TEST(Cli, DemoRuns) {
   ScratchDir dir;
-  const ProcessResult r = ave_cli({"demo", "--out-dir", dir.path().string()});
+  // --headless: the README's main command on a machine without a display, whatever this one has.
+  const ProcessResult r = ave_cli({"demo", "--out-dir", dir.path().string(), "--headless", "--session-s", "30"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(dir / "world.glb"));
   EXPECT_TRUE(fs::exists(dir / "world-stats.json"));
+  EXPECT_TRUE(fs::exists(dir / "demo.db"));
+  EXPECT_TRUE(fs::exists(dir / "snapshots" / "fit.png")) << r.out << r.err;
+  // The simulated session stored posed photos and each got its camera-view snapshot.
+  std::size_t camera_views = 0;
+  for (const auto& e : fs::directory_iterator(dir / "snapshots"))
+    camera_views += e.path().filename().string().rfind("camera_", 0) == 0 ? 1 : 0;
+  EXPECT_GE(camera_views, 3u) << r.out;
+  EXPECT_NE(r.out.find("posed photos"), std::string::npos) << r.out;
+  // A second run starts the demo store afresh instead of piling sessions up.
+  const ProcessResult again = ave_cli({"demo", "--out-dir", dir.path().string(), "--headless", "--session-s", "30"});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(again.out.find("posed photos"), r.out.find("posed photos"));
 }
 
 } // namespace
