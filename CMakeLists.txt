@@ -28,6 +28,7 @@ add_subdirectory(ingest)
 # What people look at: posed frames for the viewer (GL-free), the OpenGL renderer, the viewer.
 add_subdirectory(ave/scene)
 add_subdirectory(ave/render)
+add_subdirectory(ave/projection)
 add_subdirectory(ave/viewer)
 add_subdirectory(ave/cli)
 

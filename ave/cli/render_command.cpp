@@ -5,6 +5,7 @@
 
 #include "ave/core/error.hpp"
 #include "ave/geo/world_frame.hpp"
+#include "ave/projection/baked_store.hpp"
 #include "ave/render/gl_context.hpp"
 #include "ave/render/scene_renderer.hpp"
 #include "ave/scene/store_frames.hpp"
@@ -14,6 +15,8 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <filesystem>
+#include <utility>
 #include <cstdio>
 #include <memory>
 #include <numbers>
@@ -35,6 +38,14 @@ struct RenderArgs {
   std::string style = "osm";
   bool frusta = false;
   bool no_projectors = false;
+  bool no_baked = false;
+};
+
+struct BakeArgs {
+  std::string world;
+  std::string db;
+  std::string world_name;
+  std::optional<std::int64_t> at_ns;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -84,6 +95,42 @@ render::SurfaceStyle parse_style(const std::string& s) {
   usage(fmt::format("--style must be osm, facades or plain (got '{}')", s));
 }
 
+render::OffscreenContext make_context(const char* command) {
+  try {
+    return render::OffscreenContext::create();
+  } catch (const render::RenderError& e) {
+    std::fputs(fmt::format("ave {}: {}\n", command, e.what()).c_str(), stderr);
+    throw CommandExit{ExitCode::failure};
+  }
+}
+
+// Every posed frame of the store with a readable image becomes a projector. One bad image must
+// not hide the rest of the store: it is reported and counted. Returns (projectors, unreadable).
+std::pair<std::size_t, std::size_t> project_store_frames(const std::string& db, const world::WorldModel& world,
+                                                         render::SceneRenderer& renderer,
+                                                         const render::RendererOptions& options) {
+  std::size_t projectors = 0, unreadable = 0;
+  scene::StoreFrameSource source(db, world);
+  for (scene::PosedFrame& f : source.poll()) {
+    if (f.image_path.empty()) continue;
+    render::Projector p;
+    p.frame_id = f.frame_id;
+    p.time_ns = f.time_ns;
+    p.intrinsics = f.intrinsics;
+    p.pose = f.pose;
+    try {
+      p.image = render::downsample_to(render::read_image(f.image_path), options.projector_image_max_side_px);
+    } catch (const InputError& e) {
+      std::fputs(fmt::format("ave: warning: frame {}: {}\n", f.frame_id, e.what()).c_str(), stderr);
+      ++unreadable;
+      continue;
+    }
+    renderer.set_projector(std::move(p));
+    ++projectors;
+  }
+  return {projectors, unreadable};
+}
+
 void run_render(const RenderArgs& args) {
   int w = 0, h = 0;
   {
@@ -118,48 +165,46 @@ void run_render(const RenderArgs& args) {
     camera = camera_from_people(world, args.camera, w, h);
   }
 
-  render::OffscreenContext context = [] {
-    try {
-      return render::OffscreenContext::create();
-    } catch (const render::RenderError& e) {
-      std::fputs(fmt::format("ave render: {}\n", e.what()).c_str(), stderr);
-      throw CommandExit{ExitCode::failure};
-    }
-  }();
+  render::OffscreenContext context = make_context("render");
   render::RendererOptions options;
   render::SceneRenderer renderer(world, options);
 
-  std::size_t projectors = 0, unreadable = 0;
-  if (store && !args.no_projectors) {
-    scene::StoreFrameSource source(args.db, world);
-    for (scene::PosedFrame& f : source.poll()) {
-      if (f.image_path.empty()) continue;
-      render::Projector p;
-      p.frame_id = f.frame_id;
-      p.time_ns = f.time_ns;
-      p.intrinsics = f.intrinsics;
-      p.pose = f.pose;
-      try {
-        p.image = render::downsample_to(render::read_image(f.image_path), options.projector_image_max_side_px);
-      } catch (const InputError& e) {
-        // One bad image must not hide the rest of the store; it is reported and counted.
-        std::fputs(fmt::format("ave render: warning: frame {}: {}\n", f.frame_id, e.what()).c_str(), stderr);
-        ++unreadable;
-        continue;
-      }
-      renderer.set_projector(std::move(p));
-      ++projectors;
-    }
-  }
+  std::size_t projectors = 0, unreadable = 0, baked = 0;
+  if (store && !args.no_baked) baked = projection::load_baked_surfaces(*store, world, renderer);
+  if (store && !args.no_projectors) std::tie(projectors, unreadable) = project_store_frames(args.db, world, renderer, options);
   render::DrawOptions draw;
   draw.style = style;
   draw.frusta = args.frusta;
   draw.projectors = !args.no_projectors;
+  draw.baked_textures = !args.no_baked;
   const render::Rgba8Image image = renderer.render_image(camera, draw);
   render::write_png(args.out, image);
-  std::fputs(fmt::format("wrote {} ({}x{}, {} projectors{}, {})\n", args.out, image.width_px, image.height_px, projectors,
-                         unreadable > 0 ? fmt::format(", {} unreadable images", unreadable) : std::string(),
+  std::fputs(fmt::format("wrote {} ({}x{}, {} projectors{}, {} baked surfaces, {})\n", args.out, image.width_px,
+                         image.height_px, projectors,
+                         unreadable > 0 ? fmt::format(", {} unreadable images", unreadable) : std::string(), baked,
                          context.renderer())
+                 .c_str(),
+             stdout);
+}
+
+void run_bake(const BakeArgs& args) {
+  const world::WorldModel world = world::read_world_cache(args.world);
+  store::OpenOptions options;
+  options.mode = store::OpenMode::read_write;
+  store::Store store = store::Store::open(args.db, options);
+  const std::string name = args.world_name.empty() ? std::filesystem::path(args.world).stem().string() : args.world_name;
+  const std::int64_t world_id = scene::ensure_world_record(store, world, name);
+  render::OffscreenContext context = make_context("bake");
+  render::RendererOptions renderer_options;
+  render::SceneRenderer renderer(world, renderer_options);
+  // What was baked before stays; this run's photos paint over it where they see the surfaces.
+  projection::load_baked_surfaces(store, world, renderer);
+  const auto [projectors, unreadable] = project_store_frames(args.db, world, renderer, renderer_options);
+  renderer.bake_projectors(args.at_ns);
+  const std::size_t saved = projection::save_baked_surfaces(store, world_id, renderer);
+  std::fputs(fmt::format("baked {} projectors{} into {} surfaces of {} (world '{}')\n", projectors,
+                         unreadable > 0 ? fmt::format(" ({} unreadable images skipped)", unreadable) : std::string(), saved,
+                         args.db, name)
                  .c_str(),
              stdout);
 }
@@ -181,7 +226,18 @@ void register_render_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--frusta", args->frusta, "Draw each projector's frustum");
   cmd->add_flag("--no-projectors", args->no_projectors, "Do not project the store's photos");
+  cmd->add_flag("--no-baked", args->no_baked, "Do not draw the store's baked textures");
   cmd->callback([args] { run_render(*args); });
+
+  auto bake = std::make_shared<BakeArgs>();
+  CLI::App* b = app.add_subcommand(
+      "bake", "Paint the store's posed photos onto the world's surfaces (oldest first, newer over older) and save the "
+              "textures with the store, so later renders and viewers show them without the photos");
+  b->add_option("--world", bake->world, "World cache (.aveworld)")->required();
+  b->add_option("--db", bake->db, "AVE store (opened read-write)")->required();
+  b->add_option("--world-name", bake->world_name, "The store's world record (default: the world file's stem)");
+  b->add_option("--at-ns", bake->at_ns, "Only photos taken at or before this time (the frames' clock, ns)");
+  b->callback([bake] { run_bake(*bake); });
 }
 
 } // namespace ave::cli

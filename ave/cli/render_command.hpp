@@ -9,6 +9,10 @@
 //                 width with the frame's aspect ratio
 //   --db          every posed frame of the store with an image is a projector (unless --no-projectors)
 //   --size        default 1280x720; --style default osm (lit OSM colours)
+//   --no-baked    do not draw the store's baked textures (drawn by default with --db)
+// `ave bake --world W.aveworld --db DB [--world-name N] [--at-ns T]`: paints the store's posed
+// photos (taken at or before T) onto the surfaces, oldest first, on top of what was baked before,
+// and saves the textures with the store (surface_textures).
 // Exit codes: 0; 2 bad command line; 3 (ExitCode::bad_input) when the world, the store, a frame or
 // an image cannot be used; 4 (ExitCode::output_failed) when the PNG cannot be written; 1 when no
 // OpenGL context can be created.

@@ -14,7 +14,7 @@ target_include_directories(ave_viewer_core PUBLIC ${PROJECT_SOURCE_DIR}/ave/rend
 ave_library(ave_viewer
   SOURCES src/projector_feed.cpp src/snapshots.cpp src/window.cpp src/run_viewer.cpp
   PUBLIC_DEPS ave_viewer_core ave_render ave_scene
-  PRIVATE_DEPS glfw PkgConfig::IMGUI PkgConfig::EPOXY ave_core ave_world_export ave_store spdlog::spdlog fmt::fmt)
+  PRIVATE_DEPS ave_projection glfw PkgConfig::IMGUI PkgConfig::EPOXY ave_core ave_world_export ave_store spdlog::spdlog fmt::fmt)
 # GLFW's and Dear ImGui's headers are third-party: never let their warnings fail our build.
 foreach(dep glfw PkgConfig::IMGUI PkgConfig::EPOXY)
   get_target_property(_dirs ${dep} INTERFACE_INCLUDE_DIRECTORIES)

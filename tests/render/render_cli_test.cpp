@@ -1,4 +1,4 @@
-// `ave render` through a driver with only that command (render_cli_driver.cpp): output, sizes,
+// `ave render` through the real `ave` program: output, sizes,
 // exit codes 2 / 3 / 4.
 #include "render_test_support.hpp"
 
@@ -13,7 +13,7 @@
 namespace ave::render::test {
 namespace {
 
-const std::string driver = AVE_RENDER_CLI_DRIVER;
+const std::string ave_program = AVE_CLI_PROGRAM;
 
 world::WorldModel anchored_world() {
   world::WorldModel w = block_world();
@@ -33,7 +33,7 @@ TEST_F(RenderTest, CliRendersAPngFromPeoplesAngles) {
   ave::test::ScratchDir dir;
   world::write_world_cache(anchored_world(), dir / "w.aveworld");
   const auto out = dir / "view.png";
-  const auto r = ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--camera",
+  const auto r = ave::test::run_process({ave_program, "render", "--world", (dir / "w.aveworld").string(), "--camera",
                                          camera_south(), "--out", out.string(), "--size", "320x180", "--style", "facades"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("wrote"), std::string::npos);
@@ -50,7 +50,7 @@ TEST_F(RenderTest, CliRendersAPngFromPeoplesAngles) {
   const auto away = dir / "away.png";
   std::string cam = camera_south();
   cam.replace(cam.find(",0,-10,"), 7, ",180,-10,");
-  ASSERT_EQ(ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--camera", cam, "--out",
+  ASSERT_EQ(ave::test::run_process({ave_program, "render", "--world", (dir / "w.aveworld").string(), "--camera", cam, "--out",
                                     away.string(), "--size", "320x180", "--style", "facades"})
                 .exit_code,
             0);
@@ -62,31 +62,31 @@ TEST(RenderCli, ExitCodes) {
   world::write_world_cache(anchored_world(), dir / "w.aveworld");
   const std::string world = (dir / "w.aveworld").string();
   // 2: bad command line.
-  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--out", (dir / "a.png").string()}).exit_code, 2);
-  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--camera", "1,2,3", "--out",
+  EXPECT_EQ(ave::test::run_process({ave_program, "render", "--world", world, "--out", (dir / "a.png").string()}).exit_code, 2);
+  EXPECT_EQ(ave::test::run_process({ave_program, "render", "--world", world, "--camera", "1,2,3", "--out",
                                     (dir / "a.png").string()})
                 .exit_code,
             2);
-  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--camera", camera_south(), "--style", "neon",
+  EXPECT_EQ(ave::test::run_process({ave_program, "render", "--world", world, "--camera", camera_south(), "--style", "neon",
                                     "--out", (dir / "a.png").string()})
                 .exit_code,
             2);
-  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--from-frame", "3", "--out",
+  EXPECT_EQ(ave::test::run_process({ave_program, "render", "--world", world, "--from-frame", "3", "--out",
                                     (dir / "a.png").string()})
                 .exit_code,
             2);  // --from-frame without --db
   // 3: the world cannot be read (named in the message).
   std::ofstream(dir / "bad.aveworld") << "not a world";
-  const auto bad = ave::test::run_process({driver, "render", "--world", (dir / "bad.aveworld").string(), "--camera",
+  const auto bad = ave::test::run_process({ave_program, "render", "--world", (dir / "bad.aveworld").string(), "--camera",
                                            camera_south(), "--out", (dir / "a.png").string()});
   EXPECT_EQ(bad.exit_code, 3);
   EXPECT_NE(bad.err.find("bad.aveworld"), std::string::npos) << bad.err;
-  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", world, "--db", (dir / "none.db").string(),
+  EXPECT_EQ(ave::test::run_process({ave_program, "render", "--world", world, "--db", (dir / "none.db").string(),
                                     "--camera", camera_south(), "--out", (dir / "a.png").string()})
                 .exit_code,
             3);  // the store does not exist
   // 4: the output cannot be written (needs a context; without one it is 1).
-  const auto out = ave::test::run_process({driver, "render", "--world", world, "--camera", camera_south(), "--size",
+  const auto out = ave::test::run_process({ave_program, "render", "--world", world, "--camera", camera_south(), "--size",
                                            "64x36", "--out", (dir / "missing_dir" / "a.png").string()});
   EXPECT_TRUE(out.exit_code == 4 || out.exit_code == 1) << out.exit_code << " " << out.err;
 }
@@ -140,7 +140,7 @@ TEST_F(RenderTest, CliFromFrameWithStoreProjectorsReproducesThePhoto) {
     tx.commit();
   }
   const auto out = dir / "again.png";
-  const auto r = ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--db",
+  const auto r = ave::test::run_process({ave_program, "render", "--world", (dir / "w.aveworld").string(), "--db",
                                          (dir / "ave.db").string(), "--from-frame", std::to_string(frame_id), "--out",
                                          out.string(), "--size", "320x100", "--style", "plain"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -158,7 +158,7 @@ TEST_F(RenderTest, CliFromFrameWithStoreProjectorsReproducesThePhoto) {
   ASSERT_GT(n, 320u * 240u / 3);
   EXPECT_LT(sum / (3.0 * static_cast<double>(n)), 2.0);
   // --no-projectors: the plain world.
-  const auto bare = ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--db",
+  const auto bare = ave::test::run_process({ave_program, "render", "--world", (dir / "w.aveworld").string(), "--db",
                                             (dir / "ave.db").string(), "--from-frame", std::to_string(frame_id),
                                             "--out", out.string(), "--size", "320x100", "--style", "plain",
                                             "--no-projectors"});
@@ -169,10 +169,51 @@ TEST_F(RenderTest, CliFromFrameWithStoreProjectorsReproducesThePhoto) {
   EXPECT_EQ(g[1], g[2]);
   EXPECT_NE(bare_img.rgba, again.rgba);
   // A frame that does not exist: exit 3.
-  EXPECT_EQ(ave::test::run_process({driver, "render", "--world", (dir / "w.aveworld").string(), "--db",
+  EXPECT_EQ(ave::test::run_process({ave_program, "render", "--world", (dir / "w.aveworld").string(), "--db",
                                     (dir / "ave.db").string(), "--from-frame", "999", "--out", out.string()})
                 .exit_code,
             3);
+
+  // Persistence: `ave bake` paints the photo onto the surfaces and saves the textures with the
+  // store; a later render without projectors (a new process) still shows the photo there.
+  const auto bake = ave::test::run_process({ave_program, "bake", "--world", (dir / "w.aveworld").string(), "--db",
+                                            (dir / "ave.db").string(), "--world-name", "block"});
+  ASSERT_EQ(bake.exit_code, 0) << bake.err;
+  EXPECT_NE(bake.out.find("baked 1 projectors"), std::string::npos) << bake.out;
+  {
+    const store::Store db = store::Store::open(dir / "ave.db", {store::OpenMode::read_only});
+    EXPECT_TRUE(db.info(true).ok());
+    const auto worlds = db.worlds();
+    ASSERT_EQ(worlds.size(), 1u);
+    EXPECT_FALSE(db.surface_textures(worlds[0].id).empty());
+  }
+  const auto baked = ave::test::run_process({ave_program, "render", "--world", (dir / "w.aveworld").string(), "--db",
+                                             (dir / "ave.db").string(), "--from-frame", std::to_string(frame_id),
+                                             "--out", out.string(), "--size", "320x100", "--style", "plain",
+                                             "--no-projectors", "--no-baked"});
+  ASSERT_EQ(baked.exit_code, 0) << baked.err;
+  EXPECT_EQ(read_image(out).rgba, bare_img.rgba);  // --no-baked: the plain world exactly
+  const auto persisted = ave::test::run_process({ave_program, "render", "--world", (dir / "w.aveworld").string(), "--db",
+                                                 (dir / "ave.db").string(), "--from-frame", std::to_string(frame_id),
+                                                 "--out", out.string(), "--size", "320x100", "--style", "plain",
+                                                 "--no-projectors"});
+  ASSERT_EQ(persisted.exit_code, 0) << persisted.err;
+  EXPECT_EQ(persisted.out.find("0 baked surfaces"), std::string::npos) << persisted.out;
+  const Rgba8Image from_bake = read_image(out);
+  double baked_sum = 0;
+  for (std::size_t i = 0; i < photo.rgba.size(); i += 4) {
+    if (photo.rgba[i] == 158 && photo.rgba[i + 1] == 189 && photo.rgba[i + 2] == 219) continue;
+    for (std::size_t c = 0; c < 3; ++c) baked_sum += std::abs(photo.rgba[i + c] - from_bake.rgba[i + c]);
+  }
+  // The atlas (0.25 m texels) is coarser than the photo seen from its own camera, so this is
+  // looser than the live projection's 2 levels, yet far from the plain world's difference.
+  double bare_sum = 0;
+  for (std::size_t i = 0; i < photo.rgba.size(); i += 4) {
+    if (photo.rgba[i] == 158 && photo.rgba[i + 1] == 189 && photo.rgba[i + 2] == 219) continue;
+    for (std::size_t c = 0; c < 3; ++c) bare_sum += std::abs(photo.rgba[i + c] - bare_img.rgba[i + c]);
+  }
+  EXPECT_LT(baked_sum / (3.0 * static_cast<double>(n)), 12.0);
+  EXPECT_LT(baked_sum, bare_sum / 3.0);
 }
 
 } // namespace

@@ -162,6 +162,25 @@ TEST(StoreFrames, ManualBeatsEkfBeatsExifAndSourceSeesNewPoses) {
   EXPECT_TRUE(third[0].pose_partial);
 }
 
+TEST(StoreFrames, ManualPoseKeepsTheIntrinsicsItWasAlignedWith) {
+  Fixture fx;
+  const auto w = monaco_world();
+  const auto world_id = scene::ensure_world_record(fx.store, w, "monaco");
+  const auto f = fx.add_frame(1000);
+  fx.add_geo(f, 43.7390, 7.4250, 10.0, true);
+  auto zoomed = world::CameraIntrinsics::from_hfov(4000, 3000, 40.0);
+  world::CameraPose pose;
+  scene::save_manual_pose(fx.store, world_id, f, pose, zoomed);
+  const auto posed = scene::load_posed_frame(fx.store, w, f);
+  ASSERT_TRUE(posed);
+  EXPECT_NEAR(posed->intrinsics.hfov_deg(), 40.0, 1e-9);
+  // Without intrinsics a later manual pose falls back to the frame's own (fx 3000).
+  scene::save_manual_pose(fx.store, world_id, f, pose);
+  EXPECT_DOUBLE_EQ(scene::load_posed_frame(fx.store, w, f)->intrinsics.fx_px, 3000.0);
+  auto wrong_size = world::CameraIntrinsics::from_hfov(400, 300, 40.0);
+  EXPECT_THROW(scene::save_manual_pose(fx.store, world_id, f, pose, wrong_size), std::invalid_argument);
+}
+
 TEST(StoreFrames, PosesOfAnotherWorldAreIgnored) {
   Fixture fx;
   const auto w = monaco_world();

@@ -78,8 +78,9 @@ TEST(ManualAlignment, SavedPoseIsTheFramesManualPose) {
   a.edit().angles.yaw_deg += 12.5;
   a.edit().angles.pitch_deg = -8.0;
   a.edit().angles.roll_deg = 1.5;
+  a.edit().hfov_deg = a.initial().hfov_deg * 0.8;  // the photo was zoomed
   const ave::world::CameraPose edited = a.pose();
-  const std::int64_t pose_id = ave::viewer::save_manual_alignment(db, world, "town", ids[0], edited);
+  const std::int64_t pose_id = ave::viewer::save_manual_alignment(db, world, "town", ids[0], edited, a.intrinsics());
   EXPECT_GT(pose_id, 0);
 
   const ave::store::Store s = ave::store::Store::open(db, {ave::store::OpenMode::read_only});
@@ -90,6 +91,10 @@ TEST(ManualAlignment, SavedPoseIsTheFramesManualPose) {
   EXPECT_NEAR((after->pose.p_W_m - edited.p_W_m).norm(), 0.0, 1e-9);
   EXPECT_NEAR(after->pose.q_W_C.angularDistance(edited.q_W_C), 0.0, 1e-9);
   EXPECT_NEAR((after->pose.p_W_m - before->pose.p_W_m - Eigen::Vector3d(0, 3, 4)).norm(), 0.0, 1e-9);
+  // The field of view the operator chose comes back with the pose.
+  EXPECT_NEAR(after->intrinsics.hfov_deg(), a.initial().hfov_deg * 0.8, 1e-9);
+  EXPECT_NEAR(after->intrinsics.fx_px, a.intrinsics().fx_px, 1e-9);
+  EXPECT_EQ(after->intrinsics.width_px, before->intrinsics.width_px);
   // The store has the row, source manual, in a world record of that name.
   const auto poses = s.poses_of_frame(ids[0]);
   ASSERT_FALSE(poses.empty());

@@ -155,6 +155,12 @@ std::optional<PosedFrame> load_posed_frame(const store::Store& store, const worl
     out.pose_kind = kind_of(best->source);
     out.covariance = best->covariance;
     out.pose_partial = false;
+    if (best->intrinsics) {
+      out.intrinsics.fx_px = best->intrinsics->fx_px;
+      out.intrinsics.fy_px = best->intrinsics->fy_px;
+      out.intrinsics.cx_px = best->intrinsics->cx_px;
+      out.intrinsics.cy_px = best->intrinsics->cy_px;
+    }
     return out;
   }
   const auto frame_W = frame_of(world);
@@ -169,9 +175,18 @@ std::optional<PosedFrame> load_posed_frame(const store::Store& store, const worl
   return std::nullopt;
 }
 
-std::int64_t save_manual_pose(store::Store& store, std::int64_t world_id, std::int64_t frame_id, const world::CameraPose& pose) {
+std::int64_t save_manual_pose(store::Store& store, std::int64_t world_id, std::int64_t frame_id, const world::CameraPose& pose,
+                              const std::optional<world::CameraIntrinsics>& intrinsics) {
   const auto frame = store.frame(frame_id);
   if (!frame) throw InputError(store.database_path().string(), fmt::format("there is no frame {}", frame_id));
+  if (intrinsics) {
+    if (intrinsics->width_px != frame->width_px.value_or(0) || intrinsics->height_px != frame->height_px.value_or(0))
+      throw std::invalid_argument(fmt::format("manual pose of frame {}: intrinsics for {}x{}, the frame is {}x{}", frame_id,
+                                              intrinsics->width_px, intrinsics->height_px, frame->width_px.value_or(0),
+                                              frame->height_px.value_or(0)));
+    if (!(intrinsics->fx_px > 0 && intrinsics->fy_px > 0))
+      throw std::invalid_argument(fmt::format("manual pose of frame {}: focal lengths must be positive", frame_id));
+  }
   store::PoseRecord record;
   record.world_id = world_id;
   record.frame_id = frame_id;
@@ -182,6 +197,8 @@ std::int64_t save_manual_pose(store::Store& store, std::int64_t world_id, std::i
   const Eigen::Quaterniond q = pose.q_W_C.normalized();
   record.q_W_C = {q.w(), q.x(), q.y(), q.z()};
   record.p_W_m = {pose.p_W_m.x(), pose.p_W_m.y(), pose.p_W_m.z()};
+  if (intrinsics)
+    record.intrinsics = store::FrameIntrinsics{intrinsics->fx_px, intrinsics->fy_px, intrinsics->cx_px, intrinsics->cy_px, "pose"};
   store::Transaction tx(store);
   const auto id = store.add_pose(record);
   tx.commit();

@@ -69,13 +69,14 @@ scene::PosedFrame ManualAlignment::edited_frame() const {
 
 std::int64_t save_manual_alignment(const std::filesystem::path& database, const world::WorldModel& world,
                                    const std::string& world_name, std::int64_t frame_id,
-                                   const world::CameraPose& pose) {
+                                   const world::CameraPose& pose,
+                                   const std::optional<world::CameraIntrinsics>& intrinsics) {
   store::OpenOptions options;
   options.mode = store::OpenMode::read_write;
   store::Store db = store::Store::open(database, options);
   if (!db.frame(frame_id)) throw InputError(database.string(), "frame " + std::to_string(frame_id) + " does not exist");
   const std::int64_t world_id = scene::ensure_world_record(db, world, world_name);
-  return scene::save_manual_pose(db, world_id, frame_id, pose);
+  return scene::save_manual_pose(db, world_id, frame_id, pose, intrinsics);
 }
 
 } // namespace ave::viewer

@@ -5,6 +5,9 @@
 #include "window.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/projection/baked_store.hpp"
+#include "ave/scene/store_frames.hpp"
+#include "ave/store/store.hpp"
 #include "ave/render/gl_context.hpp"
 #include "ave/render/image.hpp"
 #include "ave/viewer/camera_controller.hpp"
@@ -237,6 +240,7 @@ public:
     ropts.projector_image_max_side_px = o.projector_max_side_px;
     renderer_.emplace(world, ropts);
     feed_.emplace(*renderer_, o.projector_max_side_px);
+    load_baked();
     bounds_ = area_of_interest(world);
     if (bounds_.isEmpty()) bounds_ = renderer_->world_bounds_W();
     int w = 0, h = 0;
@@ -247,6 +251,33 @@ public:
     show_ui_ = !o.no_ui;
     spdlog::info("viewer: {} on {}", source_ != nullptr ? source_->describe() : std::string("world only"),
                  reinterpret_cast<const char*>(glGetString(GL_RENDERER)));
+  }
+
+  // The store's baked textures (earlier sessions' photos painted onto the surfaces) go under the
+  // live projectors from the first frame on.
+  void load_baked() {
+    if (!o_.database) return;
+    try {
+      const store::Store db = store::Store::open(*o_.database, {store::OpenMode::read_only});
+      projection::load_baked_surfaces(db, world_, *renderer_);
+    } catch (const InputError& e) {
+      spdlog::warn("viewer: baked textures not loaded: {}", e.what());
+    }
+  }
+
+  // Paints the projectors shown now (up to the timeline's time) into the surfaces and saves them.
+  void bake_and_save() {
+    try {
+      renderer_->bake_projectors(draw_.at_time_ns);
+      store::Store db = store::Store::open(*o_.database, {store::OpenMode::read_write});
+      const std::int64_t world_id = scene::ensure_world_record(db, world_, o_.world_name);
+      const std::size_t saved = projection::save_baked_surfaces(db, world_id, *renderer_);
+      status_ = fmt::format("baked and saved {} surfaces", saved);
+      spdlog::info("viewer: {}", status_);
+    } catch (const std::exception& e) {
+      status_ = fmt::format("bake failed: {}", e.what());
+      spdlog::error("viewer: {}", status_);
+    }
   }
 
   ~WindowViewer() {
@@ -468,6 +499,10 @@ void WindowViewer::panel_view() {
   ImGui::Checkbox("Projections", &draw_.projectors);
   ImGui::SameLine();
   ImGui::Checkbox("Baked", &draw_.baked_textures);
+  if (o_.database) {
+    ImGui::SameLine();
+    if (ImGui::Button("Bake & save")) bake_and_save();
+  }
   ImGui::Checkbox("Frusta", &draw_.frusta);
   if (draw_.frusta) {
     const double len_min = 1, len_max = 200;
@@ -611,7 +646,7 @@ void WindowViewer::panel_alignment() {
   if (ImGui::Button("Save")) {
     try {
       const std::int64_t pose_id =
-          save_manual_alignment(*o_.database, world_, o_.world_name, a.original().frame_id, a.pose());
+          save_manual_alignment(*o_.database, world_, o_.world_name, a.original().frame_id, a.pose(), a.intrinsics());
       status_ = fmt::format("saved manual pose {} of frame #{}", pose_id, a.original().frame_id);
       spdlog::info("viewer: {}", status_);
       // The saved pose is the frame's pose now; the store source reports it again on a later poll.

@@ -167,6 +167,12 @@ CREATE TABLE surface_textures (
   updated_utc_ns  INTEGER NOT NULL,
   UNIQUE (world_id, surface)
 ) STRICT;
+-- The pinhole intrinsics a pose was aligned with, when they differ from the frame's (a manual
+-- alignment that also adjusted the field of view); NULL: the frame's own.
+ALTER TABLE poses ADD COLUMN fx_px REAL CHECK (fx_px IS NULL OR fx_px > 0);
+ALTER TABLE poses ADD COLUMN fy_px REAL CHECK (fy_px IS NULL OR fy_px > 0);
+ALTER TABLE poses ADD COLUMN cx_px REAL;
+ALTER TABLE poses ADD COLUMN cy_px REAL;
 )SQL";
 
 } // namespace
@@ -174,7 +180,7 @@ CREATE TABLE surface_textures (
 const std::vector<Migration>& migrations() {
   static const std::vector<Migration> steps{
       {1, "sessions, devices, frames, worlds, poses, geo_poses, detections, tracks, track_points", v1_sql},
-      {2, "surface_textures (baked projections per building and terrain)", v2_sql},
+      {2, "surface_textures (baked projections per building and terrain); intrinsics of a pose", v2_sql},
   };
   return steps;
 }

@@ -468,7 +468,7 @@ std::int64_t Store::add_pose(const PoseRecord& p) {
   impl_->require_write_transaction();
   auto st = impl_->prepare(
       "INSERT INTO poses (world_id, frame_id, session_id, source, host_ns, utc_ns, x_m, y_m, z_m, qw, qx, qy, qz, "
-      "covariance, created_utc_ns) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?) RETURNING id");
+      "covariance, created_utc_ns, fx_px, fy_px, cx_px, cy_px) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?) RETURNING id");
   st.bind(1, p.world_id).bind(2, p.frame_id).bind(3, p.session_id).bind(4, to_string(p.source));
   st.bind(5, p.host_ns).bind(6, p.utc_ns);
   for (int i = 0; i < 3; ++i) st.bind(7 + i, p.p_W_m[static_cast<std::size_t>(i)]);
@@ -481,6 +481,11 @@ std::int64_t Store::add_pose(const PoseRecord& p) {
     st.bind_null(14);
   }
   st.bind(15, p.created_utc_ns != 0 ? p.created_utc_ns : utc_now_ns());
+  if (p.intrinsics) {
+    st.bind(16, p.intrinsics->fx_px).bind(17, p.intrinsics->fy_px).bind(18, p.intrinsics->cx_px).bind(19, p.intrinsics->cy_px);
+  } else {
+    for (int i = 16; i <= 19; ++i) st.bind_null(i);
+  }
   if (!st.step()) throw InputError(impl_->name, "poses: insert returned no id");
   return st.int64(0);
 }
@@ -558,7 +563,7 @@ namespace {
 
 constexpr std::string_view pose_columns =
     "id, world_id, frame_id, session_id, source, host_ns, utc_ns, x_m, y_m, z_m, qw, qx, qy, qz, covariance, "
-    "created_utc_ns";
+    "created_utc_ns, fx_px, fy_px, cx_px, cy_px";
 
 std::vector<PoseRecord> read_poses(sql::Statement& st) {
   std::vector<PoseRecord> out;
@@ -580,6 +585,8 @@ std::vector<PoseRecord> read_poses(sql::Statement& st) {
       p.covariance = cov;
     }
     p.created_utc_ns = st.int64(15);
+    if (!st.is_null(16) && !st.is_null(17) && !st.is_null(18) && !st.is_null(19))
+      p.intrinsics = FrameIntrinsics{st.real(16), st.real(17), st.real(18), st.real(19), "pose"};
     out.push_back(p);
   }
   return out;

@@ -28,8 +28,12 @@ std::optional<PosedFrame> load_posed_frame(const store::Store& store, const worl
                                            std::int64_t frame_id);
 
 // Saves `pose` as a manual pose of `frame_id` (source 'manual', created now); returns its id.
+// `intrinsics`, when given (an alignment that adjusted the field of view), are stored with the
+// pose and load_posed_frame returns them with it; their image size must be the frame's.
+// Throws std::invalid_argument for intrinsics of another size or non-positive focal lengths.
 std::int64_t save_manual_pose(store::Store& store, std::int64_t world_id, std::int64_t frame_id,
-                              const world::CameraPose& pose);
+                              const world::CameraPose& pose,
+                              const std::optional<world::CameraIntrinsics>& intrinsics = std::nullopt);
 
 // Every posed frame of the store (all sessions), in time order, once; later polls return frames
 // whose pose rows were added since (e.g. a manual pose saved by another process).

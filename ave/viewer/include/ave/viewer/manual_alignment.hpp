@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 namespace ave::viewer {
@@ -48,12 +49,13 @@ private:
   AlignmentEdit initial_, edit_;
 };
 
-// Saves `pose` as a manual pose of `frame_id` in the store at `database` (opened read-write),
+// Saves `pose` (with the edited `intrinsics`, when given) as a manual pose of `frame_id` in the store at `database` (opened read-write),
 // in the world record named `world_name` (added when absent, scene::ensure_world_record). Returns
 // the new pose's id. Throws ave::InputError naming the database when it cannot be opened for
 // writing or the frame does not exist; ave::OutputError when the write fails.
 std::int64_t save_manual_alignment(const std::filesystem::path& database, const world::WorldModel& world,
                                    const std::string& world_name, std::int64_t frame_id,
-                                   const world::CameraPose& pose);
+                                   const world::CameraPose& pose,
+                                   const std::optional<world::CameraIntrinsics>& intrinsics = std::nullopt);
 
 } // namespace ave::viewer

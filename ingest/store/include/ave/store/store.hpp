@@ -109,6 +109,9 @@ struct PoseRecord {
   std::array<double, 4> q_W_C{1.0, 0.0, 0.0, 0.0};  // w, x, y, z
   // 6x6 row-major covariance on the tangent space, rotation (rad) first then translation (m).
   std::optional<std::array<double, 36>> covariance;
+  // The intrinsics this pose was aligned with when they differ from the frame's (a manual
+  // alignment that adjusted the field of view); `source` is not stored (it is "pose").
+  std::optional<FrameIntrinsics> intrinsics;
   std::int64_t created_utc_ns = 0;  // set by the store when 0
 };
 
