@@ -1,12 +1,12 @@
 #include "ave/projection/baked_store.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/scene/store_frames.hpp"
 #include "ave/scene/surface_textures.hpp"
 #include "ave/store/store.hpp"
 
 #include <spdlog/spdlog.h>
 
-#include <cmath>
 #include <stdexcept>
 
 namespace ave::projection {
@@ -37,15 +37,6 @@ std::optional<std::optional<world::OsmId>> parse_surface(const std::string& name
 
 } // namespace
 
-std::vector<std::int64_t> world_record_ids(const store::Store& store, const world::WorldModel& world) {
-  std::vector<std::int64_t> ids;
-  for (const auto& w : store.worlds())
-    if (std::abs(w.anchor_lat_deg - world.anchor.lat_deg) < 1e-9 && std::abs(w.anchor_lon_deg - world.anchor.lon_deg) < 1e-9 &&
-        w.utm_zone == world.anchor.utm_zone && w.northern == world.anchor.northern_hemisphere)
-      ids.push_back(w.id);
-  return ids;
-}
-
 std::size_t save_baked_surfaces(store::Store& store, std::int64_t world_id, const render::SceneRenderer& renderer) {
   std::vector<scene::SurfaceTexture> textures;
   for (const auto& b : renderer.baked_surfaces()) {
@@ -64,7 +55,7 @@ std::size_t save_baked_surfaces(store::Store& store, std::int64_t world_id, cons
 }
 
 std::size_t load_baked_surfaces(const store::Store& store, const world::WorldModel& world, render::SceneRenderer& renderer) {
-  for (const auto world_id : world_record_ids(store, world)) {
+  for (const auto world_id : scene::world_record_ids(store, world)) {
     const auto textures = scene::load_surface_textures(store, world_id);
     if (textures.empty()) continue;
     std::vector<render::BakedSurface> surfaces;

@@ -29,14 +29,6 @@ bool same_anchor(const store::WorldRecord& w, const world::WorldModel& world) {
          w.utm_zone == world.anchor.utm_zone && w.northern == world.anchor.northern_hemisphere;
 }
 
-// Every world row of the store that is this world's frame (same anchor and zone, any name).
-std::set<std::int64_t> matching_world_ids(const store::Store& store, const world::WorldModel& world) {
-  std::set<std::int64_t> ids;
-  for (const auto& w : store.worlds())
-    if (same_anchor(w, world)) ids.insert(w.id);
-  return ids;
-}
-
 int pose_rank(store::PoseSource s) {
   switch (s) {
     case store::PoseSource::manual: return 3;
@@ -92,6 +84,13 @@ std::optional<std::pair<world::CameraPose, bool>> pose_from_geo(const store::Geo
 
 } // namespace
 
+std::vector<std::int64_t> world_record_ids(const store::Store& store, const world::WorldModel& world) {
+  std::vector<std::int64_t> ids;
+  for (const auto& w : store.worlds())
+    if (same_anchor(w, world)) ids.push_back(w.id);
+  return ids;
+}
+
 std::int64_t ensure_world_record(store::Store& store, const world::WorldModel& world, const std::string& name) {
   for (const auto& w : store.worlds()) {
     if (w.name != name) continue;
@@ -141,7 +140,8 @@ std::optional<PosedFrame> load_posed_frame(const store::Store& store, const worl
   out.label = frame->source_path.empty() ? fmt::format("frame {}", frame->id)
                                          : std::filesystem::path(frame->source_path).filename().string();
 
-  const auto worlds = matching_world_ids(store, world);
+  const auto ids = world_record_ids(store, world);
+  const std::set<std::int64_t> worlds(ids.begin(), ids.end());
   std::optional<store::PoseRecord> best;
   for (const auto& p : store.poses_of_frame(frame_id)) {
     if (!worlds.contains(p.world_id)) continue;

@@ -15,9 +15,6 @@ class Store;
 
 namespace ave::projection {
 
-// The store's world record ids whose anchor and zone are `world`'s (any name), ascending.
-std::vector<std::int64_t> world_record_ids(const store::Store& store, const world::WorldModel& world);
-
 // Saves every baked surface of `renderer` under `world_id` (replacing what the store had for the
 // same surfaces). Returns how many were written. Throws ave::OutputError when the store cannot be
 // written; nothing of the batch is then recorded.
