@@ -179,6 +179,19 @@ void validate(const OrientationFilterOptions& o) {
   if (!ok) throw std::invalid_argument("OrientationFilterOptions: a value is out of range (see to_string())");
 }
 
+// The state at device_ns between two recorded states a (before) and b (after): slerp for the
+// attitude, linear for the rest, the discrete flags of the nearer one.
+OrientationEstimate between(const OrientationEstimate& a, const OrientationEstimate& b, std::int64_t device_ns) {
+  const double u = static_cast<double>(device_ns - a.device_ns) / static_cast<double>(b.device_ns - a.device_ns);
+  OrientationEstimate e = u < 0.5 ? a : b;
+  e.device_ns = device_ns;
+  e.q_W_B = a.q_W_B.slerp(u, b.q_W_B).normalized();
+  e.gyro_bias_rad_s = a.gyro_bias_rad_s + u * (b.gyro_bias_rad_s - a.gyro_bias_rad_s);
+  e.omega_B_rad_s = a.omega_B_rad_s + u * (b.omega_B_rad_s - a.omega_B_rad_s);
+  e.rotation_cov_rad2 = a.rotation_cov_rad2 + u * (b.rotation_cov_rad2 - a.rotation_cov_rad2);
+  return e;
+}
+
 } // namespace
 
 std::uint64_t OrientationWarnings::total() const {
@@ -993,14 +1006,7 @@ std::optional<OrientationEstimate> interpolate_estimate(const std::vector<Orient
   const OrientationEstimate& b = *hi;
   if (b.device_ns == device_ns || hi == states.begin()) return b;
   const OrientationEstimate& a = *(hi - 1);
-  const double u = static_cast<double>(device_ns - a.device_ns) / static_cast<double>(b.device_ns - a.device_ns);
-  OrientationEstimate e = u < 0.5 ? a : b;
-  e.device_ns = device_ns;
-  e.q_W_B = a.q_W_B.slerp(u, b.q_W_B).normalized();
-  e.gyro_bias_rad_s = a.gyro_bias_rad_s + u * (b.gyro_bias_rad_s - a.gyro_bias_rad_s);
-  e.omega_B_rad_s = a.omega_B_rad_s + u * (b.omega_B_rad_s - a.omega_B_rad_s);
-  e.rotation_cov_rad2 = a.rotation_cov_rad2 + u * (b.rotation_cov_rad2 - a.rotation_cov_rad2);
-  return e;
+  return between(a, b, device_ns);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1053,14 +1059,7 @@ std::optional<OrientationEstimate> OrientationFilter::estimate_at(std::int64_t d
   const OrientationEstimate& b = at(lo);
   if (b.device_ns == device_ns || lo == 0) return b;
   const OrientationEstimate& a = at(lo - 1);
-  const double u = static_cast<double>(device_ns - a.device_ns) / static_cast<double>(b.device_ns - a.device_ns);
-  OrientationEstimate e = u < 0.5 ? a : b;
-  e.device_ns = device_ns;
-  e.q_W_B = a.q_W_B.slerp(u, b.q_W_B).normalized();
-  e.gyro_bias_rad_s = a.gyro_bias_rad_s + u * (b.gyro_bias_rad_s - a.gyro_bias_rad_s);
-  e.omega_B_rad_s = a.omega_B_rad_s + u * (b.omega_B_rad_s - a.omega_B_rad_s);
-  e.rotation_cov_rad2 = a.rotation_cov_rad2 + u * (b.rotation_cov_rad2 - a.rotation_cov_rad2);
-  return e;
+  return between(a, b, device_ns);
 }
 
 } // namespace ave::fusion
