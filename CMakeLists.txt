@@ -24,6 +24,8 @@ add_subdirectory(ave/geo)
 add_subdirectory(ave/world)
 add_subdirectory(ave/photo)
 add_subdirectory(fusion)
+# Hardware backends (hidapi, libusb, V4L2, libcamera, gpsd) into device messages.
+add_subdirectory(devices)
 add_subdirectory(ingest)
 # What people look at: posed frames for the viewer (GL-free), the OpenGL renderer, the viewer.
 add_subdirectory(ave/scene)

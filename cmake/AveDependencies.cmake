@@ -50,3 +50,16 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(ave_dep_opencv INTERFACE)
 target_include_directories(ave_dep_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ave_dep_opencv INTERFACE ${OpenCV_LIBS})
+
+# The daemon: device backends (hidapi over hidraw, libusb, libcamera, gpsd), recording
+# compression (zstd, lz4), the service manager (libsystemd); umockdev only for the tests.
+pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+pkg_check_modules(LIBGPS REQUIRED IMPORTED_TARGET libgps)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+if(AVE_BUILD_TESTS)
+  pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
+endif()

@@ -1,5 +1,14 @@
 # The daemon pipeline: sources, queues, recording, storage.
-#   store   the SQLite store every part of AVE writes to and reads from
-add_subdirectory(store)
+#   store      the SQLite store every part of AVE writes to and reads from
 #   synthetic  a simulated phone session (simulator, PoseEstimator, synthetic camera) into the store
+#   recording  MCAP replay logs: writer, reader, recovery, AVE's channels
+#   config     the daemon's configuration file, validated
+#   service    systemd integration (sd_notify READY/STATUS/WATCHDOG)
+#   pipeline   sources -> bounded queues -> fusion -> store, recorder, publisher; aved
+add_subdirectory(store)
 add_subdirectory(synthetic)
+foreach(sub recording config service pipeline)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()

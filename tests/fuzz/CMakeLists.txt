@@ -1,14 +1,25 @@
 # libFuzzer targets. Built only with clang and -DAVE_BUILD_FUZZERS=ON; the top-level
 # CMakeLists.txt includes this directory when AVE_BUILD_FUZZERS is on (the option is defined here
-# too, so configuring this directory alone also works). Run with tests/fuzz/run_exif_fuzz.sh.
+# too, so configuring this directory alone also works). Run with tests/fuzz/run_fuzzers.sh.
 option(AVE_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
+# ave_add_fuzzer(<name> SOURCES ... LIBS ...)
+function(ave_add_fuzzer name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  ave_target_defaults(${name})
+endfunction()
 if(AVE_BUILD_FUZZERS)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "AVE_BUILD_FUZZERS needs clang (libFuzzer); got ${CMAKE_CXX_COMPILER_ID}")
   endif()
-  add_executable(exif_fuzz exif_fuzz.cpp)
-  target_link_libraries(exif_fuzz PRIVATE ave_photo)
-  target_compile_options(exif_fuzz PRIVATE -fsanitize=fuzzer)
-  target_link_options(exif_fuzz PRIVATE -fsanitize=fuzzer)
-  ave_target_defaults(exif_fuzz)
+  ave_add_fuzzer(exif_fuzz SOURCES exif_fuzz.cpp LIBS ave_photo)
+  # One fragment per parser of device data (hid.cmake, framing.cmake, mcap.cmake), each calling
+  # ave_add_fuzzer for its targets.
+  file(GLOB fuzz_fragments CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+  foreach(fragment ${fuzz_fragments})
+    include(${fragment})
+  endforeach()
 endif()
