@@ -1,0 +1,21 @@
+#pragma once
+// A content digest of a store's tables, for the replay goldens: two stores whose rows are equal
+// (every column, in id order) have equal digests, so "a replay gives bit-identical store rows" is
+// one string comparison, and a change in behaviour shows as a changed digest.
+#include <filesystem>
+#include <map>
+#include <string>
+
+namespace ave::pipeline {
+
+struct StoreDigest {
+  std::map<std::string, std::string> tables;  // table -> SHA-256 hex of its canonical rows
+  std::map<std::string, long long> rows;      // table -> row count
+};
+
+// Canonical rows: every column in table order, integers in decimal, reals as the 17 significant
+// digits that round-trip, text and blobs hex-escaped, NULL as "null". Opens the database read-only.
+// Throws ave::InputError naming the database when it cannot be read.
+StoreDigest digest_store(const std::filesystem::path& database);
+
+} // namespace ave::pipeline

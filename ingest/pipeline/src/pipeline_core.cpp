@@ -1,0 +1,343 @@
+#include "ave/pipeline/pipeline_core.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/geo/geoid.hpp"
+#include "ave/geo/magnetic_model.hpp"
+#include "ave/geo/world_frame.hpp"
+
+#include <Eigen/Geometry>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <variant>
+
+namespace ave::pipeline {
+
+struct PipelineCore::Device {
+  std::string id;
+  std::int64_t store_id = 0;
+  std::string group;
+  DeviceSettings settings;
+  std::string platform = "android";
+};
+
+struct PipelineCore::Group {
+  std::string name;
+  std::unique_ptr<fusion::PoseEstimator> estimator;
+};
+
+struct PipelineCore::PendingFrame {
+  PosedFrameEvent event;  // everything but the pose
+};
+
+namespace {
+
+bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+bool image_magic_ok(const CameraFrame& f) {
+  const auto& d = f.data;
+  if (f.encoding == "jpeg") return d.size() >= 4 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF;
+  if (f.encoding == "png")
+    return d.size() >= 8 && d[0] == 0x89 && d[1] == 'P' && d[2] == 'N' && d[3] == 'G' && d[4] == 0x0D && d[5] == 0x0A;
+  return false;
+}
+
+// Decimal year of a UTC time (for the World Magnetic Model): 365.25-day years from 2000.0 are
+// within minutes of the calendar, far below the model's time resolution.
+double decimal_year(std::int64_t utc_ns) {
+  constexpr double ns_2000 = 946'684'800e9;
+  return 2000.0 + (static_cast<double>(utc_ns) - ns_2000) / (365.25 * 86400e9);
+}
+
+} // namespace
+
+PipelineCore::PipelineCore(PipelineOptions options, store::Store& store, std::shared_ptr<const geo::Egm96Geoid> geoid)
+    : options_(std::move(options)), store_(store), geoid_(std::move(geoid)) {
+  if (options_.world.id <= 0) throw std::invalid_argument("pipeline: the world record has no store id");
+  if (!geoid_) throw std::invalid_argument("pipeline: no geoid");
+  store::Transaction tx(store_);
+  store::SessionRecord s;
+  s.kind = options_.session_kind;
+  s.label = options_.session_label;
+  s.started_utc_ns = options_.clock_anchor.utc_ns;
+  s.meta = {{"clock_anchor", {{"utc_ns", options_.clock_anchor.utc_ns}, {"host_ns", options_.clock_anchor.host_ns}}},
+            {"world_id", options_.world.id}};
+  if (!options_.recording_path.empty()) s.meta["recording"] = options_.recording_path;
+  session_id_ = store_.add_session(s);
+  tx.commit();
+}
+
+PipelineCore::~PipelineCore() = default;
+
+void PipelineCore::add_subscriber(PosedFrameSubscriber* subscriber) {
+  if (subscriber) subscribers_.push_back(subscriber);
+}
+
+const fusion::PoseEstimator* PipelineCore::estimator(std::string_view group) const {
+  const auto it = groups_.find(group);
+  return it == groups_.end() ? nullptr : it->second->estimator.get();
+}
+
+PipelineCore::Device& PipelineCore::device_for(const DeviceMessage& message) {
+  if (auto it = devices_.find(message.device); it != devices_.end()) return *it->second;
+  auto d = std::make_unique<Device>();
+  d->id = message.device;
+  if (const auto it = options_.devices.find(message.device); it != options_.devices.end()) d->settings = it->second;
+  d->group = d->settings.fusion_group.empty() ? d->id : d->settings.fusion_group;
+  store::DeviceRecord rec;
+  rec.kind = d->settings.kind;
+  rec.serial = d->id;
+  if (const auto* hello = std::get_if<DeviceHello>(&message.payload)) {
+    rec.make = hello->make;
+    rec.model = hello->model;
+    d->platform = hello->platform;
+    if (hello->kind == "rig") rec.kind = store::DeviceKind::rig;
+    else if (hello->kind == "imu") rec.kind = store::DeviceKind::imu;
+    else if (hello->kind == "camera") rec.kind = store::DeviceKind::camera;
+    else if (hello->kind == "gnss") rec.kind = store::DeviceKind::other;
+    else rec.kind = store::DeviceKind::phone;
+    rec.config = {{"platform", hello->platform}};
+    try {
+      const auto cfg = nlohmann::json::parse(hello->config_json);
+      if (cfg.is_object()) rec.config["device_config"] = cfg;
+    } catch (const nlohmann::json::exception&) {
+      spdlog::warn("device {}: HELLO carries configuration that is not JSON; ignored", d->id);
+    }
+  }
+  d->store_id = store_.upsert_device(rec);
+  spdlog::info("device {}: registered (store device {}, fusion group {})", d->id, d->store_id, d->group);
+  auto& ref = *d;
+  devices_.emplace(d->id, std::move(d));
+  return ref;
+}
+
+PipelineCore::Group& PipelineCore::group_for(Device& device) {
+  if (auto it = groups_.find(device.group); it != groups_.end()) return *it->second;
+  auto g = std::make_unique<Group>();
+  g->name = device.group;
+  fusion::PoseEstimatorOptions po = options_.estimator;
+  po.offline = false;
+  // The group's IMU: the configured member that drives it, else the device that opened the group.
+  po.imu_device = device.id;
+  const DeviceSettings* camera_settings = &device.settings;
+  for (const auto& [id, s] : options_.devices) {
+    const std::string group = s.fusion_group.empty() ? id : s.fusion_group;
+    if (group != device.group) continue;
+    if (s.drives_imu && s.kind != store::DeviceKind::camera) po.imu_device = id;
+    if (s.kind == store::DeviceKind::camera || s.extrinsics) camera_settings = &s;
+  }
+  if (camera_settings->extrinsics) {
+    po.extrinsics = *camera_settings->extrinsics;
+  } else {
+    po.extrinsics = device.platform == "ios"
+                        ? fusion::CameraExtrinsics::ios(fusion::CameraFacing::back, fusion::IosDeviceOrientation::portrait)
+                        : fusion::CameraExtrinsics::android(fusion::CameraFacing::back, fusion::ScreenRotation::rotation_0);
+  }
+  po.clock = camera_settings->clock;
+  const auto& w = options_.world;
+  const geo::WorldFrame frame(geo::Geodetic{w.anchor_lat_deg, w.anchor_lon_deg}, geo::UtmZone{w.utm_zone, w.northern});
+  g->estimator = std::make_unique<fusion::PoseEstimator>(po, frame, geoid_);
+  const double h_ellipsoid_m = geoid_->ellipsoid_from_msl_m(w.anchor_h_msl_m, w.anchor_lat_deg, w.anchor_lon_deg);
+  double year = decimal_year(options_.clock_anchor.utc_ns);
+  const auto wmm = geo::MagneticModel::wmm2025();
+  if (year < wmm.start_year() || year > wmm.end_year()) {
+    spdlog::warn("fusion group {}: session date {:.2f} is outside WMM2025's validity; using {:.1f}", g->name, year,
+                 wmm.epoch_year());
+    year = wmm.epoch_year();
+  }
+  const auto field = wmm.field(w.anchor_lat_deg, w.anchor_lon_deg, h_ellipsoid_m, year);
+  g->estimator->set_magnetic_reference({field.total_uT, field.inclination_rad, field.declination_rad});
+  spdlog::info("fusion group {}: pose estimator with IMU device {}", g->name, po.imu_device);
+  auto& ref = *g;
+  groups_.emplace(g->name, std::move(g));
+  return ref;
+}
+
+void PipelineCore::store_frame(Device& device, const CameraFrame& frame) {
+  auto& dc = counters_.devices[device.id];
+  const bool dims_ok = frame.width_px > 0 && frame.height_px > 0 && frame.width_px <= max_frame_dimension_px &&
+                       frame.height_px <= max_frame_dimension_px;
+  if (frame.data.empty() || frame.data.size() > max_frame_bytes || !dims_ok || !image_magic_ok(frame) ||
+      frame.timing.exposure_ns < 0) {
+    ++dc.frames_rejected;
+    spdlog::warn("device {}: frame {} rejected ({} bytes, {}x{}, encoding '{}'): not a valid image", device.id,
+                 frame.timing.frame_id, frame.data.size(), frame.width_px, frame.height_px, frame.encoding);
+    return;
+  }
+  std::array<double, 4> k{frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px};
+  const bool have_k = k[0] > 0 && k[1] > 0 && std::isfinite(k[0]) && std::isfinite(k[1]) && std::isfinite(k[2]) && std::isfinite(k[3]);
+  if (!have_k && device.settings.intrinsics_fx_fy_cx_cy_px) k = *device.settings.intrinsics_fx_fy_cx_cy_px;
+  const bool intrinsics_known = k[0] > 0 && k[1] > 0;
+
+  const std::string ext = frame.encoding == "png" ? "png" : "jpg";
+  const auto put = store_.put_image(frame.data, ext);
+  const std::int64_t host_ns = frame.timing.exposure_start.host_ns;
+  store::FrameRecord f;
+  f.session_id = session_id_;
+  f.device_id = device.store_id;
+  f.source = options_.session_kind == store::SessionKind::replay ? store::FrameSource::replay : store::FrameSource::camera;
+  if (host_ns > 0) f.host_ns = host_ns;
+  if (frame.timing.exposure_start.device_ns != 0) f.device_ns = frame.timing.mid_exposure_device_ns();
+  const std::int64_t mid_host_ns = host_ns + frame.timing.exposure_ns / 2;
+  f.utc_ns = options_.clock_anchor.utc_of(mid_host_ns);
+  f.image_sha256 = put.sha256;
+  f.image_ext = put.ext;
+  f.image_bytes = put.bytes;
+  f.source_path = fmt::format("{}/frame{}", device.id, frame.timing.frame_id);
+  f.width_px = frame.width_px;
+  f.height_px = frame.height_px;
+  if (intrinsics_known) f.intrinsics = store::FrameIntrinsics{k[0], k[1], k[2], k[3], have_k ? "device" : "configuration"};
+  f.meta = {{"device_frame_number", frame.timing.frame_id}, {"exposure_ns", frame.timing.exposure_ns}};
+  f.created_utc_ns = options_.clock_anchor.utc_of(host_ns);
+  const auto inserted = store_.add_frame(f);
+  if (!inserted.inserted) {
+    // The store holds one frame per image: identical bytes are the same picture.
+    spdlog::debug("device {}: frame {} is byte-identical to stored frame {}; not stored again", device.id,
+                  frame.timing.frame_id, inserted.frame_id);
+    return;
+  }
+  ++dc.frames_stored;
+  ++counters_.frames_stored;
+
+  PendingFrame pending;
+  auto& e = pending.event;
+  e.frame_id = inserted.frame_id;
+  e.session_id = session_id_;
+  e.world_id = options_.world.id;
+  e.device = device.id;
+  e.host_ns = host_ns;
+  e.device_ns = f.device_ns.value_or(0);
+  e.utc_ns = *f.utc_ns;
+  e.image_path = store_.image_path(put.sha256, put.ext);
+  e.image_sha256 = put.sha256;
+  e.encoding = frame.encoding;
+  e.width_px = frame.width_px;
+  e.height_px = frame.height_px;
+  e.fx_px = k[0];
+  e.fy_px = k[1];
+  e.cx_px = k[2];
+  e.cy_px = k[3];
+  if (!intrinsics_known) return;  // a pose without intrinsics cannot be projected: stored, not posed
+  pending_frames_.emplace(inserted.frame_id, std::move(pending));
+  // Bound what waits for a pose: the estimator drops frames it cannot pose (too old, queue full).
+  while (pending_frames_.size() > 4 * options_.estimator.max_pending_frames + 16) pending_frames_.erase(pending_frames_.begin());
+
+  FrameTiming timing = frame.timing;
+  timing.frame_id = static_cast<std::uint64_t>(inserted.frame_id);
+  group_for(device).estimator->add_frame(device.id, timing);
+}
+
+void PipelineCore::collect_poses(const std::vector<fusion::FramePose>& poses, std::vector<PosedFrameEvent>& published) {
+  for (const fusion::FramePose& pose : poses) {
+    const auto it = pending_frames_.find(static_cast<std::int64_t>(pose.frame_id));
+    if (it == pending_frames_.end()) continue;
+    PosedFrameEvent e = std::move(it->second.event);
+    pending_frames_.erase(it);
+    const Eigen::Quaterniond q(pose.T_W_C.linear());
+    const Eigen::Vector3d p = pose.T_W_C.translation();
+    store::PoseRecord r;
+    r.world_id = options_.world.id;
+    r.frame_id = e.frame_id;
+    r.session_id = session_id_;
+    r.source = store::PoseSource::ekf;
+    if (e.host_ns > 0) r.host_ns = e.host_ns;
+    r.utc_ns = e.utc_ns;
+    r.p_W_m = {p.x(), p.y(), p.z()};
+    r.q_W_C = {q.w(), q.x(), q.y(), q.z()};
+    std::array<double, 36> cov{};
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) cov[static_cast<std::size_t>(i * 6 + j)] = pose.covariance(i, j);
+    r.covariance = cov;
+    r.created_utc_ns = options_.clock_anchor.utc_of(last_host_ns_.value_or(e.host_ns));
+    e.pose_id = store_.add_pose(r);
+    e.p_W_m = r.p_W_m;
+    e.q_W_C = r.q_W_C;
+    e.covariance = cov;
+    ++counters_.poses_stored;
+    ++counters_.devices[e.device].poses;
+    published.push_back(std::move(e));
+  }
+}
+
+void PipelineCore::handle(const DeviceMessage& message, std::vector<PosedFrameEvent>& published) {
+  ++counters_.messages;
+  if (message.device.empty() || message.device.size() > max_device_id_bytes) {
+    spdlog::warn("pipeline: a message with an invalid device id ({} bytes) was recorded and skipped", message.device.size());
+    return;
+  }
+  Device& device = device_for(message);
+  auto& dc = counters_.devices[device.id];
+  ++dc.messages;
+  const std::int64_t host_ns = host_time_ns(message.payload);
+  if (host_ns > 0 && (!last_host_ns_ || host_ns > *last_host_ns_)) last_host_ns_ = host_ns;
+  Group& group = group_for(device);
+  auto& est = *group.estimator;
+  std::visit(
+      [&](const auto& p) {
+        using T = std::decay_t<decltype(p)>;
+        if constexpr (std::is_same_v<T, DeviceHello>) {
+          ++dc.hellos;
+        } else if constexpr (std::is_same_v<T, GyroSample>) {
+          ++dc.gyro;
+          if (!finite(p.omega_B_rad_s)) { ++dc.samples_rejected; return; }
+          est.add_gyro(device.id, p);
+        } else if constexpr (std::is_same_v<T, AccelSample>) {
+          ++dc.accel;
+          if (!finite(p.f_B_m_s2)) { ++dc.samples_rejected; return; }
+          est.add_accel(device.id, p);
+        } else if constexpr (std::is_same_v<T, MagSample>) {
+          ++dc.mag;
+          if (!finite(p.m_B_uT)) { ++dc.samples_rejected; return; }
+          est.add_mag(device.id, p);
+        } else if constexpr (std::is_same_v<T, GnssFix>) {
+          ++dc.gnss;
+          if (!std::isfinite(p.lat_deg) || !std::isfinite(p.lon_deg) || !std::isfinite(p.h_ellipsoid_m) ||
+              std::abs(p.lat_deg) > 90 || std::abs(p.lon_deg) > 180 || !(p.horizontal_accuracy_m > 0) ||
+              !(p.vertical_accuracy_m > 0)) {
+            ++dc.samples_rejected;
+            return;
+          }
+          est.add_gnss(device.id, p);
+        } else {
+          ++dc.frames;
+          store_frame(device, p);
+        }
+      },
+      message.payload);
+  collect_poses(group.estimator->take_poses(), published);
+}
+
+void PipelineCore::process_batch(std::span<const DeviceMessage> batch) {
+  if (finished_) throw std::logic_error("pipeline: process after finish()");
+  if (recorder_) {
+    for (const auto& m : batch) recorder_->record(m);
+  }
+  std::vector<PosedFrameEvent> published;
+  store::Transaction tx(store_);
+  for (const auto& m : batch) handle(m, published);
+  tx.commit();
+  ++counters_.batches;
+  for (const auto& e : published)
+    for (auto* s : subscribers_) s->on_posed_frame(e);
+}
+
+void PipelineCore::finish() {
+  if (finished_) return;
+  finished_ = true;
+  std::vector<PosedFrameEvent> published;
+  {
+    store::Transaction tx(store_);
+    for (auto& [name, g] : groups_) {
+      collect_poses(g->estimator->finish(), published);
+    }
+    store_.end_session(session_id_, options_.clock_anchor.utc_of(last_host_ns_.value_or(options_.clock_anchor.host_ns)));
+    tx.commit();
+  }
+  if (recorder_) recorder_->flush();
+  for (const auto& e : published)
+    for (auto* s : subscribers_) s->on_posed_frame(e);
+}
+
+} // namespace ave::pipeline

@@ -1,0 +1,161 @@
+#include "ave/pipeline/pipeline_core.hpp"
+#include "ave/pipeline/store_digest.hpp"
+
+#include "ave/geo/geoid.hpp"
+#include "ave/ingest/synthetic_phone.hpp"
+#include "test_support.hpp"
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace ave::pipeline {
+namespace {
+
+store::WorldRecord add_world(store::Store& s) {
+  store::WorldRecord w;
+  w.name = "test";
+  w.anchor_lat_deg = 43.7384;
+  w.anchor_lon_deg = 7.4246;
+  w.anchor_h_msl_m = 0;
+  w.utm_zone = 32;
+  w.northern = true;
+  store::Transaction tx(s);
+  w.id = s.add_world(w);
+  tx.commit();
+  return w;
+}
+
+const ingest::SyntheticPhoneLog& phone_log() {
+  static const ingest::SyntheticPhoneLog log = [] {
+    ingest::SyntheticPhoneOptions o;
+    o.duration_s = 30;
+    o.start_W_m = Eigen::Vector3d(0, 0, 10);
+    o.photo_width_px = 64;
+    o.photo_height_px = 48;
+    return ingest::simulate_phone(o, ingest::pattern_jpeg);
+  }();
+  return log;
+}
+
+struct Collect final : PosedFrameSubscriber {
+  std::vector<PosedFrameEvent> frames;
+  void on_posed_frame(const PosedFrameEvent& f) override { frames.push_back(f); }
+};
+struct CountRecorder final : MessageRecorder {
+  std::size_t n = 0;
+  void record(const DeviceMessage&) override { ++n; }
+};
+
+// Runs the log through a core in batches of `batch` messages; returns the published frames.
+std::vector<PosedFrameEvent> run(const std::filesystem::path& db, const std::vector<DeviceMessage>& messages, std::size_t batch,
+                                 PipelineCounters* counters = nullptr) {
+  auto store = store::Store::open(db);
+  PipelineOptions o;
+  o.world = add_world(store);
+  o.session_kind = store::SessionKind::replay;
+  o.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
+  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  Collect c;
+  CountRecorder r;
+  core.add_subscriber(&c);
+  core.set_recorder(&r);
+  for (std::size_t i = 0; i < messages.size(); i += batch) {
+    const std::size_t n = std::min(batch, messages.size() - i);
+    core.process_batch(std::span<const DeviceMessage>(messages.data() + i, n));
+  }
+  core.finish();
+  EXPECT_EQ(r.n, messages.size());
+  if (counters) *counters = core.counters();
+  return c.frames;
+}
+
+TEST(PipelineCore, PosesEveryFrameOfASimulatedPhoneNearTheTruth) {
+  const auto& log = phone_log();
+  ASSERT_GE(log.truth.size(), 6u);
+  test::ScratchDir dir;
+  PipelineCounters counters;
+  const auto frames = run(dir / "a.db", log.messages, 64, &counters);
+  ASSERT_EQ(frames.size(), log.truth.size());
+  double sum_p2 = 0, sum_r2 = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const auto& f = frames[i];
+    const auto& t = log.truth[i].true_pose;
+    EXPECT_TRUE(std::filesystem::exists(f.image_path));
+    const Eigen::Vector3d p(f.p_W_m[0], f.p_W_m[1], f.p_W_m[2]);
+    const Eigen::Quaterniond q(f.q_W_C[0], f.q_W_C[1], f.q_W_C[2], f.q_W_C[3]);
+    sum_p2 += (p - t.p_W_m).squaredNorm();
+    const double a = q.angularDistance(t.q_W_C);
+    sum_r2 += a * a;
+  }
+  const double rms_p = std::sqrt(sum_p2 / static_cast<double>(frames.size()));
+  const double rms_deg = std::sqrt(sum_r2 / static_cast<double>(frames.size())) * 180 / std::numbers::pi;
+  RecordProperty("rms_position_m", std::to_string(rms_p));
+  RecordProperty("rms_rotation_deg", std::to_string(rms_deg));
+  EXPECT_LT(rms_p, 6.0);
+  EXPECT_LT(rms_deg, 4.0);
+  const auto& dc = counters.devices.at(log.device);
+  EXPECT_EQ(dc.frames_stored, log.truth.size());
+  EXPECT_EQ(dc.poses, log.truth.size());
+  EXPECT_EQ(dc.hellos, 1u);
+  EXPECT_EQ(counters.messages, log.messages.size());
+
+  auto store = store::Store::open(dir / "a.db", {store::OpenMode::read_only});
+  const auto stored = store.frames_of_session(frames.front().session_id);
+  EXPECT_EQ(stored.size(), log.truth.size());
+  EXPECT_EQ(store.poses_of_frame(frames.front().frame_id).size(), 1u);
+}
+
+TEST(PipelineCore, SameMessagesGiveBitIdenticalStoreRowsWhateverTheBatching) {
+  const auto& log = phone_log();
+  test::ScratchDir dir;
+  run(dir / "a.db", log.messages, 64);
+  run(dir / "b.db", log.messages, 64);
+  run(dir / "c.db", log.messages, 1);
+  const auto a = digest_store(dir / "a.db"), b = digest_store(dir / "b.db"), c = digest_store(dir / "c.db");
+  EXPECT_EQ(a.tables, b.tables);
+  EXPECT_EQ(a.tables, c.tables);
+  EXPECT_GT(a.rows.at("poses"), 0);
+  EXPECT_EQ(a.rows.at("poses"), a.rows.at("frames"));
+}
+
+TEST(PipelineCore, MalformedFramesAndSamplesAreCountedAndTheRestGoesOn) {
+  auto messages = phone_log().messages;
+  const std::string dev = phone_log().device;
+  std::size_t corrupted = 0, nan_samples = 0;
+  for (auto& m : messages) {
+    if (auto* f = std::get_if<CameraFrame>(&m.payload); f && corrupted < 2) {
+      if (corrupted == 0) f->data.resize(2);      // truncated
+      else f->width_px = 1 << 20;                  // absurd size
+      ++corrupted;
+    }
+    if (auto* g = std::get_if<GyroSample>(&m.payload); g && nan_samples < 5 && g->t.host_ns % 7 == 0) {
+      g->omega_B_rad_s.x() = std::numeric_limits<double>::quiet_NaN();
+      ++nan_samples;
+    }
+  }
+  ASSERT_EQ(corrupted, 2u);
+  test::ScratchDir dir;
+  PipelineCounters counters;
+  const auto frames = run(dir / "a.db", messages, 64, &counters);
+  const auto& dc = counters.devices.at(dev);
+  EXPECT_EQ(dc.frames_rejected, 2u);
+  EXPECT_EQ(dc.samples_rejected, nan_samples);
+  EXPECT_EQ(frames.size(), phone_log().truth.size() - 2);
+}
+
+TEST(PipelineCore, DevicesWithoutIntrinsicsAreStoredButNotPosed) {
+  auto messages = phone_log().messages;
+  for (auto& m : messages)
+    if (auto* f = std::get_if<CameraFrame>(&m.payload)) f->fx_px = f->fy_px = 0;
+  test::ScratchDir dir;
+  PipelineCounters counters;
+  const auto frames = run(dir / "a.db", messages, 64, &counters);
+  EXPECT_TRUE(frames.empty());
+  EXPECT_EQ(counters.devices.at(phone_log().device).frames_stored, phone_log().truth.size());
+}
+
+} // namespace
+} // namespace ave::pipeline
