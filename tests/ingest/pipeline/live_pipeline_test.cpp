@@ -1,0 +1,121 @@
+#include "ave/pipeline/live_pipeline.hpp"
+
+#include "ave/geo/geoid.hpp"
+#include "ave/ingest/synthetic_phone.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+namespace ave::pipeline {
+namespace {
+
+store::WorldRecord add_world(store::Store& s) {
+  store::WorldRecord w;
+  w.name = "test";
+  w.anchor_lat_deg = 43.7384;
+  w.anchor_lon_deg = 7.4246;
+  w.utm_zone = 32;
+  store::Transaction tx(s);
+  w.id = s.add_world(w);
+  tx.commit();
+  return w;
+}
+
+ingest::SyntheticPhoneLog phone(std::uint64_t seed) {
+  ingest::SyntheticPhoneOptions o;
+  o.duration_s = 20;
+  o.seed = seed;
+  o.start_W_m = Eigen::Vector3d(10.0 * static_cast<double>(seed), 0, 10);
+  o.photo_width_px = 32;
+  o.photo_height_px = 24;
+  return ingest::simulate_phone(o, ingest::pattern_jpeg);
+}
+
+struct Collect final : PosedFrameSubscriber {
+  std::map<std::string, std::size_t> per_device;
+  void on_posed_frame(const PosedFrameEvent& f) override { ++per_device[f.device]; }
+};
+
+// A source that replays a prepared message list from its own thread, as fast as it is let.
+class ListSource final : public DeviceSource {
+public:
+  explicit ListSource(std::vector<DeviceMessage> m) : messages_(std::move(m)) {}
+  std::string name() const override { return "list " + (messages_.empty() ? std::string() : messages_.front().device); }
+  void start(DeliverFn deliver) override {
+    thread_ = std::thread([this, deliver] {
+      for (auto& m : messages_)
+        if (!deliver(DeviceMessage(m))) return;
+      done_ = true;
+    });
+  }
+  void stop() override {
+    if (thread_.joinable()) thread_.join();
+  }
+  bool done() const { return done_; }
+
+private:
+  std::vector<DeviceMessage> messages_;
+  std::thread thread_;
+  std::atomic<bool> done_{false};
+};
+
+TEST(LivePipeline, ThreePhonesAtOnceLoseNothingAndAreAllPosed) {
+  test::ScratchDir dir;
+  auto store = store::Store::open(dir / "live.db");
+  const std::vector<ingest::SyntheticPhoneLog> logs{phone(1), phone(2), phone(3)};
+  PipelineOptions o;
+  o.world = add_world(store);
+  o.clock_anchor = {logs[0].utc_ns_at_host_epoch, logs[0].host_epoch_ns};
+  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  Collect c;
+  core.add_subscriber(&c);
+  LivePipelineOptions lo;
+  lo.queue.max_messages = 64;  // small: the producers are throttled, not dropped
+  LivePipeline live(core, lo);
+  std::vector<ListSource*> sources;
+  for (const auto& l : logs) {
+    auto s = std::make_unique<ListSource>(l.messages);
+    sources.push_back(s.get());
+    live.add_source(std::move(s));
+  }
+  live.start();
+  for (auto* s : sources)
+    while (!s->done()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const auto before_stop = live.counters();
+  live.stop();
+  for (const auto& l : logs) {
+    const auto& dc = core.counters().devices.at(l.device);
+    EXPECT_EQ(dc.messages, l.messages.size()) << l.device;  // every IMU and GNSS sample processed
+    EXPECT_EQ(c.per_device[l.device], l.truth.size()) << l.device;
+    EXPECT_LE(before_stop.queues.at(l.device).max_depth, 64u);
+  }
+  std::uint64_t waits = 0;
+  for (const auto& [id, q] : live.counters().queues) waits += q.producer_waits;
+  EXPECT_GT(waits, 0u);  // the producers outran the pipeline and were held back
+}
+
+TEST(LivePipeline, DevicesBeyondTheLimitAreRefusedAndCounted) {
+  test::ScratchDir dir;
+  auto store = store::Store::open(dir / "live.db");
+  PipelineOptions o;
+  o.world = add_world(store);
+  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  LivePipelineOptions lo;
+  lo.max_devices = 2;
+  LivePipeline live(core, lo);
+  live.start();
+  for (int d = 0; d < 5; ++d) {
+    GyroSample g;
+    g.t.host_ns = 1000 + d;
+    const bool taken = live.deliver({"dev" + std::to_string(d), g});
+    EXPECT_EQ(taken, d < 2);
+  }
+  live.stop();
+  EXPECT_EQ(live.counters().refused_devices, 3u);
+  EXPECT_EQ(core.counters().messages, 2u);
+}
+
+} // namespace
+} // namespace ave::pipeline
