@@ -9,7 +9,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(AVE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
 option(AVE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(AVE_BUILD_BENCH "Build the Google Benchmark programs" ON)
-option(AVE_BUILD_FUZZERS "Build the libFuzzer targets (clang only; tests/fuzz/run_exif_fuzz.sh)" OFF)
+option(AVE_BUILD_FUZZERS "Build the libFuzzer targets (clang only; tests/fuzz/run_fuzzers.sh)" OFF)
 set(AVE_ONLY_MODULES "" CACHE STRING "Build only these optional modules of devices/ and ingest/ (empty: all)")
 set(AVE_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list, e.g. address,undefined")
 

@@ -16,8 +16,8 @@ for preset in ci-release ci-asan; do
   ctest --preset "${preset}" -j "${jobs}" --timeout 900
 done
 
-# The metadata reader takes arbitrary files: fuzz it for a bounded time, seeded with ../shared's photos.
+# Every parser of untrusted input (photo metadata, HID descriptors, the device protocol, MCAP
+# logs): fuzz each for a bounded time.
 if command -v clang++ >/dev/null 2>&1; then
-  echo "=== fuzz: exif reader, ${AVE_FUZZ_SECONDS:-60} s"
-  tests/fuzz/run_exif_fuzz.sh "${AVE_FUZZ_SECONDS:-60}"
+  tests/fuzz/run_fuzzers.sh "${AVE_FUZZ_SECONDS:-45}"
 fi

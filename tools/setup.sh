@@ -22,6 +22,10 @@ packages=(
   # OpenCV image codecs; Xvfb for the window tests
   libepoxy-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libgbm1 libglfw3-dev libimgui-dev libopencv-dev
   xvfb xauth
+  # the daemon: device backends (HID sensor hubs, USB phones, capture rigs, GNSS), recording
+  # compression, the service manager; umockdev and gpsd for the tests at the device boundary
+  libhidapi-dev libusb-1.0-0-dev libcamera-dev libgps-dev libzstd-dev liblz4-dev libsystemd-dev
+  umockdev libumockdev-dev gpsd systemd
 )
 
 missing=()

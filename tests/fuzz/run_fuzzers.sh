@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Fuzzes every parser of untrusted input with libFuzzer for a bounded time each:
+#   tests/fuzz/run_fuzzers.sh [SECONDS_PER_TARGET=60] [TARGET...]
+# Targets: exif_fuzz (photo metadata), hid_descriptor_fuzz (HID report descriptors and reports),
+# framing_fuzz (the device protocol, docs/PROTOCOL.md), mcap_fuzz (replay logs).
+# Builds build/fuzz with clang (address,undefined sanitizers everywhere, -fsanitize=fuzzer on the
+# targets), seeds a temporary corpus per target (../shared's photos and HID descriptors, never
+# copied into the tree; the project's own replay logs), and exits non-zero when a fuzzer finds a
+# crash, leak, timeout or out-of-memory input; the reproducer is left in build/fuzz/artifacts/.
+set -euo pipefail
+seconds="${1:-60}"
+shift || true
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+build="$root/build/fuzz"
+shared="${AVE_SHARED_DIR:-$root/../shared}"
+all_targets=(exif_fuzz hid_descriptor_fuzz framing_fuzz mcap_fuzz)
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=("${all_targets[@]}")
+
+CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DAVE_BUILD_FUZZERS=ON -DAVE_BUILD_TESTS=OFF -DAVE_BUILD_BENCH=OFF \
+  -DAVE_SANITIZERS=address,undefined >/dev/null
+cmake --build "$build" --target "${targets[@]}" -j"$(nproc 2>/dev/null || echo 2)"
+
+seed() {  # seed TARGET CORPUS_DIR
+  local target="$1" corpus="$2"
+  case "$target" in
+    exif_fuzz)
+      # The first 64 KiB of each photo holds all of its metadata; small seeds fuzz faster.
+      [ -d "$shared/data/photos" ] && find "$shared/data/photos" -type f \( -iname '*.jpg' -o -iname '*.jpeg' -o -iname '*.heic' -o -iname '*.png' -o -iname '*.tif' \) -print0 |
+        while IFS= read -r -d '' f; do head -c 65536 "$f" >"$corpus/$(echo "$f" | md5sum | cut -c1-16)"; done ;;
+    hid_descriptor_fuzz)
+      [ -d "$shared/data/devices/hid-sensor-descriptors" ] &&
+        find "$shared/data/devices/hid-sensor-descriptors" -name '*.rdesc.bin' -exec cp {} "$corpus/" \; ;;
+    mcap_fuzz)
+      find "$root/replay_logs" -name '*.mcap' -size -4M -exec cp {} "$corpus/" \; ;;
+  esac
+  return 0
+}
+
+mkdir -p "$build/artifacts"
+status=0
+for target in "${targets[@]}"; do
+  corpus="$(mktemp -d)"
+  seed "$target" "$corpus"
+  echo "=== fuzz: $target, $seconds s, $(find "$corpus" -type f | wc -l) seeds"
+  if ! "$build/tests/fuzz/$target" "$corpus" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
+      -max_len=262144 -artifact_prefix="$build/artifacts/$target-" -print_final_stats=1; then
+    echo "=== fuzz: $target FAILED (reproducer in $build/artifacts/)"
+    status=1
+  fi
+  rm -rf "$corpus"
+done
+exit $status
