@@ -74,4 +74,18 @@ StoreDigest digest_store(const std::filesystem::path& database) {
   return out;
 }
 
+void PublishedDigest::on_posed_frame(const PosedFrameEvent& f) {
+  std::string line = fmt::format("{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}x{}|{:.17g}|{:.17g}|{:.17g}|{:.17g}", f.frame_id, f.pose_id,
+                                 f.session_id, f.world_id, f.device, f.host_ns, f.device_ns, f.utc_ns, f.image_sha256, f.encoding,
+                                 f.width_px, f.height_px, f.fx_px, f.fy_px, f.cx_px, f.cy_px);
+  for (double v : f.p_W_m) line += fmt::format("|{:.17g}", v);
+  for (double v : f.q_W_C) line += fmt::format("|{:.17g}", v);
+  for (double v : f.covariance) line += fmt::format("|{:.17g}", v);
+  line += "|" + f.pose_source + "\n";
+  hash_.update(std::string_view(line));
+  ++frames_;
+}
+
+std::string PublishedDigest::hex() { return store::to_hex(hash_.finish()); }
+
 } // namespace ave::pipeline

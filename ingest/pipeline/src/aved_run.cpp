@@ -1,0 +1,235 @@
+#include "aved_run.hpp"
+
+#include "device_sources.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/daemon/config.hpp"
+#include "ave/daemon/service_notifier.hpp"
+#include "ave/geo/geoid.hpp"
+#include "ave/geo/world_frame.hpp"
+#include "ave/pipeline/live_pipeline.hpp"
+#include "ave/pipeline/publish_sink.hpp"
+#include "ave/pipeline/recording_sink.hpp"
+#include "ave/pipeline/replay.hpp"
+#include "ave/publish/publisher.hpp"
+#include "ave/scene/store_frames.hpp"
+#include "ave/store/store.hpp"
+#include "ave/world/world_cache.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <unistd.h>
+
+namespace aved {
+namespace {
+
+std::int64_t clock_ns(clockid_t id) {
+  timespec ts{};
+  clock_gettime(id, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+ave::store::DeviceKind store_kind(ave::daemon::DeviceKind k) {
+  using K = ave::daemon::DeviceKind;
+  switch (k) {
+    case K::phone: return ave::store::DeviceKind::phone;
+    case K::rig: return ave::store::DeviceKind::rig;
+    case K::imu: return ave::store::DeviceKind::imu;
+    case K::camera: return ave::store::DeviceKind::camera;
+    case K::gnss: return ave::store::DeviceKind::other;
+  }
+  return ave::store::DeviceKind::other;
+}
+
+ave::pipeline::DeviceSettings settings_of(const ave::daemon::DeviceConfig& d) {
+  ave::pipeline::DeviceSettings s;
+  s.fusion_group = d.fusion_group;
+  s.drives_imu = d.imu;
+  s.kind = store_kind(d.kind);
+  s.clock = d.clock;
+  if (d.extrinsics) {
+    Eigen::Matrix3d R;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) R(r, c) = d.extrinsics->R_B_C[static_cast<std::size_t>(r * 3 + c)];
+    const auto& t = d.extrinsics->t_B_C_m;
+    s.extrinsics = ave::fusion::CameraExtrinsics::from_matrix(R, Eigen::Vector3d(t[0], t[1], t[2]));
+  }
+  if (d.intrinsics) s.intrinsics_fx_fy_cx_cy_px = std::array<double, 4>{d.intrinsics->fx_px, d.intrinsics->fy_px, d.intrinsics->cx_px, d.intrinsics->cy_px};
+  return s;
+}
+
+ave::store::WorldRecord world_of(const ave::daemon::DaemonConfig& cfg, ave::store::Store& store) {
+  if (const auto* cache = std::get_if<ave::daemon::WorldCache>(&cfg.world)) {
+    const auto model = ave::world::read_world_cache(cache->cache);
+    const std::string name = cache->name.empty() ? cache->cache.stem().string() : cache->name;
+    const std::int64_t id = ave::scene::ensure_world_record(store, model, name);
+    for (const auto& w : store.worlds())
+      if (w.id == id) return w;
+    throw ave::InputError(cfg.source.string(), "world: the store lost its world record");
+  }
+  if (const auto* anchor = std::get_if<ave::daemon::WorldAnchor>(&cfg.world)) {
+    const ave::geo::WorldFrame frame(ave::geo::Geodetic{anchor->lat_deg, anchor->lon_deg});
+    ave::store::WorldRecord w;
+    w.name = fmt::format("anchor {:.6f},{:.6f}", anchor->lat_deg, anchor->lon_deg);
+    w.anchor_lat_deg = anchor->lat_deg;
+    w.anchor_lon_deg = anchor->lon_deg;
+    w.anchor_h_msl_m = anchor->h_msl_m;
+    w.utm_zone = frame.projection().zone().zone;
+    w.northern = frame.projection().zone().northern;
+    return ave::pipeline::ensure_world(store, w, cfg.source.string());
+  }
+  throw ave::InputError(cfg.source.string(), "world: required (a \"cache\" .aveworld file or an \"anchor\")");
+}
+
+std::string utc_stamp(std::int64_t utc_ns) {
+  const std::time_t t = static_cast<std::time_t>(utc_ns / 1'000'000'000);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
+  return buf;
+}
+
+} // namespace
+
+void add_run_options(CLI::App& run, RunArguments& args) {
+  run.add_option("--config", args.config, "The configuration file (docs/CONFIG.md)")->required();
+  run.add_flag("--print-config", args.print_config, "Print the effective configuration (defaults filled) and exit");
+  run.add_flag("--check", args.check, "Validate the configuration and exit");
+  run.add_option("--duration-s", args.duration_s, "Stop after this many seconds (0: run until SIGTERM)");
+}
+
+int run_daemon(const RunArguments& args) {
+  const auto cfg = ave::daemon::load_daemon_config(args.config);
+  if (args.print_config) {
+    std::cout << cfg.to_json() << "\n";
+    return 0;
+  }
+  if (args.check) {
+    std::cout << args.config << ": configuration is valid\n";
+    return 0;
+  }
+  if (geteuid() == 0) {
+    spdlog::error("aved must not run as root: run it as the service user '{}' (systemd/aved.service does)", cfg.user);
+    return static_cast<int>(ave::ExitCode::failure);
+  }
+  spdlog::set_level(spdlog::level::from_str(std::string(ave::daemon::to_string(cfg.log_level))));
+
+  // Signals are taken synchronously by the main thread; every other thread inherits the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  ave::daemon::ServiceNotifier notifier;
+  auto store = ave::store::Store::open(cfg.store.path);
+  auto geoid = cfg.geoid_grid ? std::make_shared<const ave::geo::Egm96Geoid>(*cfg.geoid_grid)
+                              : std::make_shared<const ave::geo::Egm96Geoid>();
+  ave::pipeline::SessionDescription session;
+  session.clock_anchor = {clock_ns(CLOCK_REALTIME), clock_ns(CLOCK_MONOTONIC)};
+  session.world = world_of(cfg, store);
+  for (const auto& d : cfg.devices) session.devices.emplace(d.id, settings_of(d));
+  session.label = "aved live " + utc_stamp(session.clock_anchor.utc_ns);
+
+  std::unique_ptr<ave::pipeline::LogRecorder> recorder;
+  if (cfg.recording.enabled) {
+    std::filesystem::create_directories(cfg.recording.dir);
+    const auto path = cfg.recording.dir / ("aved-" + utc_stamp(session.clock_anchor.utc_ns) + ".mcap");
+    ave::recording::DeviceLogOptions lo;
+    using C = ave::daemon::Compression;
+    lo.mcap.compression = cfg.recording.compression == C::none   ? ave::recording::Compression::none
+                          : cfg.recording.compression == C::lz4 ? ave::recording::Compression::lz4
+                                                                : ave::recording::Compression::zstd;
+    lo.mcap.chunk_size_bytes = cfg.recording.chunk_bytes;
+    lo.mcap.fsync_each_chunk = cfg.recording.fsync_each_chunk;
+    lo.mcap.max_chunk_duration_ns = 1'000'000'000;  // a crash loses at most about a second
+    recorder = std::make_unique<ave::pipeline::LogRecorder>(path, session, lo);
+  }
+
+  ave::publish::PublisherOptions po;
+  po.unix_socket = cfg.publish.socket;
+  po.unix_socket_mode = cfg.publish.socket_mode;
+  po.subscriber_queue_messages = cfg.queues.subscriber_capacity;
+  if (cfg.publish.tcp.enabled) {
+    po.tcp = ave::publish::TcpListenOptions{cfg.publish.tcp.bind, cfg.publish.tcp.port};
+    if (cfg.publish.tcp.token_file) po.token = read_token_file(*cfg.publish.tcp.token_file);
+  }
+  po.hello.daemon_version = AVE_VERSION;
+  po.hello.store_path = std::filesystem::absolute(cfg.store.path).string();
+  po.hello.world = ave::publish::WorldInfo{session.world.name, session.world.anchor_lat_deg, session.world.anchor_lon_deg,
+                                           session.world.anchor_h_msl_m, session.world.utm_zone, session.world.northern};
+  ave::publish::Publisher publisher(po);
+  ave::pipeline::PublisherSink publish_sink(publisher);
+
+  ave::pipeline::PipelineOptions pipeline_options;
+  pipeline_options.world = session.world;
+  pipeline_options.session_label = session.label;
+  pipeline_options.session_kind = ave::store::SessionKind::live;
+  pipeline_options.clock_anchor = session.clock_anchor;
+  pipeline_options.devices = session.devices;
+  if (recorder) pipeline_options.recording_path = recorder->path().string();
+  ave::pipeline::PipelineCore core(pipeline_options, store, geoid);
+  core.set_recorder(recorder.get());
+  core.add_subscriber(&publish_sink);
+
+  ave::pipeline::LivePipelineOptions lo;
+  lo.queue.max_messages = cfg.queues.samples_capacity;
+  lo.queue.max_frame_bytes = std::max<std::size_t>(cfg.queues.frame_bytes_capacity, ave::max_frame_bytes);
+  ave::pipeline::LivePipeline live(core, lo);
+  std::atomic<std::int64_t> pipeline_alive_ns{clock_ns(CLOCK_MONOTONIC)};
+  std::mutex status_mutex;
+  std::string status_text = "starting";
+  live.on_stats([&](const ave::pipeline::PipelineCounters& c, const ave::pipeline::LiveCounters& lc) {
+    pipeline_alive_ns = clock_ns(CLOCK_MONOTONIC);
+    publish_sink.publish_stats(c);
+    std::lock_guard lock(status_mutex);
+    status_text = fmt::format("{} devices, {} messages, {} frames stored, {} posed, {} store errors", c.devices.size(), c.messages,
+                              c.frames_stored, c.poses_stored, lc.store_errors);
+  });
+  for (auto& source : make_device_sources(cfg)) live.add_source(std::move(source));
+  live.start();
+  notifier.ready();
+  spdlog::info("aved: running (store {}, publish {}, world '{}')", cfg.store.path.string(), cfg.publish.socket.string(),
+               session.world.name);
+
+  const std::int64_t start_ns = clock_ns(CLOCK_MONOTONIC);
+  std::string status_sent;
+  for (;;) {
+    timespec wait{0, 200'000'000};
+    const int sig = sigtimedwait(&signals, nullptr, &wait);
+    if (sig == SIGTERM || sig == SIGINT) {
+      spdlog::info("aved: signal {}: stopping", sig);
+      break;
+    }
+    if (sig == SIGHUP) spdlog::info("aved: SIGHUP: the configuration is read at start only; restart to apply changes");
+    const std::int64_t now = clock_ns(CLOCK_MONOTONIC);
+    // The watchdog is fed only while the pipeline thread makes progress: a hung pipeline makes
+    // systemd restart the daemon.
+    if (now - pipeline_alive_ns.load() < 5'000'000'000) notifier.ping_if_due(now);
+    {
+      std::lock_guard lock(status_mutex);
+      if (status_text != status_sent) {
+        notifier.status(status_text);
+        status_sent = status_text;
+      }
+    }
+    if (args.duration_s > 0 && static_cast<double>(now - start_ns) / 1e9 >= args.duration_s) break;
+  }
+  notifier.stopping();
+  live.stop();
+  if (recorder) recorder->close();
+  publisher.stop();
+  const auto& c = core.counters();
+  spdlog::info("aved: stopped; {} messages, {} frames stored, {} posed", c.messages, c.frames_stored, c.poses_stored);
+  return 0;
+}
+
+} // namespace aved
