@@ -17,8 +17,13 @@ SessionDescription read_session_description(const std::filesystem::path& log) {
   recording::McapReaderOptions ro;
   ro.tolerate_truncation = true;
   recording::McapReader reader(log, ro);
-  for (const auto& m : reader.metadata())
-    if (m.name == session_metadata_name) return session_from_metadata(m.metadata, log.string());
+  // aved writes the description right after the header: without an intact summary (a log cut
+  // short) the linear path meets it before the first message.
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    for (const auto& m : reader.metadata())
+      if (m.name == session_metadata_name) return session_from_metadata(m.metadata, log.string());
+    if (reader.indexed() || !reader.next()) break;
+  }
   throw InputError(log.string(), "has no '" + std::string(session_metadata_name) + "' metadata: not a log written by aved");
 }
 
@@ -47,7 +52,7 @@ ReplayResult replay_log(const std::filesystem::path& log, store::Store& store, s
   po.session_label = o.label.empty() ? "replay of " + log.filename().string() : o.label;
   po.clock_anchor = session.clock_anchor;
   po.devices = session.devices;
-  po.recording_path = log.string();
+  po.recording_path = log.filename().string();  // not the directory: rows must not depend on where the log lies
   PipelineCore core(po, store, std::move(geoid));
   for (auto* s : subscribers) core.add_subscriber(s);
 

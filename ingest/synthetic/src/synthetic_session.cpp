@@ -105,6 +105,12 @@ struct Arrival {
 
 } // namespace
 
+Eigen::Vector3d synthetic_standing_point(const world::WorldModel& w, render::SceneRenderer& facades) {
+  const Eigen::AlignedBox3d bounds = facades.world_bounds_W();
+  const Eigen::Vector2d xy = open_ground(w, bounds);
+  return Eigen::Vector3d(xy.x(), xy.y(), ground_z(facades, bounds, xy));
+}
+
 SyntheticSessionResult write_synthetic_session(store::Store& store, const world::WorldModel& w, render::SceneRenderer& facades,
                                                const SyntheticSessionOptions& o) {
   check(o);

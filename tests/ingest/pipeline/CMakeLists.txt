@@ -2,5 +2,5 @@ if(NOT TARGET ave_pipeline)
   return()
 endif()
 ave_add_gtest(test_pipeline
-  SOURCES pipeline_core_test.cpp input_queue_test.cpp live_pipeline_test.cpp
-  LIBS ave_pipeline ave_ingest_synthetic ave_store ave_geo Threads::Threads)
+  SOURCES pipeline_core_test.cpp input_queue_test.cpp live_pipeline_test.cpp replay_test.cpp
+  LIBS ave_pipeline ave_recording ave_ingest_synthetic ave_store ave_geo Threads::Threads)

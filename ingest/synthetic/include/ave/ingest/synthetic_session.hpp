@@ -48,6 +48,11 @@ struct SyntheticSessionResult {
   double rms_rotation_error_deg = 0;
 };
 
+// Where a simulated walker stands: the open ground point nearest the world's centre, at least 4 m
+// from any building's bounding box, with z on the ground as `facades` draws it (metres, W).
+// Throws ave::InputError when the world has no such point. The GL context must be current.
+Eigen::Vector3d synthetic_standing_point(const world::WorldModel& world, render::SceneRenderer& facades);
+
 // `facades` must draw `world` (it renders the photos with SurfaceStyle::procedural_facades and
 // lighting); its GL context must be current. Throws std::invalid_argument for bad options,
 // ave::InputError when the world has no open ground to stand on, ave::OutputError when the store

@@ -1,0 +1,166 @@
+#include "ave/pipeline/recording_sink.hpp"
+#include "ave/pipeline/replay.hpp"
+#include "ave/pipeline/store_digest.hpp"
+
+#include "ave/core/error.hpp"
+#include "ave/geo/geoid.hpp"
+#include "ave/ingest/synthetic_phone.hpp"
+#include "ave/recording/device_log.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace ave::pipeline {
+namespace {
+
+const ingest::SyntheticPhoneLog& phone_log() {
+  static const ingest::SyntheticPhoneLog log = [] {
+    ingest::SyntheticPhoneOptions o;
+    o.duration_s = 20;
+    o.seed = 7;
+    o.start_W_m = Eigen::Vector3d(5, -3, 12);
+    o.photo_width_px = 64;
+    o.photo_height_px = 48;
+    o.photo_interval_s = 2;
+    return ingest::simulate_phone(o, ingest::pattern_jpeg);
+  }();
+  return log;
+}
+
+SessionDescription description() {
+  SessionDescription s;
+  s.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
+  s.world.name = "replay-test";
+  s.world.anchor_lat_deg = 43.7384;
+  s.world.anchor_lon_deg = 7.4246;
+  s.world.utm_zone = 32;
+  s.world.northern = true;
+  DeviceSettings d;
+  d.clock.window_ns = 30'000'000'000;
+  s.devices.emplace(phone_log().device, d);
+  s.label = "test";
+  return s;
+}
+
+void write_log(const std::filesystem::path& path, std::size_t chunk_bytes = 64 * 1024) {
+  recording::DeviceLogOptions o;
+  o.mcap.chunk_size_bytes = chunk_bytes;
+  LogRecorder rec(path, description(), o);
+  for (const auto& m : phone_log().messages) rec.record(m);
+  rec.close();
+  ASSERT_EQ(rec.failed(), 0u);
+}
+
+struct Replayed {
+  ReplayResult result;
+  StoreDigest store;
+  std::string published;
+  std::uint64_t published_frames = 0;
+};
+
+Replayed replay(const std::filesystem::path& log, const std::filesystem::path& db, ReplayOptions o = {}) {
+  Replayed r;
+  {
+    auto store = store::Store::open(db);
+    PublishedDigest published;
+    r.result = replay_log(log, store, std::make_shared<const geo::Egm96Geoid>(), {&published}, o);
+    r.published = published.hex();
+    r.published_frames = published.frames();
+  }
+  r.store = digest_store(db);
+  return r;
+}
+
+TEST(Replay, TwoReplaysOfOneLogAreBitIdenticalWhateverThePacing) {
+  test::ScratchDir dir;
+  write_log(dir / "phone.mcap");
+  ReplayOptions fast;
+  fast.fast = true;
+  const auto a = replay(dir / "phone.mcap", dir / "a.db", fast);
+  const auto b = replay(dir / "phone.mcap", dir / "b.db", fast);
+  ReplayOptions paced;
+  paced.speed = 200;  // 20 s of log in about 0.1 s, through the sleeping path
+  paced.max_batch = 7;
+  const auto c = replay(dir / "phone.mcap", dir / "c.db", paced);
+  EXPECT_EQ(a.result.messages, phone_log().messages.size());
+  EXPECT_EQ(a.published_frames, phone_log().truth.size());
+  EXPECT_GT(a.published_frames, 4u);
+  EXPECT_EQ(a.store.tables, b.store.tables);
+  EXPECT_EQ(a.published, b.published);
+  EXPECT_EQ(a.store.tables, c.store.tables);
+  EXPECT_EQ(a.published, c.published);
+  EXPECT_TRUE(a.result.log_complete);
+  EXPECT_NEAR(static_cast<double>(a.result.log_span_ns) / 1e9, 20.0, 0.5);
+}
+
+TEST(Replay, ReplayDoesWhatTheLiveCoreDidOnTheSameMessages) {
+  test::ScratchDir dir;
+  // "Live": the core with the recorder attached, fed the messages directly.
+  PublishedDigest live_published;
+  {
+    auto store = store::Store::open(dir / "live.db");
+    const auto s = description();
+    PipelineOptions o;
+    o.world = ensure_world(store, s.world, "test");
+    o.session_kind = store::SessionKind::replay;  // the same kind, so the rows compare
+    o.session_label = "replay of live.mcap";
+    o.clock_anchor = s.clock_anchor;
+    o.devices = s.devices;
+    o.recording_path = "live.mcap";
+    PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+    LogRecorder rec(dir / "live.mcap", s);
+    core.set_recorder(&rec);
+    core.add_subscriber(&live_published);
+    const auto& m = phone_log().messages;
+    for (std::size_t i = 0; i < m.size(); i += 100) core.process_batch(std::span(m.data() + i, std::min<std::size_t>(100, m.size() - i)));
+    core.finish();
+    rec.close();
+  }
+  ReplayOptions fast;
+  fast.fast = true;
+  const auto r = replay(dir / "live.mcap", dir / "replay.db", fast);
+  EXPECT_EQ(r.published, live_published.hex());
+  const auto live = digest_store(dir / "live.db");
+  for (const char* table : {"poses", "frames", "devices", "worlds"}) EXPECT_EQ(r.store.tables.at(table), live.tables.at(table)) << table;
+}
+
+TEST(Replay, ALogCutShortReplaysUpToItsLastCompleteChunk) {
+  test::ScratchDir dir;
+  write_log(dir / "phone.mcap", 16 * 1024);
+  const auto full_size = std::filesystem::file_size(dir / "phone.mcap");
+  std::filesystem::copy_file(dir / "phone.mcap", dir / "cut.mcap");
+  std::filesystem::resize_file(dir / "cut.mcap", full_size * 6 / 10);  // as kill -9 mid-recording leaves it
+  ReplayOptions fast;
+  fast.fast = true;
+  const auto r = replay(dir / "cut.mcap", dir / "cut.db", fast);
+  EXPECT_FALSE(r.result.log_complete);
+  EXPECT_GT(r.result.messages, phone_log().messages.size() / 3);
+  EXPECT_LT(r.result.messages, phone_log().messages.size());
+}
+
+TEST(Replay, ALogWithoutSessionDescriptionIsRefusedNamingIt) {
+  test::ScratchDir dir;
+  recording::DeviceLogWriter w;
+  w.open(dir / "bare.mcap");
+  w.write(phone_log().messages.front());
+  w.close();
+  auto store = store::Store::open(dir / "x.db");
+  try {
+    replay_log(dir / "bare.mcap", store, std::make_shared<const geo::Egm96Geoid>(), {}, {});
+    FAIL() << "replayed a log without a session description";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bare.mcap"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Replay, NotAnMcapFileIsAnInputError) {
+  test::ScratchDir dir;
+  std::ofstream(dir / "junk.mcap") << "this is not a log";
+  auto store = store::Store::open(dir / "x.db");
+  EXPECT_THROW(replay_log(dir / "junk.mcap", store, std::make_shared<const geo::Egm96Geoid>(), {}, {}), InputError);
+}
+
+} // namespace
+} // namespace ave::pipeline
