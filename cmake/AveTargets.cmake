@@ -4,7 +4,10 @@
 # inside libstdc++ (stream iterators; "literal" + std::string, GCC bug 105329).
 set(AVE_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
     -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
-    -Wimplicit-fallthrough -Wno-restrict)
+    -Wimplicit-fallthrough)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND AVE_WARNING_FLAGS -Wno-restrict)
+endif()
 
 if(AVE_SANITIZERS)
   add_compile_options(-fsanitize=${AVE_SANITIZERS} -fno-omit-frame-pointer -fno-sanitize-recover=all)

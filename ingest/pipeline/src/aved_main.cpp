@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <csignal>
@@ -116,6 +117,10 @@ int main(int argc, char** argv) {
     std::cerr << "aved: unknown --log-level '" << log_level << "'\n";
     return static_cast<int>(ExitCode::usage);
   }
+  // Logs go to stderr (journald takes both; stdout stays for what a command prints).
+  auto logger = spdlog::stderr_color_mt("aved");
+  logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  spdlog::set_default_logger(logger);
   spdlog::set_level(level);
   try {
     if (*version) {

@@ -4,3 +4,7 @@ endif()
 ave_add_gtest(test_pipeline
   SOURCES pipeline_core_test.cpp input_queue_test.cpp live_pipeline_test.cpp replay_test.cpp
   LIBS ave_pipeline ave_recording ave_ingest_synthetic ave_store ave_geo Threads::Threads)
+ave_add_gtest(test_aved
+  SOURCES aved_test.cpp
+  LIBS ave_pipeline ave_devices_framing ave_publish ave_ingest_synthetic ave_store nlohmann_json::nlohmann_json Threads::Threads)
+add_dependencies(test_aved aved)

@@ -1,0 +1,449 @@
+#include "ave/devices/tcp_device_server.hpp"
+
+#include "ave/core/error.hpp"
+#include "socket_util.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <arpa/inet.h>
+#include <cerrno>
+#include <cstring>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace ave::devices {
+
+using framing::DecodedPacket;
+using framing::HelloAck;
+using framing::HelloStatus;
+using Clock = std::chrono::steady_clock;
+
+const char* to_string(DisconnectReason reason) {
+  switch (reason) {
+  case DisconnectReason::peer_closed: return "peer closed";
+  case DisconnectReason::peer_closed_mid_packet: return "peer closed in the middle of a packet";
+  case DisconnectReason::read_error: return "read error";
+  case DisconnectReason::bad_token: return "bad token";
+  case DisconnectReason::hello_timeout: return "no HELLO in time";
+  case DisconnectReason::not_authenticated: return "data before an authenticated HELLO";
+  case DisconnectReason::idle_timeout: return "no complete packet in time";
+  case DisconnectReason::garbage: return "too many invalid bytes";
+  case DisconnectReason::replaced: return "replaced by a new connection of the same device";
+  case DisconnectReason::server_full: return "server full";
+  case DisconnectReason::server_stopped: return "server stopped";
+  }
+  return "unknown";
+}
+
+namespace {
+
+constexpr std::size_t max_outbox_bytes = 256 * 1024;
+
+std::int64_t host_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+// Length-independent in time for a given required token: every byte of the longer string is
+// visited whatever matches.
+bool constant_time_equal(const std::string& given, const std::string& required) {
+  const std::size_t n = std::max(given.size(), required.size());
+  unsigned diff = given.size() == required.size() ? 0U : 1U;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto a = i < given.size() ? static_cast<unsigned char>(given[i]) : 0U;
+    const auto b = i < required.size() ? static_cast<unsigned char>(required[i]) : 0U;
+    diff |= a ^ b;
+  }
+  return diff == 0;
+}
+
+struct Connection {
+  detail::Fd fd;
+  ConnectionStats stats;
+  framing::StreamDecoder decoder;
+  Clock::time_point connected_at;
+  Clock::time_point last_valid;
+  std::uint64_t accepted_seen = 0;
+  std::uint64_t skipped_at_last_valid = 0;
+  std::vector<std::uint8_t> outbox;
+  framing::Encoder encoder;
+  bool closing = false;
+  DisconnectReason close_reason = DisconnectReason::peer_closed;
+
+  Connection(detail::Fd f, std::string peer, std::size_t chunk)
+      : fd(std::move(f)), decoder("tcp:" + peer, chunk), connected_at(Clock::now()), last_valid(connected_at) {
+    stats.peer = std::move(peer);
+    stats.device = decoder.device_id();
+  }
+};
+
+} // namespace
+
+struct TcpDeviceServer::Impl {
+  TcpDeviceServerOptions opt;
+  MessageCallback on_message;
+  EventCallback on_event;
+  detail::Fd listen_fd;
+  detail::Fd wake_fd;
+  std::atomic<bool> stopping{false};
+  std::vector<std::unique_ptr<Connection>> conns;  // I/O thread only
+  std::vector<std::uint8_t> read_buf;
+  std::vector<DeviceMessage> batch;
+
+  mutable std::mutex mu;  // guards everything below
+  std::vector<ConnectionStats> snapshot;
+  TcpDeviceServerCounters counters;
+  std::vector<std::pair<std::string, framing::Packet>> outgoing;  // (device, packet) from send_to
+
+  void run();
+  void accept_new();
+  void read_from(Connection& c);
+  void handle(Connection& c, DecodedPacket&& p);
+  void queue(Connection& c, const framing::Packet& p);
+  void flush(Connection& c);
+  void close(Connection& c, DisconnectReason reason);
+  void emit(ConnectionEvent::Kind kind, const Connection& c, DisconnectReason reason = DisconnectReason::peer_closed);
+  void deliver(Connection& c);
+  void check_timeouts();
+  void publish();
+  void take_outgoing();
+};
+
+TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback on_message, EventCallback on_event)
+    : impl_(std::make_unique<Impl>()) {
+  auto& m = *impl_;
+  m.opt = std::move(options);
+  m.on_message = std::move(on_message);
+  m.on_event = std::move(on_event);
+  if (!m.on_message) throw std::invalid_argument("TcpDeviceServer: a message callback is required");
+  in_addr addr{};
+  if (inet_pton(AF_INET, m.opt.bind_address.c_str(), &addr) != 1) {
+    throw std::invalid_argument("TcpDeviceServer: bind address '" + m.opt.bind_address + "' is not an IPv4 address");
+  }
+  const bool loopback = (ntohl(addr.s_addr) >> 24) == 127;
+  if (m.opt.required_token.size() > framing::max_token_bytes) {
+    throw std::invalid_argument("TcpDeviceServer: the token is over 256 bytes");
+  }
+  if (!loopback && m.opt.required_token.size() < 16) {
+    throw std::invalid_argument("TcpDeviceServer: binding " + m.opt.bind_address +
+                                " (not loopback) needs a required_token of at least 16 bytes");
+  }
+  if (m.opt.max_connections == 0) throw std::invalid_argument("TcpDeviceServer: max_connections must be >= 1");
+  m.opt.read_buffer_bytes = std::max<std::size_t>(m.opt.read_buffer_bytes, 4096);
+  m.read_buf.resize(m.opt.read_buffer_bytes);
+
+  const std::string where = "tcp:" + m.opt.bind_address + ":" + std::to_string(m.opt.port);
+  m.listen_fd = detail::Fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  if (!m.listen_fd) throw OutputError(where, std::string("socket: ") + std::strerror(errno));
+  const int one = 1;
+  ::setsockopt(m.listen_fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(m.opt.port);
+  sa.sin_addr = addr;
+  if (::bind(m.listen_fd.get(), detail::as_sockaddr(&sa), sizeof sa) != 0) {
+    throw OutputError(where, std::string("bind: ") + std::strerror(errno));
+  }
+  if (::listen(m.listen_fd.get(), 16) != 0) throw OutputError(where, std::string("listen: ") + std::strerror(errno));
+  socklen_t len = sizeof sa;
+  ::getsockname(m.listen_fd.get(), detail::as_sockaddr(&sa), &len);
+  port_ = ntohs(sa.sin_port);
+  m.wake_fd = detail::Fd(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
+  if (!m.wake_fd) throw OutputError(where, std::string("eventfd: ") + std::strerror(errno));
+  spdlog::info("devices: framed-protocol server listening on {}:{}{}", m.opt.bind_address, port_,
+               m.opt.required_token.empty() ? "" : " (token required)");
+  thread_ = std::thread([this] { impl_->run(); });
+}
+
+TcpDeviceServer::~TcpDeviceServer() { stop(); }
+
+void TcpDeviceServer::stop() {
+  if (!thread_.joinable()) return;
+  impl_->stopping = true;
+  const std::uint64_t one = 1;
+  [[maybe_unused]] const auto n = ::write(impl_->wake_fd.get(), &one, sizeof one);
+  thread_.join();
+}
+
+std::size_t TcpDeviceServer::send_to(const std::string& device, const framing::Packet& packet) {
+  (void)framing::encode_packet(packet, 0);  // throws on the caller's thread if a limit is broken
+  std::size_t n = 0;
+  {
+    std::lock_guard lock(impl_->mu);
+    for (const auto& s : impl_->snapshot) n += s.device == device ? 1 : 0;
+    if (n == 0) return 0;
+    impl_->outgoing.emplace_back(device, packet);
+  }
+  const std::uint64_t one = 1;
+  [[maybe_unused]] const auto w = ::write(impl_->wake_fd.get(), &one, sizeof one);
+  return n;
+}
+
+TcpDeviceServerCounters TcpDeviceServer::counters() const {
+  std::lock_guard lock(impl_->mu);
+  return impl_->counters;
+}
+
+std::vector<ConnectionStats> TcpDeviceServer::connections() const {
+  std::lock_guard lock(impl_->mu);
+  return impl_->snapshot;
+}
+
+void TcpDeviceServer::Impl::emit(ConnectionEvent::Kind kind, const Connection& c, DisconnectReason reason) {
+  if (!on_event) return;
+  ConnectionEvent e;
+  e.kind = kind;
+  e.stats = c.stats;
+  e.stats.decoder = c.decoder.counters();
+  e.reason = reason;
+  try {
+    on_event(e);
+  } catch (const std::exception& ex) {
+    spdlog::error("devices: connection event callback for {} threw: {}", c.stats.device, ex.what());
+  }
+}
+
+void TcpDeviceServer::Impl::publish() {
+  std::lock_guard lock(mu);
+  snapshot.clear();
+  for (const auto& c : conns) {
+    if (c->closing) continue;
+    snapshot.push_back(c->stats);
+    snapshot.back().decoder = c->decoder.counters();
+  }
+}
+
+void TcpDeviceServer::Impl::queue(Connection& c, const framing::Packet& p) {
+  if (c.outbox.size() > max_outbox_bytes) {
+    spdlog::warn("devices: {} does not read what the host sends; dropping a {} packet", c.stats.device,
+                 framing::message_type_name(static_cast<std::uint8_t>(framing::message_type(p))));
+    return;
+  }
+  c.encoder.encode(p, c.outbox);
+  flush(c);
+}
+
+void TcpDeviceServer::Impl::flush(Connection& c) {
+  while (!c.outbox.empty()) {
+    const ssize_t n = ::send(c.fd.get(), c.outbox.data(), c.outbox.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n <= 0) return;  // EAGAIN: POLLOUT resumes; an error shows up as a failed read
+    c.outbox.erase(c.outbox.begin(), c.outbox.begin() + n);
+  }
+}
+
+void TcpDeviceServer::Impl::close(Connection& c, DisconnectReason reason) {
+  if (c.closing) return;
+  c.closing = true;
+  c.close_reason = reason;
+}
+
+void TcpDeviceServer::Impl::accept_new() {
+  for (;;) {
+    sockaddr_in peer{};
+    socklen_t len = sizeof peer;
+    detail::Fd fd(::accept4(listen_fd.get(), detail::as_sockaddr(&peer), &len, SOCK_NONBLOCK | SOCK_CLOEXEC));
+    if (!fd) return;
+    char ip[INET_ADDRSTRLEN] = {};
+    ::inet_ntop(AF_INET, &peer.sin_addr, ip, sizeof ip);
+    const std::string peer_name = std::string(ip) + ":" + std::to_string(ntohs(peer.sin_port));
+    const auto open = static_cast<std::size_t>(
+        std::count_if(conns.begin(), conns.end(), [](const auto& c) { return !c->closing; }));
+    auto c = std::make_unique<Connection>(std::move(fd), peer_name, opt.read_buffer_bytes);
+    if (open >= opt.max_connections) {
+      spdlog::warn("devices: refusing {} (server full: {} connections)", peer_name, open);
+      {
+        std::lock_guard lock(mu);
+        ++counters.connections_refused;
+      }
+      emit(ConnectionEvent::Kind::disconnected, *c, DisconnectReason::server_full);
+      continue;  // the Fd closes it
+    }
+    const int one = 1;
+    ::setsockopt(c->fd.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    spdlog::info("devices: {} connected", peer_name);
+    {
+      std::lock_guard lock(mu);
+      ++counters.connections_accepted;
+    }
+    emit(ConnectionEvent::Kind::connected, *c);
+    conns.push_back(std::move(c));
+  }
+}
+
+void TcpDeviceServer::Impl::handle(Connection& c, DecodedPacket&& p) {
+  const bool token_required = !opt.required_token.empty();
+  if (auto* hello = std::get_if<framing::Hello>(&p.packet)) {
+    HelloAck ack;
+    ack.host_time_ns = host_now_ns();
+    if (token_required && !constant_time_equal(hello->auth_token, opt.required_token)) {
+      spdlog::warn("devices: {} ({}) sent a HELLO with a wrong token", c.stats.peer, p.device);
+      ack.status = HelloStatus::bad_token;
+      ack.message = "wrong or missing token";
+      queue(c, ack);
+      close(c, DisconnectReason::bad_token);
+      return;
+    }
+    c.stats.authenticated = true;
+    if (p.device != c.stats.device) {
+      for (auto& other : conns) {
+        if (other.get() != &c && !other->closing && other->stats.device == p.device) {
+          spdlog::info("devices: {} reconnected from {}; closing its old connection from {}", p.device, c.stats.peer,
+                       other->stats.peer);
+          close(*other, DisconnectReason::replaced);
+        }
+      }
+    }
+    c.stats.device = p.device;
+    ack.device_id = p.device;
+    queue(c, ack);
+    spdlog::info("devices: {} is {} {} {} ({})", c.stats.peer, hello->make, hello->model, p.device, hello->platform);
+    emit(ConnectionEvent::Kind::hello, c);
+  } else if (token_required && !c.stats.authenticated) {
+    close(c, DisconnectReason::not_authenticated);
+    return;
+  }
+  framing::append_device_messages(std::move(p.packet), p.device, p.host_ns, batch);
+}
+
+void TcpDeviceServer::Impl::deliver(Connection& c) {
+  for (auto& m : batch) {
+    try {
+      on_message(std::move(m));
+    } catch (const std::exception& ex) {
+      spdlog::error("devices: message callback for {} threw: {}", c.stats.device, ex.what());
+    }
+    ++c.stats.messages_delivered;
+  }
+  {
+    std::lock_guard lock(mu);
+    counters.messages_delivered += batch.size();
+  }
+  batch.clear();
+}
+
+void TcpDeviceServer::Impl::read_from(Connection& c) {
+  const ssize_t n = ::recv(c.fd.get(), read_buf.data(), read_buf.size(), 0);
+  if (n == 0) {
+    close(c, c.decoder.buffered_bytes() > 0 ? DisconnectReason::peer_closed_mid_packet : DisconnectReason::peer_closed);
+    return;
+  }
+  if (n < 0) {
+    if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) close(c, DisconnectReason::read_error);
+    return;
+  }
+  const std::uint64_t rejected_before = c.decoder.counters().rejected_packets();
+  c.decoder.push(std::span<const std::uint8_t>(read_buf.data(), static_cast<std::size_t>(n)), host_now_ns());
+  const auto& dc = c.decoder.counters();
+  if (dc.packets_accepted != c.accepted_seen) {
+    c.accepted_seen = dc.packets_accepted;
+    c.last_valid = Clock::now();
+    c.skipped_at_last_valid = dc.bytes_skipped;
+  }
+  {
+    std::lock_guard lock(mu);
+    counters.packets_rejected += dc.rejected_packets() - rejected_before;
+  }
+  while (auto p = c.decoder.pop_packet()) {
+    handle(c, std::move(*p));
+    if (c.closing) break;
+  }
+  if (!c.closing) c.stats.device = c.stats.authenticated ? c.stats.device : c.decoder.device_id();
+  deliver(c);
+  if (!c.closing && dc.bytes_skipped - c.skipped_at_last_valid > opt.max_garbage_bytes) {
+    spdlog::warn("devices: {} sent {} invalid bytes since its last valid packet; closing", c.stats.device,
+                 dc.bytes_skipped - c.skipped_at_last_valid);
+    close(c, DisconnectReason::garbage);
+  }
+}
+
+void TcpDeviceServer::Impl::check_timeouts() {
+  const auto now = Clock::now();
+  for (auto& c : conns) {
+    if (c->closing) continue;
+    if (!opt.required_token.empty() && !c->stats.authenticated && now - c->connected_at > opt.hello_timeout) {
+      close(*c, DisconnectReason::hello_timeout);
+    } else if (now - c->last_valid > opt.idle_timeout) {
+      close(*c, DisconnectReason::idle_timeout);
+    }
+  }
+}
+
+void TcpDeviceServer::Impl::take_outgoing() {
+  std::vector<std::pair<std::string, framing::Packet>> todo;
+  {
+    std::lock_guard lock(mu);
+    todo.swap(outgoing);
+  }
+  for (const auto& [device, packet] : todo) {
+    for (auto& c : conns) {
+      if (!c->closing && c->stats.device == device) queue(*c, packet);
+    }
+  }
+}
+
+void TcpDeviceServer::Impl::run() {
+  std::vector<pollfd> fds;
+  while (!stopping) {
+    fds.clear();
+    fds.push_back({listen_fd.get(), POLLIN, 0});
+    fds.push_back({wake_fd.get(), POLLIN, 0});
+    for (const auto& c : conns) {
+      fds.push_back({c->fd.get(), static_cast<short>(POLLIN | (c->outbox.empty() ? 0 : POLLOUT)), 0});
+    }
+    const int ready = ::poll(fds.data(), fds.size(), 50);
+    if (ready < 0 && errno != EINTR) {
+      spdlog::error("devices: poll failed: {}", std::strerror(errno));
+      break;
+    }
+    const auto round_start = Clock::now();
+    if (fds[1].revents & POLLIN) {
+      std::uint64_t v = 0;
+      [[maybe_unused]] const auto n = ::read(wake_fd.get(), &v, sizeof v);
+      take_outgoing();
+    }
+    const std::size_t polled = fds.size() - 2;  // connections accepted below are polled next round
+    for (std::size_t i = 0; i < polled; ++i) {
+      Connection& c = *conns[i];
+      const short re = fds[i + 2].revents;
+      if (c.closing) continue;
+      if (re & POLLOUT) flush(c);
+      if (re & (POLLIN | POLLHUP | POLLERR)) read_from(c);
+    }
+    if (fds[0].revents & POLLIN) accept_new();
+    // A round that spent long in the callbacks (backpressure) may have left data unread that
+    // arrived meanwhile; check the timeouts only after a round that did not block.
+    if (Clock::now() - round_start < std::chrono::milliseconds(20)) check_timeouts();
+    for (auto it = conns.begin(); it != conns.end();) {
+      Connection& c = **it;
+      if (!c.closing) {
+        ++it;
+        continue;
+      }
+      flush(c);  // a rejected HELLO's ack, best effort
+      spdlog::info("devices: {} ({}) disconnected: {}", c.stats.device, c.stats.peer, to_string(c.close_reason));
+      const auto r = c.close_reason;
+      if (r == DisconnectReason::bad_token || r == DisconnectReason::hello_timeout ||
+          r == DisconnectReason::not_authenticated) {
+        std::lock_guard lock(mu);
+        ++counters.auth_failures;
+      }
+      emit(ConnectionEvent::Kind::disconnected, c, r);
+      it = conns.erase(it);
+    }
+    publish();
+  }
+  for (auto& c : conns) {
+    c->closing = true;
+    emit(ConnectionEvent::Kind::disconnected, *c, DisconnectReason::server_stopped);
+  }
+  conns.clear();
+  publish();
+}
+
+} // namespace ave::devices

@@ -1,0 +1,308 @@
+// The daemon as a program: `aved run` with phones over TCP, its recording replayed by
+// `aved replay`, configuration errors, signals, kill -9.
+#include "ave/devices/framing_protocol.hpp"
+#include "ave/devices/tcp_device_client.hpp"
+#include "ave/ingest/synthetic_phone.hpp"
+#include "ave/pipeline/store_digest.hpp"
+#include "ave/publish/subscriber.hpp"
+#include "ave/store/store.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <arpa/inet.h>
+#include <csignal>
+#include <fcntl.h>
+#include <fstream>
+#include <netinet/in.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+
+extern char** environ;
+
+namespace ave::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path aved_binary() { return test::binary_dir() / "ingest/pipeline/aved"; }
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// A child process with its output in files; killed (SIGKILL) if still running at destruction.
+class Child {
+public:
+  Child(std::vector<std::string> argv, const fs::path& out, const fs::path& err) {
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    const int rc = posix_spawnp(&pid_, args[0], &fa, nullptr, args.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0) pid_ = -1;
+  }
+  ~Child() {
+    if (pid_ > 0 && !waited_) {
+      ::kill(pid_, SIGKILL);
+      wait();
+    }
+  }
+  bool running() const { return pid_ > 0; }
+  void signal(int sig) const { ::kill(pid_, sig); }
+  // The exit status, or 128 + signal.
+  int wait() {
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    waited_ = true;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+
+private:
+  pid_t pid_ = -1;
+  bool waited_ = false;
+};
+
+std::uint16_t free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// aved refuses to run as root; as root, the tests run it as nobody (in a directory nobody may write).
+std::vector<std::string> as_daemon_user(std::vector<std::string> argv) {
+  if (geteuid() != 0) return argv;
+  std::vector<std::string> out{"setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "--"};
+  out.insert(out.end(), argv.begin(), argv.end());
+  return out;
+}
+
+const ingest::SyntheticPhoneLog& phone_log() {
+  static const ingest::SyntheticPhoneLog log = [] {
+    ingest::SyntheticPhoneOptions o;
+    o.duration_s = 20;
+    o.seed = 11;
+    o.start_W_m = Eigen::Vector3d(0, 0, 10);
+    o.photo_width_px = 64;
+    o.photo_height_px = 48;
+    o.photo_interval_s = 2;
+    o.device = "phone-11";
+    return ingest::simulate_phone(o, ingest::pattern_jpeg);
+  }();
+  return log;
+}
+
+// A short directory for the publish socket (a socket path has at most 107 bytes).
+struct SocketDir {
+  fs::path path;
+  SocketDir() {
+    char t[] = "/tmp/aved-XXXXXX";
+    path = ::mkdtemp(t);
+    if (geteuid() == 0) fs::permissions(path, fs::perms::all);
+  }
+  ~SocketDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+struct Daemon {
+  test::ScratchDir dir;
+  SocketDir socket_dir;
+  std::uint16_t port = free_port();
+  fs::path config = dir / "aved.json";
+  fs::path socket = socket_dir.path / "aved.sock";
+
+  Daemon() {
+    if (geteuid() == 0) fs::permissions(dir.path(), fs::perms::all);
+    const nlohmann::json cfg = {
+        {"user", "nobody"},
+        {"log_level", "info"},
+        {"store", {{"path", (dir / "ave.sqlite").string()}}},
+        {"recording", {{"enabled", true}, {"dir", (dir / "logs").string()}, {"compression", "zstd"}, {"chunk_bytes", 65536}}},
+        {"publish", {{"socket", socket.string()}, {"socket_mode", "0660"}}},
+        {"world", {{"anchor", {{"lat_deg", 43.7384}, {"lon_deg", 7.4246}, {"h_msl_m", 0.0}}}}},
+        {"sources", {{"tcp", {{"enabled", true}, {"bind", "127.0.0.1"}, {"port", port}}}, {"aoa", {{"enabled", false}}}, {"hid", {{"enabled", false}}}}},
+    };
+    std::ofstream(config) << cfg.dump(2);
+  }
+
+  // Connects, retrying while the daemon starts.
+  std::optional<devices::TcpDeviceClient> connect() const {
+    for (int i = 0; i < 100; ++i) {
+      try {
+        return devices::TcpDeviceClient("127.0.0.1", port);
+      } catch (const std::exception&) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
+    return std::nullopt;
+  }
+
+  fs::path recording() const {
+    for (const auto& e : fs::directory_iterator(dir / "logs"))
+      if (e.path().extension() == ".mcap") return e.path();
+    return {};
+  }
+};
+
+// An orderly close: FIN, then read until the daemon closes too. (close() with the daemon's HELLO
+// ack unread would send a reset, and a reset may discard what the daemon has not read yet.)
+void finish(devices::TcpDeviceClient& c) {
+  c.shutdown_send();
+  for (int i = 0; i < 100 && !c.host_closed(); ++i) c.receive(std::chrono::milliseconds(50));
+  c.close();
+}
+
+void send_phone(devices::TcpDeviceClient& c, std::size_t from = 0, std::size_t to = SIZE_MAX) {
+  const auto& m = phone_log().messages;
+  to = std::min(to, m.size());
+  for (std::size_t i = from; i < to; ++i) {
+    auto packet = devices::framing::to_packet(m[i].payload);
+    if (auto* hello = std::get_if<devices::framing::Hello>(&packet)) hello->serial = phone_log().device;
+    c.send(packet);
+  }
+}
+
+TEST(Aved, LivePhoneOverTcpIsStoredPublishedRecordedAndItsReplayGivesTheSamePoses) {
+  if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
+  if (geteuid() == 0 && !test::program_available("setpriv")) GTEST_SKIP() << "running as root without setpriv";
+  Daemon d;
+  Child aved(as_daemon_user({aved_binary().string(), "run", "--config", d.config.string()}), d.dir / "out.txt", d.dir / "err.txt");
+  ASSERT_TRUE(aved.running());
+  auto client = d.connect();
+  ASSERT_TRUE(client) << slurp(d.dir / "err.txt");
+
+  std::atomic<std::uint64_t> published{0};
+  publish::SubscriberOptions so;
+  so.endpoint = publish::parse_endpoint(d.socket.string());
+  so.on_frame = [&](const publish::PublishedFrame&) { ++published; };
+  publish::Subscriber subscriber(so);
+
+  send_phone(*client);
+  finish(*client);
+  // The pipeline poses a frame once the IMU has passed it; wait for all of them to be published.
+  for (int i = 0; i < 200 && published < phone_log().truth.size() - 1; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  aved.signal(SIGTERM);
+  ASSERT_EQ(aved.wait(), 0) << slurp(d.dir / "err.txt");
+  subscriber.stop();
+
+  auto store = store::Store::open(d.dir / "ave.sqlite", {store::OpenMode::read_only});
+  const auto frames = store.frames_after(0);
+  EXPECT_EQ(frames.size(), phone_log().truth.size());
+  EXPECT_EQ(store.poses_after(0).size(), phone_log().truth.size());
+  EXPECT_GE(published.load(), phone_log().truth.size() - 1);
+
+  const fs::path log = d.recording();
+  ASSERT_FALSE(log.empty());
+  const auto r = test::run_process({aved_binary().string(), "replay", log.string(), "--db", (d.dir / "replay.db").string(), "--fast",
+                                    "--digest", (d.dir / "digest.json").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto live = digest_store(d.dir / "ave.sqlite");
+  const auto replayed = digest_store(d.dir / "replay.db");
+  EXPECT_EQ(live.rows.at("poses"), replayed.rows.at("poses"));
+  EXPECT_EQ(live.tables.at("poses"), replayed.tables.at("poses"));  // bit-identical poses
+  EXPECT_EQ(live.tables.at("devices"), replayed.tables.at("devices"));
+  const auto digest = nlohmann::json::parse(slurp(d.dir / "digest.json"));
+  EXPECT_EQ(digest.at("messages").get<std::size_t>(), phone_log().messages.size());
+}
+
+TEST(Aved, APhoneThatDropsMidPacketAndReconnectsLosesNothingAccepted) {
+  if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
+  if (geteuid() == 0 && !test::program_available("setpriv")) GTEST_SKIP() << "running as root without setpriv";
+  Daemon d;
+  Child aved(as_daemon_user({aved_binary().string(), "run", "--config", d.config.string()}), d.dir / "out.txt", d.dir / "err.txt");
+  const auto& m = phone_log().messages;
+  const std::size_t half = m.size() / 2;
+  {
+    auto c = d.connect();
+    ASSERT_TRUE(c);
+    send_phone(*c, 0, half);
+    // Half a packet, then the cable is pulled.
+    auto bytes = devices::framing::encode_packet(devices::framing::to_packet(m[half].payload), c->next_sequence());
+    c->send_raw(std::span(bytes.data(), bytes.size() / 2));
+    c->close();
+  }
+  {
+    auto c = d.connect();
+    ASSERT_TRUE(c);
+    send_phone(*c, 0, 1);  // HELLO again: the same device
+    send_phone(*c, half, m.size());
+    finish(*c);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  aved.signal(SIGTERM);
+  ASSERT_EQ(aved.wait(), 0) << slurp(d.dir / "err.txt");
+  auto store = store::Store::open(d.dir / "ave.sqlite", {store::OpenMode::read_only});
+  EXPECT_EQ(store.frames_after(0).size(), phone_log().truth.size());  // every frame of both connections
+  EXPECT_EQ(store.poses_after(0).size(), phone_log().truth.size());
+  EXPECT_NE(slurp(d.dir / "err.txt").find("disconnected"), std::string::npos);
+}
+
+TEST(Aved, KillNineLeavesARecordingThatReplaysToItsLastChunk) {
+  if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
+  if (geteuid() == 0 && !test::program_available("setpriv")) GTEST_SKIP() << "running as root without setpriv";
+  Daemon d;
+  Child aved(as_daemon_user({aved_binary().string(), "run", "--config", d.config.string()}), d.dir / "out.txt", d.dir / "err.txt");
+  auto c = d.connect();
+  ASSERT_TRUE(c);
+  send_phone(*c);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // chunks close after at most 1 s of log time
+  aved.signal(SIGKILL);
+  EXPECT_EQ(aved.wait(), 128 + SIGKILL);
+  const fs::path log = d.recording();
+  ASSERT_FALSE(log.empty());
+  const auto r = test::run_process({aved_binary().string(), "replay", log.string(), "--db", (d.dir / "replay.db").string(), "--fast",
+                                    "--digest", (d.dir / "digest.json").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto digest = nlohmann::json::parse(slurp(d.dir / "digest.json"));
+  EXPECT_GT(digest.at("messages").get<std::size_t>(), 0u);
+  EXPECT_FALSE(digest.at("log_complete").get<bool>());
+  // The store the daemon wrote is intact too: SQLite's journal made every committed batch durable.
+  auto store = store::Store::open(d.dir / "ave.sqlite", {store::OpenMode::read_only});
+  EXPECT_TRUE(store.info().ok());
+}
+
+TEST(Aved, ConfigurationErrorsNameTheKeyAndExitWithBadInput) {
+  if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
+  test::ScratchDir dir;
+  std::ofstream(dir / "bad.json") << R"({"store": {"path": "x.db"}, "queues": {"samples_capacity": -5}})";
+  const auto r = test::run_process({aved_binary().string(), "run", "--config", (dir / "bad.json").string(), "--check"});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("queues.samples_capacity"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
+  const auto missing = test::run_process({aved_binary().string(), "run", "--config", (dir / "absent.json").string()});
+  EXPECT_EQ(missing.exit_code, 3);
+  EXPECT_NE(missing.err.find("absent.json"), std::string::npos) << missing.err;
+  const auto example = test::run_process({aved_binary().string(), "run", "--check", "--config",
+                                          (test::source_dir() / "systemd/aved.example.json").string()});
+  EXPECT_EQ(example.exit_code, 0) << example.err;
+}
+
+TEST(Aved, RefusesToRunAsRoot) {
+  if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
+  if (geteuid() != 0) GTEST_SKIP() << "not running as root";
+  Daemon d;
+  const auto r = test::run_process({aved_binary().string(), "run", "--config", d.config.string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("must not run as root"), std::string::npos) << r.err;
+}
+
+} // namespace
+} // namespace ave::pipeline
