@@ -30,8 +30,12 @@ seed() {  # seed TARGET CORPUS_DIR
       [ -d "$shared/data/photos" ] && find "$shared/data/photos" -type f \( -iname '*.jpg' -o -iname '*.jpeg' -o -iname '*.heic' -o -iname '*.png' -o -iname '*.tif' \) -print0 |
         while IFS= read -r -d '' f; do head -c 65536 "$f" >"$corpus/$(echo "$f" | md5sum | cut -c1-16)"; done ;;
     hid_descriptor_fuzz)
-      [ -d "$shared/data/devices/hid-sensor-descriptors" ] &&
-        find "$shared/data/devices/hid-sensor-descriptors" -name '*.rdesc.bin' -exec cp {} "$corpus/" \; ;;
+      # The target's first byte says how much of the input is a report; 0: all descriptor.
+      if [ -d "$shared/data/devices/hid-sensor-descriptors" ]; then
+        for f in "$shared"/data/devices/hid-sensor-descriptors/*.rdesc.bin; do
+          { printf '\x00'; cat "$f"; } >"$corpus/$(basename "$f")"
+        done
+      fi ;;
     mcap_fuzz)
       find "$root/replay_logs" -name '*.mcap' -size -4M -exec cp {} "$corpus/" \; ;;
   esac

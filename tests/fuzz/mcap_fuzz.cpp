@@ -1,0 +1,106 @@
+// libFuzzer target: arbitrary bytes as an MCAP file (and as device message JSON). Anything but
+// ave::InputError escaping, a crash, a leak or a sanitizer report is a bug.
+//   build/fuzz/tests/fuzz/mcap_fuzz CORPUS -max_total_time=60 -rss_limit_mb=2048
+#include "ave/core/error.hpp"
+#include "ave/recording/device_log.hpp"
+#include "ave/recording/mcap_reader.hpp"
+#include "ave/recording/recover.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <unistd.h>
+
+namespace {
+
+// Per-process scratch files (the reader takes paths).
+struct Scratch {
+  std::filesystem::path in, out;
+  Scratch() {
+    const auto dir = std::filesystem::temp_directory_path();
+    in = dir / ("ave_mcap_fuzz_" + std::to_string(::getpid()) + ".mcap");
+    out = dir / ("ave_mcap_fuzz_" + std::to_string(::getpid()) + "_fixed.mcap");
+  }
+  ~Scratch() {
+    std::error_code ec;
+    std::filesystem::remove(in, ec);
+    std::filesystem::remove(out, ec);
+  }
+};
+
+void read_everything(const std::filesystem::path& p, ave::recording::McapReaderOptions o) {
+  try {
+    ave::recording::McapReader r(p, o);
+    (void)r.summary();
+    while (r.next()) {
+    }
+    (void)r.metadata();
+  } catch (const ave::InputError&) {
+  }
+  try {
+    ave::recording::McapReader r(p, o);
+    (void)r.scan();
+  } catch (const ave::InputError&) {
+  }
+}
+
+} // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  spdlog::set_level(spdlog::level::off);  // recover() warns about every cut
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static const Scratch scratch;
+  if (std::FILE* f = std::fopen(scratch.in.c_str(), "wb")) {
+    if (size > 0) std::fwrite(data, 1, size, f);
+    std::fclose(f);
+  } else {
+    return 0;
+  }
+  using ave::recording::McapReaderOptions;
+  using ave::recording::ReadOrder;
+  using ave::recording::ReadPath;
+  McapReaderOptions o;
+  o.limits.max_record_bytes = 64 << 20;
+  o.limits.max_chunk_uncompressed_bytes = 64 << 20;
+  read_everything(scratch.in, o);
+  o.path = ReadPath::linear;
+  o.tolerate_truncation = true;
+  read_everything(scratch.in, o);
+  o.path = ReadPath::automatic;
+  o.order = ReadOrder::log_time;
+  read_everything(scratch.in, o);
+  try {
+    ave::recording::DeviceLogReader r;
+    r.open(scratch.in);
+    while (r.next()) {
+    }
+  } catch (const ave::InputError&) {
+  }
+  bool recovered = false;
+  try {
+    ave::recording::recover(scratch.in, scratch.out);
+    recovered = true;
+  } catch (const ave::InputError&) {
+  }
+  if (recovered) {
+    // Recovery must always produce a valid file: an InputError here escapes and is reported.
+    ave::recording::McapReader fixed(scratch.out);
+    while (fixed.next()) {
+    }
+    (void)fixed.scan();
+  }
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  for (int s = 0; s < ave::recording::device_stream_count; ++s) {
+    try {
+      (void)ave::recording::decode_payload_json(static_cast<ave::recording::DeviceStream>(s), text, "fuzz");
+    } catch (const ave::InputError&) {
+    }
+  }
+  return 0;
+}
