@@ -1,7 +1,8 @@
 # ave_pipeline: the daemon's processing (PipelineCore: record, register, fuse, store, publish),
 # the bounded queues between device threads and the pipeline thread, the recorder and publisher
 # sinks, replay of a recorded log, and store digests. `aved` is the daemon program.
-foreach(dep ave_recording ave_publish ave_daemon_config ave_service ave_devices_framing)
+foreach(dep ave_recording ave_publish ave_daemon_config ave_service ave_devices_framing ave_devices_aoa ave_devices_hid
+            ave_devices_rig)
   if(NOT TARGET ${dep})
     message(STATUS "ave_pipeline and aved: not built, ${dep} is not part of this build")
     return()
@@ -15,7 +16,8 @@ ave_library(ave_pipeline
   PRIVATE_DEPS ave_geo ave_dep_geographiclib SQLite::SQLite3 fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(aved src/aved_main.cpp src/aved_run.cpp src/device_sources.cpp)
-target_link_libraries(aved PRIVATE ave_pipeline ave_daemon_config ave_service ave_devices_framing ave_scene ave_world_export
+target_link_libraries(aved PRIVATE ave_pipeline ave_daemon_config ave_service ave_devices_framing ave_devices_aoa
+                                   ave_devices_hid ave_devices_rig ave_scene ave_world_export
                                    ave_geo ave_store CLI11::CLI11 fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(aved PRIVATE AVE_VERSION="${PROJECT_VERSION}")
 ave_target_defaults(aved)
