@@ -1,0 +1,10 @@
+# The daemon's throughput: N simulated phones through the real pipeline (TCP, queues, fusion,
+# store, recording), and replay speed. A bench command, not Google Benchmark: each run lasts
+# seconds of real time, since a sustained rate is the question.
+#   build/release/bench/ingest/bench_ingest [--seconds S] [--max-phones N] [--replay-seconds S]
+if(TARGET ave_pipeline)
+  add_executable(bench_ingest ingest_bench.cpp)
+  target_link_libraries(bench_ingest PRIVATE ave_pipeline ave_devices_framing ave_ingest_synthetic ave_store ave_geo
+                        CLI11::CLI11 fmt::fmt spdlog::spdlog Threads::Threads)
+  ave_target_defaults(bench_ingest)
+endif()
