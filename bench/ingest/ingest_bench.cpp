@@ -208,16 +208,29 @@ int main(int argc, char** argv) {
     jpegs.push_back(ingest::pattern_jpeg(p, k));
   }
   std::printf("phones | IMU sent | IMU processed | frames sent | frames stored | max sender lag s | drain s | producer waits | sustained\n");
-  int best = 0;
-  for (int n = 1; n <= max_phones; n *= 2) {
-    const Trial t = run_trial(n, seconds, fs::path(dir) / fmt::format("n{}", n), jpegs);
+  auto report = [&](const Trial& t) {
     std::printf("%6d | %8llu | %13llu | %11llu | %13llu | %16.3f | %7.2f | %14llu | %s\n", t.phones,
                 static_cast<unsigned long long>(t.imu_sent), static_cast<unsigned long long>(t.imu_processed),
                 static_cast<unsigned long long>(t.frames_sent), static_cast<unsigned long long>(t.frames_stored), t.max_lag_s,
                 t.drain_s, static_cast<unsigned long long>(t.producer_waits), t.sustained ? "yes" : "no");
     std::fflush(stdout);
-    if (!t.sustained) break;
+  };
+  // Doubling until a count is not sustained, then bisection between the last two.
+  int best = 0, failed = 0;
+  for (int n = 1; n <= max_phones; n *= 2) {
+    const Trial t = run_trial(n, seconds, fs::path(dir) / fmt::format("n{}", n), jpegs);
+    report(t);
+    if (!t.sustained) {
+      failed = n;
+      break;
+    }
     best = n;
+  }
+  while (failed > 0 && failed - best > 1) {
+    const int n = (best + failed) / 2;
+    const Trial t = run_trial(n, seconds, fs::path(dir) / fmt::format("n{}", n), jpegs);
+    report(t);
+    (t.sustained ? best : failed) = n;
   }
   std::printf("largest sustained N: %d phones (30 fps 640x480 JPEG, 400 Hz gyro+accel, 10 Hz GNSS each)\n", best);
 
