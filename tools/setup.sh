@@ -25,7 +25,7 @@ packages=(
   # the daemon: device backends (HID sensor hubs, USB phones, capture rigs, GNSS), recording
   # compression, the service manager; umockdev and gpsd for the tests at the device boundary
   libhidapi-dev libusb-1.0-0-dev libcamera-dev libgps-dev libzstd-dev liblz4-dev libsystemd-dev
-  umockdev libumockdev-dev gpsd systemd
+  umockdev libumockdev-dev gpsd systemd udev util-linux
 )
 
 missing=()

@@ -1,0 +1,6 @@
+# ave_daemon_config: aved's one JSON configuration file, parsed and validated into DaemonConfig
+# (docs/CONFIG.md). Clock options are validated by the fusion module that owns them.
+ave_library(ave_daemon_config
+  SOURCES src/config.cpp
+  PUBLIC_DEPS ave_core ave_fusion_clock
+  PRIVATE_DEPS nlohmann_json::nlohmann_json fmt::fmt)

@@ -1,0 +1,5 @@
+# ave_service: aved's systemd integration (sd_notify READY/STATUS/STOPPING, watchdog pings).
+ave_library(ave_service
+  SOURCES src/service_notifier.cpp
+  PUBLIC_DEPS ave_core
+  PRIVATE_DEPS PkgConfig::SYSTEMD spdlog::spdlog)
