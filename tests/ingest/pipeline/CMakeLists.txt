@@ -8,3 +8,7 @@ ave_add_gtest(test_aved
   SOURCES aved_test.cpp
   LIBS ave_pipeline ave_devices_framing ave_publish ave_ingest_synthetic ave_store nlohmann_json::nlohmann_json Threads::Threads)
 add_dependencies(test_aved aved)
+ave_add_gtest(test_replay_logs
+  SOURCES replay_logs_test.cpp
+  LIBS ave_store Eigen3::Eigen nlohmann_json::nlohmann_json)
+add_dependencies(test_replay_logs aved)
