@@ -5,21 +5,27 @@
 
 #include "ave/core/error.hpp"
 #include "ave/render/gl_context.hpp"
+#include "ave/scene/live_source.hpp"
+#include "ave/scene/store_frames.hpp"
 #include "ave/viewer/viewer.hpp"
+#include "ave/world/world_cache.hpp"
 
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <memory>
 #include <charconv>
+#include <fstream>
 #include <string>
+
+#include <sys/stat.h>
 
 namespace ave::cli {
 namespace {
 
 struct ViewArgs {
   ave::viewer::ViewerOptions options;
-  std::string world, db, snapshot_dir, screenshot, size, snapshot_size;
+  std::string world, db, snapshot_dir, screenshot, size, snapshot_size, live, token_file;
   long long frames = 0;
   bool print_options = false;
 };
@@ -37,6 +43,23 @@ std::pair<int, int> parse_size(const std::string& text, const std::string& optio
   return {w, h};
 }
 
+// The shared token of a TCP listener, from a file (so it is not in the process list): its first
+// line, trailing whitespace removed.
+std::string read_token_file(const std::string& path) {
+  const std::string name = "--token-file " + path;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) throw InputError(name, "is not a readable file");
+  constexpr off_t max_bytes = 4096;
+  if (st.st_size > max_bytes) throw InputError(name, "is larger than 4096 bytes; a token file holds one line");
+  if ((st.st_mode & 0077) != 0) spdlog::warn("{}: readable by others (mode {:04o}); chmod 600 it", path, st.st_mode & 07777);
+  std::ifstream in(path, std::ios::binary);
+  std::string token;
+  if (!in || !std::getline(in, token)) throw InputError(name, "cannot be read or is empty");
+  while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
+  if (token.empty()) throw InputError(name, "holds no token");
+  return token;
+}
+
 void run_view(ViewArgs& a) {
   viewer::ViewerOptions& o = a.options;
   o.world_file = a.world;
@@ -47,12 +70,30 @@ void run_view(ViewArgs& a) {
   if (!a.size.empty()) std::tie(o.window_width_px, o.window_height_px) = parse_size(a.size, "--size");
   if (!a.snapshot_size.empty())
     std::tie(o.snapshot_width_px, o.snapshot_height_px) = parse_size(a.snapshot_size, "--snapshot-size");
+  if (!a.token_file.empty() && a.live.empty()) throw InputError("--token-file", "only with --live");
   if (a.print_options) {
     std::fputs(o.resolved().to_string().c_str(), stdout);
+    if (!a.live.empty()) std::printf("live = %s\n", a.live.c_str());
     return;
   }
   try {
-    const viewer::ViewerResult r = viewer::run_viewer(o);
+    viewer::ViewerResult r;
+    if (a.live.empty()) {
+      r = viewer::run_viewer(o);
+    } else {
+      // The daemon's stream; with --db the store's frames come first (they are also where
+      // manual poses are saved). Frames of a stream in another world are refused.
+      const world::WorldModel world = world::read_world_cache(o.world_file);
+      scene::LiveSourceOptions lo;
+      lo.endpoint = a.live;
+      if (!a.token_file.empty()) lo.token = read_token_file(a.token_file);
+      lo.world = world.anchor;
+      std::vector<std::unique_ptr<scene::FrameSource>> sources;
+      if (o.database) sources.push_back(std::make_unique<scene::StoreFrameSource>(*o.database, world));
+      sources.push_back(std::make_unique<scene::LiveFrameSource>(lo));
+      scene::ChainedFrameSource source(std::move(sources));
+      r = viewer::run_viewer(o, source);
+    }
     if (!r.windowed)
       for (const auto& f : r.snapshots.files) std::printf("%s\n", f.string().c_str());
   } catch (const render::RenderError& e) {
@@ -68,6 +109,9 @@ void register_view_command(CLI::App& app) {
   CLI::App* view = app.add_subcommand("view", "Interactive 3D viewer of a world and the store's posed photos");
   view->add_option("--world", args->world, "world cache (.aveworld) from `ave world build`")->required();
   view->add_option("--db", args->db, "AVE store: its posed frames are projected (manual poses are saved here)");
+  view->add_option("--live", args->live,
+                   "the daemon's published stream: its socket path (unix:PATH) or HOST:PORT; frames are shown as they arrive");
+  view->add_option("--token-file", args->token_file, "with --live over TCP: a file holding the daemon's token");
   view->add_option("--world-name", args->options.world_name, "the store's world record (default: the world file's stem)");
   view->add_flag("--fullscreen", args->options.fullscreen, "fullscreen on --monitor");
   view->add_option("--monitor", args->options.monitor, "monitor index for --fullscreen (0-based)");

@@ -4,14 +4,14 @@ ave_add_gtest(test_viewer_core
   LIBS ave_viewer_core ave_scene ave_core)
 
 # With a store and OpenGL: manual alignment saved to the store, the window under a private Xvfb,
-# headless snapshots, the `ave view` command.
+# headless snapshots, the `ave view` command, live mode fed by a Publisher (viewer_live_test.cpp).
 # lsan.supp (Mesa/X/LLVM leaks at exit) is compiled into the binary: see lsan_suppressions.cpp.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp _ave_viewer_lsan)
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/viewer_lsan_suppressions.inc
      CONTENT "R\"lsan(@_ave_viewer_lsan@)lsan\"\n" @ONLY)
 ave_add_gtest(test_viewer
-  SOURCES manual_alignment_test.cpp viewer_gl_test.cpp lsan_suppressions.cpp
-  LIBS ave_viewer ave_viewer_core ave_render ave_scene ave_store ave_world_export ave_geo ave_core)
+  SOURCES manual_alignment_test.cpp viewer_gl_test.cpp viewer_live_test.cpp lsan_suppressions.cpp
+  LIBS ave_viewer ave_viewer_core ave_render ave_scene ave_publish ave_store ave_world_export ave_geo ave_core)
 target_compile_definitions(test_viewer PRIVATE AVE_CLI_PATH="$<TARGET_FILE:ave>")
 target_include_directories(test_viewer PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
