@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Installs the npm tools the tests use to check AVE's outputs (Khronos glTF validator), from the
-# lock files under tools/. Idempotent; skipped with a message when npm is unavailable.
+# Installs the npm tools the tests use to check AVE's outputs — the Khronos glTF validator and the
+# MCAP reference reader (@mcap/core) — from the lock files under tools/. Idempotent; skipped with a
+# message when npm is unavailable.
 set -euo pipefail
 cd "$(dirname "$0")"
-for dir in gltf-validator; do
+for dir in gltf-validator mcap-validate; do
   [ -f "$dir/package-lock.json" ] || continue
   if ! command -v npm >/dev/null 2>&1; then
     echo "setup: npm not found; tests that need $dir will be skipped"

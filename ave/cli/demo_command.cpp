@@ -3,11 +3,8 @@
 
 #include "ave/core/atomic_file.hpp"
 #include "ave/core/json_text.hpp"
-#include "ave/core/shared_data.hpp"
-#include "ave/ingest/synthetic_session.hpp"
-#include "ave/render/gl_context.hpp"
-#include "ave/render/scene_renderer.hpp"
-#include "ave/store/store.hpp"
+#include "ave/core/error.hpp"
+#include "ave/scene/live_source.hpp"
 #include "ave/viewer/viewer.hpp"
 #include "ave/world/gltf_export.hpp"
 #include "ave/world/synth_town.hpp"
@@ -19,9 +16,16 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <spawn.h>
 #include <string>
+#include <sys/wait.h>
+#include <vector>
+
+extern char** environ;
 
 namespace ave::cli {
 namespace {
@@ -38,7 +42,7 @@ struct DemoOptions {
   std::string out_dir = "build/demo";
   bool headless = false;           // snapshots even when a display is available
   std::int64_t max_frames = 0;     // windowed: quit after this many displayed frames (0: until closed)
-  double session_s = 45.0;         // length of the simulated phone session
+  double speed = 1.0;              // windowed: replay speed (multiple of real time)
 };
 
 // The demo's store is its own output: made anew on every run so the session is the same each time.
@@ -48,29 +52,67 @@ void remove_store(const fs::path& db) {
   fs::remove_all(fs::path(db.string() + ".images"), ec);
 }
 
+// The bundled log and the daemon: beside the source and build trees this program was built in
+// (AVE_SOURCE_DIR, AVE_BINARY_DIR), else found relative to this executable.
+fs::path bundled_log() {
+  for (const fs::path& p : {fs::path(AVE_SOURCE_DIR) / "replay_logs/town-pan.mcap",
+                            executable_path().parent_path() / "../../../replay_logs/town-pan.mcap",
+                            fs::path("/usr/share/ave/replay_logs/town-pan.mcap")})
+    if (fs::exists(p)) return p.lexically_normal();
+  throw InputError("replay_logs/town-pan.mcap", "the bundled replay log is not found beside the source tree");
+}
+
+fs::path aved_program() {
+  for (const fs::path& p : {executable_path().parent_path() / "../../ingest/pipeline/aved", fs::path(AVE_BINARY_DIR) / "ingest/pipeline/aved",
+                            executable_path().parent_path() / "aved"})
+    if (fs::exists(p)) return p.lexically_normal();
+  throw InputError("aved", "the daemon program is not built (cmake --build --preset release)");
+}
+
+// `aved replay` as a child process; stopped (SIGTERM) when the demo ends first.
+class DaemonProcess {
+public:
+  explicit DaemonProcess(std::vector<std::string> argv) {
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    if (posix_spawn(&pid_, args[0], nullptr, nullptr, args.data(), environ) != 0)
+      throw InputError(argv[0], "cannot start the daemon");
+  }
+  ~DaemonProcess() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGTERM);
+      wait();
+    }
+  }
+  DaemonProcess(const DaemonProcess&) = delete;
+  DaemonProcess& operator=(const DaemonProcess&) = delete;
+  int wait() {
+    int status = 0;
+    if (pid_ > 0 && waitpid(pid_, &status, 0) == pid_) pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+
+private:
+  pid_t pid_ = -1;
+};
+
 void run_demo(const DemoOptions& demo) {
-  const fs::path out_dir = demo.out_dir;
+  const fs::path out_dir = fs::absolute(demo.out_dir);
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) throw OutputError(out_dir.string(), ec.message());
 
+  // The world the bundled log was recorded in: AVE's synthetic town (OSM XML + GeoTIFF terrain),
+  // generated, so the main job needs nothing from outside the project.
+  const fs::path log = bundled_log();
+  const fs::path aved = aved_program();
+  spdlog::info("demo: building AVE's synthetic town, the world of {}", log.string());
+  const world::SynthTownManifest town = world::write_synth_town(out_dir / "synth");
   world::WorldBuildOptions options;
-  const auto shared = find_shared_dir(executable_path().parent_path());
-  const fs::path monaco = shared ? *shared / "data/geo/monaco-latest.osm.pbf" : fs::path();
-  const fs::path srtm = shared ? *shared / "data/geo/N43E007.hgt" : fs::path();
-  if (shared && fs::exists(monaco) && fs::exists(srtm)) {
-    spdlog::info("demo: Monaco from {} with terrain {}", monaco.string(), srtm.string());
-    options.osm_file = monaco;
-    options.dem_file = srtm;
-  } else {
-    spdlog::info("demo: ../shared not found; building AVE's synthetic town instead");
-    const world::SynthTownManifest town = world::write_synth_town(out_dir / "synth");
-    options.osm_file = town.osm_file;
-    options.dem_file = town.dem_file;
-  }
-  auto progress = [](std::string_view stage, std::size_t done, std::size_t total) {
-    spdlog::info("{}: {}/{}", stage, done, total);
-  };
+  options.osm_file = town.osm_file;
+  options.dem_file = town.dem_file;
+  auto progress = [](std::string_view stage, std::size_t done, std::size_t total) { spdlog::info("{}: {}/{}", stage, done, total); };
   world::WorldBuildResult built = world::build_world(options, progress);
   const auto t_export = std::chrono::steady_clock::now();
   const world::GlbWriteStats glb = world::write_glb(built.world, out_dir / "world.glb");
@@ -83,35 +125,53 @@ void run_demo(const DemoOptions& demo) {
   std::printf("  world:  %s\n  cache:  %s\n  stats:  %s\n", (out_dir / "world.glb").c_str(), (out_dir / "world.aveworld").c_str(),
               stats_path.c_str());
 
-  // A simulated phone standing in a street of the world, posed by the fusion pipeline, its photos
-  // rendered by the synthetic camera: the session the viewer then shows.
+  // The daemon replays the bundled log (a simulated phone: IMU, magnetometer, GNSS, photos) on
+  // the log's clock through its real pipeline: fusion, the store, and the published stream the
+  // viewer subscribes to.
   const fs::path db = out_dir / "demo.db";
   remove_store(db);
-  {
-    auto context = render::OffscreenContext::create();
-    spdlog::info("demo: rendering the synthetic camera with {} ({})", context.renderer(), context.platform());
-    render::SceneRenderer facades(built.world);
-    auto store = store::Store::open(db);
-    ingest::SyntheticSessionOptions session;
-    session.duration_s = demo.session_s;
-    session.world_name = "demo";
-    const auto result = ingest::write_synthetic_session(store, built.world, facades, session);
-    std::printf("  store:  %s (%zu posed photos; pose error RMS %.2f m, %.2f deg against the simulator's truth)\n", db.c_str(),
-                result.photos, result.rms_position_error_m, result.rms_rotation_error_deg);
-  }
+  const bool headless = demo.headless || !viewer::display_available();
+  char socket_template[] = "/tmp/ave-demo-XXXXXX";
+  const char* socket_dir = ::mkdtemp(socket_template);
+  if (socket_dir == nullptr) throw OutputError("/tmp", "cannot make a directory for the demo's socket");
+  const fs::path socket = fs::path(socket_dir) / "aved.sock";
+  // Headless, the replay runs at 20x (30 s of log in 1.5 s); in a window at --speed, real time by default.
+  const double speed = headless ? 20.0 : demo.speed;
+  std::printf("  daemon: %s replay %s --speed %g --publish %s\n", aved.c_str(), log.c_str(), speed, socket.c_str());
+  std::fflush(stdout);
 
+  scene::LiveSourceOptions lo;
+  lo.endpoint = socket.string();
+  lo.world = built.world.anchor;
+  lo.capacity = 4096;
+  scene::LiveFrameSource live(lo);
   viewer::ViewerOptions view;
   view.world_file = out_dir / "world.aveworld";
-  view.database = db;
-  view.world_name = "demo";
+  view.database = db;  // where manual poses are saved
+  view.world_name = "synth-town";
   if (demo.max_frames > 0) view.max_frames = demo.max_frames;
-  if (demo.headless || !viewer::display_available()) view.snapshot_dir = out_dir / "snapshots";
-  const auto shown = viewer::run_viewer(view);
+  viewer::ViewerResult shown;
+  int daemon_rc = 0;
+  {
+    DaemonProcess daemon({aved.string(), "replay", log.string(), "--db", db.string(), "--speed", fmt::format("{}", speed),
+                          "--publish", socket.string()});
+    if (headless) {
+      daemon_rc = daemon.wait();
+      view.snapshot_dir = out_dir / "snapshots";
+    }
+    shown = viewer::run_viewer(view, live);
+    if (!headless) daemon_rc = 0;  // the window may close before the replay ends; the daemon is stopped
+  }
+  fs::remove_all(socket_dir, ec);
+  if (daemon_rc != 0) throw InputError(log.string(), fmt::format("the daemon's replay failed (exit {})", daemon_rc));
+  const auto c = live.counters();
+  std::printf("  stream: %llu posed frames received live from the daemon\n", static_cast<unsigned long long>(c.received));
+  std::printf("  store:  %s\n", db.c_str());
   if (shown.windowed) {
     std::printf("  viewer: %lld frames displayed, %zu projectors\n", static_cast<long long>(shown.displayed_frames), shown.projectors);
   } else {
-    std::printf("  no display: %zu snapshots in %s (renderer %s)\n", shown.snapshots.files.size(),
-                (out_dir / "snapshots").c_str(), shown.snapshots.renderer.c_str());
+    std::printf("  no display: %zu snapshots in %s (renderer %s)\n", shown.snapshots.files.size(), (out_dir / "snapshots").c_str(),
+                shown.snapshots.renderer.c_str());
   }
 }
 
@@ -120,13 +180,13 @@ void run_demo(const DemoOptions& demo) {
 void register_demo_commands(CLI::App& app, CLI::App& world_cmd) {
   auto demo_options = std::make_shared<DemoOptions>();
   CLI::App* demo = app.add_subcommand(
-      "demo", "Run the main job on its default input: the world (Monaco from ../shared, else a synthetic town), a simulated "
-              "phone session posed by the fusion pipeline, shown in the viewer (headless snapshots without a display)");
+      "demo", "Run the main job on its default input: the daemon replays the bundled log (a simulated phone in AVE's "
+              "synthetic town) through its pipeline, live into the viewer (headless snapshots without a display)");
   demo->add_option("--out-dir", demo_options->out_dir, "Where the outputs go")->capture_default_str();
   demo->add_flag("--headless", demo_options->headless, "Write snapshots even when a display is available");
   demo->add_option("--frames", demo_options->max_frames, "Quit the viewer after this many displayed frames")->check(CLI::PositiveNumber);
-  demo->add_option("--session-s", demo_options->session_s, "Length of the simulated session, seconds")
-      ->check(CLI::Range(20.0, 600.0))
+  demo->add_option("--speed", demo_options->speed, "Replay speed in a window, multiple of real time")
+      ->check(CLI::Range(0.1, 100.0))
       ->capture_default_str();
   demo->callback([demo_options] { run_demo(*demo_options); });
 

@@ -5,6 +5,8 @@
 #include "sim_command.hpp"
 #include "render_command.hpp"
 #include "view_command.hpp"
+#include "log_command.hpp"
+#include "log_synth_command.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -44,6 +46,8 @@ int main(int argc, char** argv) {
   ave::cli::register_sim_commands(app);
   ave::cli::register_render_command(app);
   ave::cli::register_view_command(app);
+  ave::cli::register_log_commands(app);
+  ave::cli::register_log_synth_command(*app.get_subcommand("log"));
 
   app.parse_complete_callback([&] { configure_logging(log_level); });
   try {

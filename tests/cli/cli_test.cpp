@@ -123,25 +123,27 @@ TEST(Cli, MonacoBuildsAValidGltf) {
   std::printf("gltf-validator: %s\n", v->out.c_str());
 }
 
-TEST(Cli, DemoRuns) {
+TEST(Cli, DemoRunsTheDaemonOnTheBundledLogIntoTheViewer) {
   ScratchDir dir;
   // --headless: the README's main command on a machine without a display, whatever this one has.
-  const ProcessResult r = ave_cli({"demo", "--out-dir", dir.path().string(), "--headless", "--session-s", "30"});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const ProcessResult r = ave_cli({"demo", "--out-dir", dir.path().string(), "--headless"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_TRUE(fs::exists(dir / "world.glb"));
   EXPECT_TRUE(fs::exists(dir / "world-stats.json"));
   EXPECT_TRUE(fs::exists(dir / "demo.db"));
   EXPECT_TRUE(fs::exists(dir / "snapshots" / "fit.png")) << r.out << r.err;
-  // The simulated session stored posed photos and each got its camera-view snapshot.
+  // The daemon replayed the log (its log lines), published the 7 posed photos over its socket, and
+  // the viewer got them from the stream: one camera-view snapshot each.
+  EXPECT_NE(r.err.find("7 frames stored, 7 posed"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("stream: 7 posed frames received live"), std::string::npos) << r.out;
   std::size_t camera_views = 0;
   for (const auto& e : fs::directory_iterator(dir / "snapshots"))
     camera_views += e.path().filename().string().rfind("camera_", 0) == 0 ? 1 : 0;
-  EXPECT_GE(camera_views, 3u) << r.out;
-  EXPECT_NE(r.out.find("posed photos"), std::string::npos) << r.out;
+  EXPECT_EQ(camera_views, 7u) << r.out;
   // A second run starts the demo store afresh instead of piling sessions up.
-  const ProcessResult again = ave_cli({"demo", "--out-dir", dir.path().string(), "--headless", "--session-s", "30"});
+  const ProcessResult again = ave_cli({"demo", "--out-dir", dir.path().string(), "--headless"});
   ASSERT_EQ(again.exit_code, 0) << again.err;
-  EXPECT_EQ(again.out.find("posed photos"), r.out.find("posed photos"));
+  EXPECT_NE(again.out.find("stream: 7 posed frames received live"), std::string::npos) << again.out;
 }
 
 } // namespace

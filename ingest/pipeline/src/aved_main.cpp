@@ -16,7 +16,9 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <csignal>
+#include <thread>
 #include <fstream>
 #include <iostream>
 
@@ -77,7 +79,16 @@ int run_replay(const std::string& log, const std::string& db, double speed, bool
     out << j.dump(2) << "\n";
     if (!out) throw ave::OutputError(digest_out, "cannot write the digest");
   }
-  if (publisher) publisher->stop();
+  if (publisher) {
+    // Let the subscribers take what is queued for them (bounded: a stuck one is not waited for).
+    for (int i = 0; i < 100; ++i) {
+      bool queued = false;
+      for (const auto& sub : publisher->stats().subscribers) queued = queued || sub.queued > 0;
+      if (!queued) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    publisher->stop();
+  }
   return 0;
 }
 

@@ -157,5 +157,45 @@ TEST(PipelineCore, DevicesWithoutIntrinsicsAreStoredButNotPosed) {
   EXPECT_EQ(counters.devices.at(phone_log().device).frames_stored, phone_log().truth.size());
 }
 
+TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
+  // The phone reboots halfway: its clock restarts 100 s earlier (host time runs on).
+  auto messages = phone_log().messages;
+  const std::size_t half = messages.size() / 2;
+  std::size_t frames_before = 0;
+  for (std::size_t i = 0; i < messages.size(); ++i) {
+    std::visit(
+        [&](auto& p) {
+          using T = std::decay_t<decltype(p)>;
+          if constexpr (std::is_same_v<T, CameraFrame>) {
+            if (i < half) ++frames_before;
+            if (i >= half) p.timing.exposure_start.device_ns -= 100'000'000'000;
+          } else {
+            if (i >= half) p.t.device_ns -= 100'000'000'000;
+          }
+        },
+        messages[i].payload);
+  }
+  test::ScratchDir dir;
+  auto store = store::Store::open(dir / "a.db");
+  PipelineOptions o;
+  o.world = add_world(store);
+  o.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
+  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  Collect c;
+  core.add_subscriber(&c);
+  for (std::size_t i = 0; i < messages.size(); i += 64)
+    core.process_batch(std::span<const DeviceMessage>(messages.data() + i, std::min<std::size_t>(64, messages.size() - i)));
+  const auto* est = core.estimator(phone_log().device);
+  ASSERT_NE(est, nullptr);
+  const auto* clock = est->clock(phone_log().device);
+  ASSERT_NE(clock, nullptr);
+  EXPECT_GE(clock->counters().jumps_detected + clock->counters().rejected(), 1u);
+  core.finish();
+  const auto& dc = core.counters().devices.at(phone_log().device);
+  EXPECT_EQ(dc.messages, messages.size());                // nothing lost: every message processed
+  EXPECT_EQ(dc.frames_stored, phone_log().truth.size());  // and every frame stored
+  EXPECT_GE(c.frames.size(), frames_before > 0 ? frames_before - 1 : 0);  // the poses before the jump
+}
+
 } // namespace
 } // namespace ave::pipeline
