@@ -34,3 +34,17 @@ function(ave_library name)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   ave_target_defaults(${name})
 endfunction()
+
+# ave_add_optional_modules(<subdir>...): add each subdirectory that exists. While modules are
+# developed in parallel, -DAVE_ONLY_MODULES="framing;pipeline" builds only the listed ones (a
+# half-written neighbour then cannot break a configure).
+function(ave_add_optional_modules)
+  foreach(sub ${ARGN})
+    if(AVE_ONLY_MODULES AND NOT sub IN_LIST AVE_ONLY_MODULES)
+      continue()
+    endif()
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+      add_subdirectory(${sub})
+    endif()
+  endforeach()
+endfunction()

@@ -8,13 +8,4 @@
 #   pipeline   sources -> bounded queues -> fusion -> store, recorder, publisher; aved
 add_subdirectory(store)
 add_subdirectory(synthetic)
-foreach(sub recording config service publish pipeline)
-  # While modules are developed in parallel, -DAVE_ONLY_MODULES="framing;pipeline" builds only the
-  # listed optional modules (a half-written neighbour then cannot break a configure).
-  if(AVE_ONLY_MODULES AND NOT sub IN_LIST AVE_ONLY_MODULES)
-    continue()
-  endif()
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
-    add_subdirectory(${sub})
-  endif()
-endforeach()
+ave_add_optional_modules(recording config service publish pipeline)

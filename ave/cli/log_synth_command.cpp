@@ -21,8 +21,6 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
@@ -76,21 +74,7 @@ void run_synth(const SynthOptions& o) {
   po.photo_width_px = o.width_px;
   po.photo_height_px = o.height_px;
   auto render = [&](const world::CameraPose& pose, const world::CameraIntrinsics& k) {
-    render::ViewCamera cam;
-    cam.intrinsics = k;
-    cam.pose = pose;
-    cam.near_m = 0.3;
-    render::DrawOptions draw;
-    draw.style = render::SurfaceStyle::procedural_facades;
-    draw.projectors = false;
-    draw.baked_textures = false;
-    const render::Rgba8Image image = facades.render_image(cam, draw);
-    cv::Mat rgba(image.height_px, image.width_px, CV_8UC4, const_cast<std::uint8_t*>(image.rgba.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
-    std::vector<std::uint8_t> jpeg;
-    if (!cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 90})) throw std::runtime_error("cannot encode a frame as JPEG");
-    return jpeg;
+    return ingest::render_synthetic_photo_jpeg(facades, pose, k, 90);
   };
   spdlog::info("log synth: simulating {} s of a {} phone at W ({:.1f}, {:.1f}, {:.1f}) m in '{}'", o.duration_s, o.scenario,
                po.start_W_m.x(), po.start_W_m.y(), po.start_W_m.z(), world_name);

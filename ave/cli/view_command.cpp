@@ -4,6 +4,7 @@
 #include "commands.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/token_file.hpp"
 #include "ave/render/gl_context.hpp"
 #include "ave/scene/live_source.hpp"
 #include "ave/scene/store_frames.hpp"
@@ -15,10 +16,8 @@
 #include <cstdio>
 #include <memory>
 #include <charconv>
-#include <fstream>
 #include <string>
 
-#include <sys/stat.h>
 
 namespace ave::cli {
 namespace {
@@ -41,23 +40,6 @@ std::pair<int, int> parse_size(const std::string& text, const std::string& optio
   const auto rh = std::from_chars(text.data() + x + 1, end, h);
   if (rw.ec != std::errc() || rw.ptr != text.data() + x || rh.ec != std::errc() || rh.ptr != end) throw bad();
   return {w, h};
-}
-
-// The shared token of a TCP listener, from a file (so it is not in the process list): its first
-// line, trailing whitespace removed.
-std::string read_token_file(const std::string& path) {
-  const std::string name = "--token-file " + path;
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) throw InputError(name, "is not a readable file");
-  constexpr off_t max_bytes = 4096;
-  if (st.st_size > max_bytes) throw InputError(name, "is larger than 4096 bytes; a token file holds one line");
-  if ((st.st_mode & 0077) != 0) spdlog::warn("{}: readable by others (mode {:04o}); chmod 600 it", path, st.st_mode & 07777);
-  std::ifstream in(path, std::ios::binary);
-  std::string token;
-  if (!in || !std::getline(in, token)) throw InputError(name, "cannot be read or is empty");
-  while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
-  if (token.empty()) throw InputError(name, "holds no token");
-  return token;
 }
 
 void run_view(ViewArgs& a) {
@@ -86,7 +68,7 @@ void run_view(ViewArgs& a) {
       const world::WorldModel world = world::read_world_cache(o.world_file);
       scene::LiveSourceOptions lo;
       lo.endpoint = a.live;
-      if (!a.token_file.empty()) lo.token = read_token_file(a.token_file);
+      if (!a.token_file.empty()) lo.token = ave::read_token_file(a.token_file, 1);
       lo.world = world.anchor;
       std::vector<std::unique_ptr<scene::FrameSource>> sources;
       if (o.database) sources.push_back(std::make_unique<scene::StoreFrameSource>(*o.database, world));

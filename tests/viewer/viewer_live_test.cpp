@@ -196,7 +196,7 @@ TEST_F(ViewerLive, ViewCommandTakesTheLiveStream) {
   pub::Publisher daemon(po);
   ASSERT_TRUE(daemon.publish(frame()));
   const fs::path shot = scratch_ / "cli_live.png";
-  const auto r = ave::test::run_process({"env", "DISPLAY=" + *xvfb.display(), "-u", "WAYLAND_DISPLAY", ave_cli.string(),
+  const auto r = ave::test::run_process({"env", "-u", "WAYLAND_DISPLAY", "DISPLAY=" + *xvfb.display(), ave_cli.string(),
                                          "view", "--world", world_file_.string(), "--live", socket_.string(), "--no-ui",
                                          "--no-vsync", "--size", "640x360", "--frames", "120", "--screenshot",
                                          shot.string()});

@@ -3,6 +3,7 @@
 #include "device_sources.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/token_file.hpp"
 #include "ave/daemon/config.hpp"
 #include "ave/daemon/service_notifier.hpp"
 #include "ave/geo/geoid.hpp"
@@ -160,7 +161,7 @@ int run_daemon(const RunArguments& args) {
   po.subscriber_queue_messages = cfg.queues.subscriber_capacity;
   if (cfg.publish.tcp.enabled) {
     po.tcp = ave::publish::TcpListenOptions{cfg.publish.tcp.bind, cfg.publish.tcp.port};
-    if (cfg.publish.tcp.token_file) po.token = read_token_file(*cfg.publish.tcp.token_file);
+    if (cfg.publish.tcp.token_file) po.token = ave::read_token_file(*cfg.publish.tcp.token_file);
   }
   po.hello.daemon_version = AVE_VERSION;
   po.hello.store_path = std::filesystem::absolute(cfg.store.path).string();

@@ -1,6 +1,7 @@
 #include "device_sources.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/token_file.hpp"
 #include "ave/devices/aoa.hpp"
 #include "ave/devices/framing_decoder.hpp"
 #include "ave/devices/framing_protocol.hpp"
@@ -20,16 +21,6 @@
 #include <thread>
 
 namespace aved {
-
-std::string read_token_file(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw ave::InputError(file.string(), "cannot read the token file");
-  std::string token;
-  std::getline(in, token);
-  while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
-  if (token.size() < 16) throw ave::InputError(file.string(), "the token must be at least 16 characters");
-  return token;
-}
 
 namespace {
 
@@ -258,7 +249,7 @@ std::vector<std::unique_ptr<ave::pipeline::DeviceSource>> make_device_sources(co
     ave::devices::TcpDeviceServerOptions o;
     o.bind_address = cfg.sources.tcp.bind;
     o.port = cfg.sources.tcp.port;
-    if (cfg.sources.tcp.token_file) o.required_token = read_token_file(*cfg.sources.tcp.token_file);
+    if (cfg.sources.tcp.token_file) o.required_token = ave::read_token_file(*cfg.sources.tcp.token_file);
     sources.push_back(std::make_unique<TcpPhoneSource>(o));
   }
   if (cfg.sources.aoa.enabled) {

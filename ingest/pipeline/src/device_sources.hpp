@@ -8,9 +8,6 @@
 
 namespace aved {
 
-// The first line of a token file (at least 16 characters); throws ave::InputError naming it.
-std::string read_token_file(const std::filesystem::path& file);
-
 // Throws ave::InputError for a source that cannot be set up as configured (a token file that
 // cannot be read, a bind address that is not loopback without a token).
 std::vector<std::unique_ptr<ave::pipeline::DeviceSource>> make_device_sources(const ave::daemon::DaemonConfig& config);

@@ -105,6 +105,26 @@ struct Arrival {
 
 } // namespace
 
+std::vector<std::uint8_t> render_synthetic_photo_jpeg(render::SceneRenderer& facades, const world::CameraPose& pose,
+                                                      const world::CameraIntrinsics& intrinsics, int jpeg_quality) {
+  render::ViewCamera cam;
+  cam.intrinsics = intrinsics;
+  cam.pose = pose;
+  cam.near_m = 0.3;
+  render::DrawOptions draw;
+  draw.style = render::SurfaceStyle::procedural_facades;
+  draw.projectors = false;
+  draw.baked_textures = false;
+  const render::Rgba8Image image = facades.render_image(cam, draw);
+  cv::Mat rgba(image.height_px, image.width_px, CV_8UC4, const_cast<std::uint8_t*>(image.rgba.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
+  std::vector<std::uint8_t> jpeg;
+  if (!cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, std::clamp(jpeg_quality, 1, 100)}))
+    throw std::runtime_error("synthetic camera: cannot encode a frame as JPEG");
+  return jpeg;
+}
+
 Eigen::Vector3d synthetic_standing_point(const world::WorldModel& w, render::SceneRenderer& facades) {
   const Eigen::AlignedBox3d bounds = facades.world_bounds_W();
   const Eigen::Vector2d xy = open_ground(w, bounds);
@@ -199,21 +219,7 @@ SyntheticSessionResult write_synthetic_session(store::Store& store, const world:
     true_pose.q_W_C = Eigen::Quaterniond(truth.q_W_B.toRotationMatrix() * R_B_C).normalized();
     true_pose.p_W_m = truth.p_W_m + truth.q_W_B * po.extrinsics.t_B_C_m;
 
-    render::ViewCamera cam;
-    cam.intrinsics = intrinsics;
-    cam.pose = true_pose;
-    cam.near_m = 0.3;
-    render::DrawOptions draw;
-    draw.style = render::SurfaceStyle::procedural_facades;
-    draw.projectors = false;
-    draw.baked_textures = false;
-    const render::Rgba8Image image = facades.render_image(cam, draw);
-    cv::Mat rgba(image.height_px, image.width_px, CV_8UC4, const_cast<std::uint8_t*>(image.rgba.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
-    std::vector<std::uint8_t> jpeg;
-    if (!cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 93}))
-      throw std::runtime_error("synthetic session: cannot encode a frame as JPEG");
+    const std::vector<std::uint8_t> jpeg = render_synthetic_photo_jpeg(facades, true_pose, intrinsics, 93);
     const auto put = store.put_image(jpeg, "jpg");
 
     const Eigen::Quaterniond q_est(pose.T_W_C.linear());

@@ -226,6 +226,8 @@ TEST(TcpDevice, DisconnectMidPacketKeepsWhatCameBefore) {
   TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
   TcpDeviceClient c("127.0.0.1", server.port());
   c.send(sample_hello("MID-1"));
+  // Take the HELLO_ACK: closing with it unread would make the kernel send a reset, not a FIN.
+  ASSERT_TRUE(c.receive(5s).has_value());
   c.send(sample_imu(0, 4, false));
   c.send(sample_gnss(false));
   const auto frame = encode_packet(sample_frame(1, 50'000, false), c.next_sequence());

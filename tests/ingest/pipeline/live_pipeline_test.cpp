@@ -2,6 +2,7 @@
 
 #include "ave/geo/geoid.hpp"
 #include "ave/ingest/synthetic_phone.hpp"
+#include "pipeline_test_util.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -10,18 +11,6 @@
 
 namespace ave::pipeline {
 namespace {
-
-store::WorldRecord add_world(store::Store& s) {
-  store::WorldRecord w;
-  w.name = "test";
-  w.anchor_lat_deg = 43.7384;
-  w.anchor_lon_deg = 7.4246;
-  w.utm_zone = 32;
-  store::Transaction tx(s);
-  w.id = s.add_world(w);
-  tx.commit();
-  return w;
-}
 
 ingest::SyntheticPhoneLog phone(std::uint64_t seed) {
   ingest::SyntheticPhoneOptions o;
@@ -66,7 +55,7 @@ TEST(LivePipeline, ThreePhonesAtOnceLoseNothingAndAreAllPosed) {
   auto store = store::Store::open(dir / "live.db");
   const std::vector<ingest::SyntheticPhoneLog> logs{phone(1), phone(2), phone(3)};
   PipelineOptions o;
-  o.world = add_world(store);
+  o.world = test_util::add_test_world(store);
   o.clock_anchor = {logs[0].utc_ns_at_host_epoch, logs[0].host_epoch_ns};
   PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
   Collect c;
@@ -100,7 +89,7 @@ TEST(LivePipeline, DevicesBeyondTheLimitAreRefusedAndCounted) {
   test::ScratchDir dir;
   auto store = store::Store::open(dir / "live.db");
   PipelineOptions o;
-  o.world = add_world(store);
+  o.world = test_util::add_test_world(store);
   PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
   LivePipelineOptions lo;
   lo.max_devices = 2;

@@ -3,6 +3,7 @@
 
 #include "ave/geo/geoid.hpp"
 #include "ave/ingest/synthetic_phone.hpp"
+#include "pipeline_test_util.hpp"
 #include "test_support.hpp"
 
 #include <Eigen/Geometry>
@@ -13,20 +14,6 @@
 
 namespace ave::pipeline {
 namespace {
-
-store::WorldRecord add_world(store::Store& s) {
-  store::WorldRecord w;
-  w.name = "test";
-  w.anchor_lat_deg = 43.7384;
-  w.anchor_lon_deg = 7.4246;
-  w.anchor_h_msl_m = 0;
-  w.utm_zone = 32;
-  w.northern = true;
-  store::Transaction tx(s);
-  w.id = s.add_world(w);
-  tx.commit();
-  return w;
-}
 
 const ingest::SyntheticPhoneLog& phone_log() {
   static const ingest::SyntheticPhoneLog log = [] {
@@ -54,7 +41,7 @@ std::vector<PosedFrameEvent> run(const std::filesystem::path& db, const std::vec
                                  PipelineCounters* counters = nullptr) {
   auto store = store::Store::open(db);
   PipelineOptions o;
-  o.world = add_world(store);
+  o.world = test_util::add_test_world(store);
   o.session_kind = store::SessionKind::replay;
   o.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
   PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
@@ -178,7 +165,7 @@ TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
   test::ScratchDir dir;
   auto store = store::Store::open(dir / "a.db");
   PipelineOptions o;
-  o.world = add_world(store);
+  o.world = test_util::add_test_world(store);
   o.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
   PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
   Collect c;

@@ -5,6 +5,7 @@
 // pose (source 'ekf') and the truth in the frame's meta. The demo uses it when no real session is
 // at hand; tests use it as a session whose right answers are known.
 #include "ave/fusion/sim/trajectory.hpp"
+#include "ave/world/camera_model.hpp"
 #include "ave/world/world_model.hpp"
 
 #include <Eigen/Core>
@@ -12,6 +13,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace ave::render {
 class SceneRenderer;
@@ -52,6 +54,11 @@ struct SyntheticSessionResult {
 // from any building's bounding box, with z on the ground as `facades` draws it (metres, W).
 // Throws ave::InputError when the world has no such point. The GL context must be current.
 Eigen::Vector3d synthetic_standing_point(const world::WorldModel& world, render::SceneRenderer& facades);
+
+// The synthetic camera's photo from `pose`: the world with procedural facades and lighting, no
+// projectors, as a JPEG of `jpeg_quality` (1..100). The GL context must be current.
+std::vector<std::uint8_t> render_synthetic_photo_jpeg(render::SceneRenderer& facades, const world::CameraPose& pose,
+                                                      const world::CameraIntrinsics& intrinsics, int jpeg_quality);
 
 // `facades` must draw `world` (it renders the photos with SurfaceStyle::procedural_facades and
 // lighting); its GL context must be current. Throws std::invalid_argument for bad options,
