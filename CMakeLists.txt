@@ -13,6 +13,12 @@ option(AVE_BUILD_FUZZERS "Build the libFuzzer targets (clang only; tests/fuzz/ru
 set(AVE_ONLY_MODULES "" CACHE STRING "Build only these optional modules of devices/ and ingest/ (empty: all)")
 set(AVE_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list, e.g. address,undefined")
 
+# Fuzz builds instrument every library for coverage, not just the fuzz targets: the parsers under
+# test live in the libraries, and a fuzzer that cannot see their branches fuzzes blind.
+if(AVE_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(AveTargets)
 include(AveDependencies)

@@ -40,6 +40,7 @@ struct SynthOptions {
   std::uint64_t seed = 1;
   double duration_s = 30.0;
   double photo_interval_s = 3.0;
+  double convergence_s = 10.0;
   int width_px = 360, height_px = 480;
   std::string truth_out;
 };
@@ -71,6 +72,7 @@ void run_synth(const SynthOptions& o) {
   po.zone = geo::UtmZone{model.anchor.utm_zone, model.anchor.northern_hemisphere};
   po.start_W_m = ingest::synthetic_standing_point(model, facades);
   po.photo_interval_s = o.photo_interval_s;
+  po.convergence_s = o.convergence_s;
   po.photo_width_px = o.width_px;
   po.photo_height_px = o.height_px;
   auto render = [&](const world::CameraPose& pose, const world::CameraIntrinsics& k) {
@@ -126,6 +128,8 @@ void register_log_synth_command(CLI::App& log_cmd) {
   synth->add_option("--seed", o->seed, "Same seed, same log")->capture_default_str();
   synth->add_option("--duration-s", o->duration_s, "Length of the session, (0, 3600]")->capture_default_str();
   synth->add_option("--photo-interval-s", o->photo_interval_s, "Seconds between photos")->capture_default_str();
+  synth->add_option("--convergence-s", o->convergence_s, "No photos before this many seconds (the filters settle)")
+      ->capture_default_str();
   synth->add_option("--width", o->width_px, "Photo width, pixels")->capture_default_str();
   synth->add_option("--height", o->height_px, "Photo height, pixels")->capture_default_str();
   synth->add_option("--truth-out", o->truth_out, "Also write the photos' true poses (JSON)");

@@ -36,8 +36,21 @@ seed() {  # seed TARGET CORPUS_DIR
           { printf '\x00'; cat "$f"; } >"$corpus/$(basename "$f")"
         done
       fi ;;
+    framing_fuzz)
+      # The worked example of docs/PROTOCOL.md §4: one valid packet to mutate from.
+      sed -n '/example-packet:begin/,/example-packet:end/p' "$root/docs/PROTOCOL.md" |
+        perl -ne 'print pack("H*", join("", split(/ /, $1))) if /^[0-9a-f]{2}: ((?:[0-9a-f]{2} ?)+)\s*\|/' >"$corpus/protocol-example" ;;
     mcap_fuzz)
-      find "$root/replay_logs" -name '*.mcap' -size -4M -exec cp {} "$corpus/" \; ;;
+      # Small complete logs fuzz fast: a 2 s simulated phone from a built `ave`, when there is
+      # one; else the first 256 KiB of the bundled replay logs.
+      ave_bin=""
+      for b in "$root/build/ci-release/ave/cli/ave" "$root/build/release/ave/cli/ave"; do
+        [ -x "$b" ] && { ave_bin="$b"; break; }
+      done
+      if ! { [ -n "$ave_bin" ] && "$ave_bin" --log-level warn log synth --duration-s 2 --convergence-s 0.2 \
+               --photo-interval-s 0.5 --width 16 --height 12 --out "$corpus/small.mcap" >/dev/null 2>&1; }; then
+        for f in "$root"/replay_logs/*.mcap; do head -c 262144 "$f" >"$corpus/$(basename "$f")"; done
+      fi ;;
   esac
   return 0
 }
