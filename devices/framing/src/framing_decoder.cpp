@@ -140,6 +140,12 @@ Reject decode(Reader& r, GnssFixRecord& g) {
   if (const auto e = finish(r); e != Reject::none) return e;
   if ((fields & ~1U) != 0) return Reject::bad_flags;
   g.has_velocity = (fields & 1U) != 0;
+  // Without velocity its fields are "sent and ignored" (PROTOCOL.md): whatever bytes a device put
+  // there (NaN included) must not reach anyone, and the packet must equal its re-encoding.
+  if (!g.has_velocity) {
+    g.velocity_enu_m_s = {0, 0, 0};
+    g.speed_accuracy_m_s = 0;
+  }
   return Reject::none;
 }
 

@@ -476,3 +476,32 @@ TEST(FramingCodec, PacketProblemNamesTheField) {
 
 } // namespace
 } // namespace ave::devices::framing
+
+namespace ave::devices::framing {
+namespace {
+
+// Found by framing_fuzz: without velocity, the velocity fields are "sent and ignored"; bytes a
+// device puts there (a NaN) must not come out, or the packet would not equal its re-encoding.
+TEST(FramingCodec, IgnoredVelocityFieldsDecodeAsZero) {
+  GnssFixRecord g;
+  g.device_time_ns = 5;
+  g.lat_deg = 43.7;
+  g.lon_deg = 7.4;
+  g.h_ellipsoid_m = 60;
+  g.horizontal_accuracy_m = 3;
+  g.vertical_accuracy_m = 5;
+  g.has_velocity = false;
+  g.velocity_enu_m_s = {std::numeric_limits<double>::quiet_NaN(), 1.0, -2.0};
+  g.speed_accuracy_m_s = std::numeric_limits<double>::infinity();
+  StreamDecoder d("test");
+  d.push(encode_packet(g, 0), 1);
+  const auto p = d.pop_packet();
+  ASSERT_TRUE(p);
+  const auto& back = std::get<GnssFixRecord>(p->packet);
+  EXPECT_EQ(back.velocity_enu_m_s, (std::array<double, 3>{0, 0, 0}));
+  EXPECT_EQ(back.speed_accuracy_m_s, 0.0);
+  EXPECT_EQ(encode_packet(back, 0), encode_packet(p->packet, 0));
+}
+
+} // namespace
+} // namespace ave::devices::framing
