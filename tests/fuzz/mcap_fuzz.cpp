@@ -66,8 +66,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using ave::recording::ReadOrder;
   using ave::recording::ReadPath;
   McapReaderOptions o;
-  o.limits.max_record_bytes = 64 << 20;
-  o.limits.max_chunk_uncompressed_bytes = 64 << 20;
+  // Small limits: every input is at most max_len bytes, and a declared size the limit allows is
+  // allocated, so large limits only make each run slow, not the search better.
+  o.limits.max_record_bytes = 4 << 20;
+  o.limits.max_chunk_uncompressed_bytes = 4 << 20;
   read_everything(scratch.in, o);
   o.path = ReadPath::linear;
   o.tolerate_truncation = true;
@@ -77,7 +79,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   read_everything(scratch.in, o);
   try {
     ave::recording::DeviceLogReader r;
-    r.open(scratch.in);
+    McapReaderOptions lo;
+    lo.limits = o.limits;
+    r.open(scratch.in, lo);
     while (r.next()) {
     }
   } catch (const ave::InputError&) {
