@@ -196,7 +196,11 @@ TEST_F(ViewerLive, ViewCommandTakesTheLiveStream) {
   pub::Publisher daemon(po);
   ASSERT_TRUE(daemon.publish(frame()));
   const fs::path shot = scratch_ / "cli_live.png";
-  const auto r = ave::test::run_process({"env", "-u", "WAYLAND_DISPLAY", "DISPLAY=" + *xvfb.display(), ave_cli.string(),
+  // Leak checking is off for this child only: Mesa's GLX/llvmpipe teardown in a windowed process
+  // leaves two 56-byte thread-exit records (seen with `ave view` and no --live at all); the
+  // in-process viewer tests keep LeakSanitizer on for AVE's own code.
+  const auto r = ave::test::run_process({"env", "-u", "WAYLAND_DISPLAY", "DISPLAY=" + *xvfb.display(),
+                                         "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1", ave_cli.string(),
                                          "view", "--world", world_file_.string(), "--live", socket_.string(), "--no-ui",
                                          "--no-vsync", "--size", "640x360", "--frames", "120", "--screenshot",
                                          shot.string()});

@@ -14,7 +14,7 @@ std::size_t frame_bytes_of(const DeviceMessage& m) {
 
 } // namespace
 
-InputQueue::InputQueue(std::string name, QueueLimits limits, std::shared_ptr<InputHub> hub)
+InputQueue::InputQueue(std::string name, QueueLimits limits, std::weak_ptr<InputHub> hub)
     : name_(std::move(name)), limits_(limits), hub_(std::move(hub)) {
   if (limits_.max_messages == 0) throw std::invalid_argument("input queue " + name_ + ": max_messages must be > 0");
   // One largest frame must always fit, or a big frame would wait forever.
@@ -45,7 +45,7 @@ bool InputQueue::push(DeviceMessage&& message) {
     counters_.depth = queue_.size();
     if (counters_.depth > counters_.max_depth) counters_.max_depth = counters_.depth;
   }
-  if (hub_) hub_->notify();
+  if (const auto hub = hub_.lock()) hub->notify();
   return true;
 }
 
@@ -76,7 +76,7 @@ void InputQueue::close() {
     closed_ = true;
   }
   space_.notify_all();
-  if (hub_) hub_->notify();
+  if (const auto hub = hub_.lock()) hub->notify();
 }
 
 bool InputQueue::closed() const {

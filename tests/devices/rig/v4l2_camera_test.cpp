@@ -326,7 +326,8 @@ TEST(V4l2Streaming, StartStopOnItsOwnThreadAndTimeoutLimit) {
   cam.start(out.sink());
   EXPECT_THROW(cam.start(out.sink()), std::logic_error);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (out.frames().empty() && std::chrono::steady_clock::now() < deadline) {
+  // The frame, then at least one timed-out wait (a slow machine may take a while for either).
+  while ((out.frames().empty() || cam.stats().poll_timeouts == 0) && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   cam.stop();

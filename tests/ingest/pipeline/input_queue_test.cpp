@@ -88,8 +88,8 @@ TEST(InputHub, MergesQueuesByHostArrivalTime) {
 }
 
 TEST(InputQueue, RefusesLimitsThatCannotHoldOneFrame) {
-  EXPECT_THROW(InputQueue("x", QueueLimits{0, 64u << 20}, nullptr), std::invalid_argument);
-  EXPECT_THROW(InputQueue("x", QueueLimits{10, 1u << 20}, nullptr), std::invalid_argument);
+  EXPECT_THROW(InputQueue("x", QueueLimits{0, 64u << 20}, {}), std::invalid_argument);
+  EXPECT_THROW(InputQueue("x", QueueLimits{10, 1u << 20}, {}), std::invalid_argument);
 }
 
 } // namespace

@@ -44,7 +44,8 @@ class InputHub;
 class InputQueue {
 public:
   // Throws std::invalid_argument for limits out of range.
-  InputQueue(std::string name, QueueLimits limits, std::shared_ptr<InputHub> hub);
+  // `hub` (may be null) is notified of every push; it is held weakly, since the hub owns its queues.
+  InputQueue(std::string name, QueueLimits limits, std::weak_ptr<InputHub> hub);
 
   // Any thread. Blocks while full; returns false (message not taken) once closed.
   bool push(DeviceMessage&& message);
@@ -62,7 +63,7 @@ public:
 private:
   std::string name_;
   QueueLimits limits_;
-  std::shared_ptr<InputHub> hub_;
+  std::weak_ptr<InputHub> hub_;
   mutable std::mutex mutex_;
   std::condition_variable space_;
   std::deque<DeviceMessage> queue_;
@@ -73,6 +74,7 @@ private:
 // Where the pipeline thread sleeps until any queue has something.
 class InputHub {
 public:
+  // `self` is this hub's own shared_ptr (the queue notifies it through a weak reference).
   std::shared_ptr<InputQueue> add_queue(std::string name, QueueLimits limits, const std::shared_ptr<InputHub>& self);
   // Pops up to max_messages, always taking the queued message with the lowest host arrival time
   // next (ties: the queue added first), waiting up to `timeout` for the first one.
