@@ -206,4 +206,16 @@ inline double non_sky_fraction(const render::Rgba8Image& img) {
   return static_cast<double>(n) / (static_cast<double>(img.width_px) * img.height_px);
 }
 
+// Pixels of the test photos' checkerboard (red and blue squares) in a rendered image: how the
+// viewer tests see whether a projected photo is on screen.
+inline std::size_t checker_pixels(const ave::render::Rgba8Image& img) {
+  std::size_t n = 0;
+  for (int y = 0; y < img.height_px; ++y)
+    for (int x = 0; x < img.width_px; ++x) {
+      const std::uint8_t* p = img.pixel(x, y);
+      n += ((p[0] > 170 && p[2] < 90) || (p[2] > 150 && p[0] < 80)) ? 1 : 0;
+    }
+  return n;
+}
+
 } // namespace ave::viewer::test

@@ -208,16 +208,6 @@ private:
   int polls_ = 0;
 };
 
-std::size_t checker_pixels(const ave::render::Rgba8Image& img) {
-  std::size_t n = 0;
-  for (int y = 0; y < img.height_px; ++y)
-    for (int x = 0; x < img.width_px; ++x) {
-      const std::uint8_t* p = img.pixel(x, y);
-      n += ((p[0] > 170 && p[2] < 90) || (p[2] > 150 && p[0] < 80)) ? 1 : 0;
-    }
-  return n;
-}
-
 TEST_F(ViewerGl, AFrameShowsInTheDisplayedFrameItArrivesIn) {
   const Xvfb xvfb;
   if (!xvfb.display()) GTEST_SKIP() << xvfb.reason();

@@ -21,16 +21,6 @@ namespace fs = std::filesystem;
 namespace pub = ave::publish;
 using namespace std::chrono_literals;
 
-std::size_t checker_pixels(const ave::render::Rgba8Image& img) {
-  std::size_t n = 0;
-  for (int y = 0; y < img.height_px; ++y)
-    for (int x = 0; x < img.width_px; ++x) {
-      const std::uint8_t* p = img.pixel(x, y);
-      n += ((p[0] > 170 && p[2] < 90) || (p[2] > 150 && p[0] < 80)) ? 1 : 0;
-    }
-  return n;
-}
-
 template <class Pred>
 bool wait_until(Pred pred, std::chrono::milliseconds timeout = 10s) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
