@@ -147,3 +147,36 @@ TEST(Cli, DemoRunsTheDaemonOnTheBundledLogIntoTheViewer) {
 }
 
 } // namespace
+
+namespace {
+
+// `ave log info` on the bundled replay log, and `ave log recover` on a copy cut short as kill -9
+// would leave it: the recovered log replays in `aved` up to the cut.
+TEST(Cli, LogInfoAndRecover) {
+  ScratchDir dir;
+  const fs::path log = ave::test::source_dir() / "replay_logs/town-pan.mcap";
+  const ProcessResult info = ave_cli({"log", "info", log.string(), "--json"});
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  const auto j = nlohmann::json::parse(info.out);
+  std::uint64_t messages = 0;
+  for (const auto& c : j.at("channels")) messages += c.at("messages").get<std::uint64_t>();
+  EXPECT_EQ(messages, 13540u);
+
+  const fs::path cut = dir / "cut.mcap";
+  fs::copy_file(log, cut);
+  fs::resize_file(cut, fs::file_size(log) * 6 / 10);
+  const ProcessResult cut_info = ave_cli({"log", "info", cut.string()});
+  EXPECT_EQ(cut_info.exit_code, 0) << cut_info.err;
+  EXPECT_NE(cut_info.out.find("MISSING"), std::string::npos) << cut_info.out;
+  const fs::path fixed = dir / "fixed.mcap";
+  const ProcessResult rec = ave_cli({"log", "recover", cut.string(), "--out", fixed.string()});
+  ASSERT_EQ(rec.exit_code, 0) << rec.err;
+  const ProcessResult fixed_info = ave_cli({"log", "info", fixed.string(), "--json"});
+  ASSERT_EQ(fixed_info.exit_code, 0) << fixed_info.err;
+  EXPECT_NE(fixed_info.out.find("\"summary_intact\": true"), std::string::npos) << fixed_info.out.substr(0, 400);
+
+  std::ofstream(dir / "junk.mcap") << "not a log";
+  EXPECT_EQ(ave_cli({"log", "info", (dir / "junk.mcap").string()}).exit_code, 3);
+}
+
+} // namespace
