@@ -4,6 +4,7 @@
 #include "ave/core/atomic_file.hpp"
 #include "ave/core/json_text.hpp"
 #include "ave/core/error.hpp"
+#include "ave/core/temp_dir.hpp"
 #include "ave/scene/live_source.hpp"
 #include "ave/viewer/viewer.hpp"
 #include "ave/world/gltf_export.hpp"
@@ -131,10 +132,8 @@ void run_demo(const DemoOptions& demo) {
   const fs::path db = out_dir / "demo.db";
   remove_store(db);
   const bool headless = demo.headless || !viewer::display_available();
-  char socket_template[] = "/tmp/ave-demo-XXXXXX";
-  const char* socket_dir = ::mkdtemp(socket_template);
-  if (socket_dir == nullptr) throw OutputError("/tmp", "cannot make a directory for the demo's socket");
-  const fs::path socket = fs::path(socket_dir) / "aved.sock";
+  const fs::path socket_dir = make_temporary_directory("ave-demo-");
+  const fs::path socket = socket_dir / "aved.sock";
   // Headless, the replay runs at 20x (30 s of log in 1.5 s); in a window at --speed, real time by default.
   const double speed = headless ? 20.0 : demo.speed;
   std::printf("  daemon: %s replay %s --speed %g --publish %s\n", aved.c_str(), log.c_str(), speed, socket.c_str());

@@ -1,5 +1,6 @@
 // The daemon as a program: `aved run` with phones over TCP, its recording replayed by
 // `aved replay`, configuration errors, signals, kill -9.
+#include "ave/core/temp_dir.hpp"
 #include "ave/devices/framing_protocol.hpp"
 #include "ave/devices/tcp_device_client.hpp"
 #include "ave/ingest/synthetic_phone.hpp"
@@ -112,8 +113,7 @@ const ingest::SyntheticPhoneLog& phone_log() {
 struct SocketDir {
   fs::path path;
   SocketDir() {
-    char t[] = "/tmp/aved-XXXXXX";
-    path = ::mkdtemp(t);
+    path = make_temporary_directory("aved-");
     if (geteuid() == 0) fs::permissions(path, fs::perms::all);
   }
   ~SocketDir() {

@@ -5,7 +5,7 @@ ave_target_defaults(ave_service_probe)
 
 ave_add_gtest(test_service
   SOURCES service_test.cpp
-  LIBS ave_service ave_daemon_config)
+  LIBS ave_service ave_daemon_config ave_core)
 add_dependencies(test_service ave_service_probe)
 target_compile_definitions(test_service PRIVATE
   AVE_SERVICE_PROBE="$<TARGET_FILE:ave_service_probe>")

@@ -3,6 +3,7 @@
 // systemd-sysusers/systemd-tmpfiles --root, the udev rules through `udevadm test` on
 // umockdev-emulated devices, and a real `systemd --user` manager (in a private mount namespace)
 // that must see the probe become ready and restart it after a watchdog timeout.
+#include "ave/core/temp_dir.hpp"
 #include "ave/daemon/config.hpp"
 #include "ave/daemon/service_notifier.hpp"
 
@@ -711,13 +712,11 @@ void remove_cgroups(const fs::path& list) {
   }
 }
 
-// A fresh 0700 directory with a short path (/tmp/aved-XXXXXX), removed with its contents.
+// A fresh 0700 directory with a short path ($TMPDIR/aved-XXXXXX), removed with its contents.
 class ShortDir {
 public:
   ShortDir() {
-    char name[] = "/tmp/aved-XXXXXX";
-    if (!mkdtemp(name)) throw std::runtime_error(std::string("mkdtemp: ") + std::strerror(errno));
-    path_ = name;
+    path_ = ave::make_temporary_directory("aved-");
   }
   ~ShortDir() {
     std::error_code ec;
