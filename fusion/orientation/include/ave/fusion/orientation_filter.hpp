@@ -159,8 +159,8 @@ struct OrientationFilterOptions {
 };
 
 // The reference magnetic field: strength, dip (inclination, positive down) and declination
-// (east of true north). From the World Magnetic Model for outdoor use (see from_wmm in
-// ave/fusion/orientation_filter.hpp users: ave::geo::MagneticModel::field()).
+// (east of true north). For outdoor use, fill it from the World Magnetic Model: the total_uT,
+// inclination_rad and declination_rad of ave::geo::MagneticModel::wmm2025().field(...).
 struct MagneticReference {
   double total_uT = 50.0;
   double inclination_rad = 1.17;
