@@ -176,7 +176,7 @@ ALTER TABLE poses ADD COLUMN cy_px REAL;
 )SQL";
 
 // v3: what detection placement and tracking know beyond a position: a track point's covariance,
-// velocity and the placement's flags (JSON, documented in the store README), and which device saw it.
+// velocity and the placement's flags (JSON, documented in docs/STORE.md), and which device saw it.
 constexpr std::string_view v3_sql = R"SQL(
 ALTER TABLE track_points ADD COLUMN meta_json TEXT NOT NULL DEFAULT '{}' CHECK (json_valid(meta_json));
 ALTER TABLE track_points ADD COLUMN device_id INTEGER REFERENCES devices(id) ON DELETE SET NULL;
