@@ -18,6 +18,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <numbers>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -73,7 +74,7 @@ void write_file(const fs::path& path, const std::vector<unsigned char>& bytes) {
 
 // Node values of a smooth, non-separable test surface at (lat, lon), as float32.
 float surface(double lat_deg, double lon_deg) {
-  const double r = 3.14159265358979323846 / 180.0;
+  const double r = std::numbers::pi / 180.0;
   return static_cast<float>(20.0 + 0.3 * lat_deg + 15.0 * std::cos(lon_deg * r) * std::cos(lat_deg * r) +
                             4.0 * std::sin(2.0 * lon_deg * r));
 }

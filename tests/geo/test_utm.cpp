@@ -12,6 +12,7 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -24,7 +25,6 @@ using test::fields;
 using test::num;
 using test::run_filter;
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kMmTolerance_m = 1e-3;
 
 // Distance between two nearby geodetic points in metres (local spherical approximation, good to
@@ -33,7 +33,7 @@ double ground_distance_m(const Geodetic& a, const Geodetic& b) {
   constexpr double kMetresPerDegree = 111'320.0;
   const double dy = (a.lat_deg - b.lat_deg) * kMetresPerDegree;
   double dlon = std::remainder(a.lon_deg - b.lon_deg, 360.0);
-  const double dx = dlon * kMetresPerDegree * std::cos(a.lat_deg * kPi / 180.0);
+  const double dx = dlon * kMetresPerDegree * std::cos(a.lat_deg * std::numbers::pi / 180.0);
   return std::hypot(dx, dy);
 }
 

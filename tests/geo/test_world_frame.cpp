@@ -14,13 +14,13 @@
 
 #include <cmath>
 #include <iostream>
+#include <numbers>
 #include <stdexcept>
 
 namespace ave::geo {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
+constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 const Geodetic kMonaco{43.7314, 7.4197};        // west of zone 32's central meridian (9°E)
 const Geodetic kBerlin{52.5189218, 13.4003335};  // west of zone 33's central meridian (15°E)

@@ -5,6 +5,7 @@
 #include "ave/geo/magnetic_model.hpp"
 
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -115,8 +116,7 @@ constexpr Coefficient kWmm2025[] = {
     {12, 12, -0.7, 0.2, -0.1, -0.1},
 };
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kWgs84A_m = 6378137.0;
 constexpr double kWgs84F = 1.0 / 298.257223563;
 constexpr double kWgs84E2 = kWgs84F * (2.0 - kWgs84F);

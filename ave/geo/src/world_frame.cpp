@@ -3,6 +3,7 @@
 #include <GeographicLib/UTMUPS.hpp>
 
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -80,7 +81,7 @@ Geodetic WorldFrame::to_geodetic(const Eigen::Vector2d& local_m) const {
 }
 
 double WorldFrame::grid_convergence_rad(const Geodetic& p) const {
-  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+  constexpr double kDegToRad = std::numbers::pi / 180.0;
   return projection_.forward(p).convergence_deg * kDegToRad;
 }
 

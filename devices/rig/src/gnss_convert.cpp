@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace ave::devices {
 namespace {
@@ -11,7 +12,7 @@ constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 // a circular 2D Gaussian is sqrt(-2 ln 0.05) = 2.4477 sigma.
 constexpr double k95_1d = 1.959964;
 constexpr double k95_2d_radial = 2.447747;
-constexpr double deg_to_rad = 3.14159265358979323846 / 180.0;
+constexpr double deg_to_rad = std::numbers::pi / 180.0;
 
 bool positive(double v) { return std::isfinite(v) && v > 0.0; }
 

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 namespace ave::fusion {
@@ -129,7 +130,7 @@ BroadRun run_broad(const BroadTrial& trial, const OrientationFilterOptions& opti
     se_incl += err.inclination_rad * err.inclination_rad;
     ++n;
   }
-  constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+  constexpr double kRadToDeg = 180.0 / std::numbers::pi;
   if (n > 0) {
     run.errors.total_rmse_deg = std::sqrt(se_total / static_cast<double>(n)) * kRadToDeg;
     run.errors.heading_rmse_deg = std::sqrt(se_heading / static_cast<double>(n)) * kRadToDeg;

@@ -23,13 +23,13 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
 namespace ave::fusion {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Exp map of a rotation vector to a unit quaternion. The series branch avoids sin/cos for the
 // small per-sample increments (|v| < 0.05 rad: the truncation error is below 1e-13).
@@ -174,7 +174,7 @@ void validate(const OrientationFilterOptions& o) {
   non_negative(o.mag_hard_iron_min_offset_uT);
   positive(o.mag_hard_iron_radius_gate_rel);
   positive(o.mag_hard_iron_tau_s);
-  ok = ok && o.mag_hard_iron_min_spread_rad <= kPi;
+  ok = ok && o.mag_hard_iron_min_spread_rad <= std::numbers::pi;
   ok = ok && o.stuck_max_repeats >= 2 && o.reorder_window_ns >= 0 && o.max_gap_ns > 0;
   if (!ok) throw std::invalid_argument("OrientationFilterOptions: a value is out of range (see to_string())");
 }
@@ -273,7 +273,7 @@ OrientationFilter::OrientationFilter(OrientationFilterOptions options) : options
 
 void OrientationFilter::set_magnetic_reference(const MagneticReference& reference) {
   if (!std::isfinite(reference.total_uT) || reference.total_uT <= 0.0 || !std::isfinite(reference.inclination_rad) ||
-      !std::isfinite(reference.declination_rad) || std::abs(reference.inclination_rad) > kPi / 2)
+      !std::isfinite(reference.declination_rad) || std::abs(reference.inclination_rad) > std::numbers::pi / 2)
     throw std::invalid_argument("magnetic reference: total_uT > 0, |inclination| <= pi/2, finite declination");
   reference_ = reference;
   // Without online learning the given strength and dip are final; with it they are replaced by
@@ -400,7 +400,7 @@ void OrientationFilter::initialise(std::int64_t device_ns, const Eigen::Vector3d
   bias_.setZero();
   P_.setZero();
   P_(0, 0) = P_(1, 1) = 0.05 * 0.05;
-  P_(2, 2) = kPi * kPi;  // heading unknown until the magnetometer is used
+  P_(2, 2) = std::numbers::pi * std::numbers::pi;  // heading unknown until the magnetometer is used
   const double b2 = options_.initial_bias_sigma_rad_s * options_.initial_bias_sigma_rad_s;
   P_(3, 3) = P_(4, 4) = P_(5, 5) = b2;
   accel_lp_W_ = q_W_B_ * f_B;
@@ -454,7 +454,7 @@ void OrientationFilter::on_gyro(std::int64_t device_ns, const Eigen::Vector3d& o
     // through the magnetometer).
     ++warnings_.gaps;
     if (options_.keep_smoother_history) smoother_close();
-    for (int i = 0; i < 3; ++i) P_(i, i) = std::min(P_(i, i) + 0.25, kPi * kPi);
+    for (int i = 0; i < 3; ++i) P_(i, i) = std::min(P_(i, i) + 0.25, std::numbers::pi * std::numbers::pi);
     if (options_.keep_smoother_history) smoother_open(Eigen::Matrix3d::Zero(), false, device_ns);
     rest_time_s_ = 0.0;
     at_rest_ = false;
@@ -905,7 +905,7 @@ void OrientationFilter::guard_covariance() {
   if (!bias_.allFinite()) bias_.setZero();
   P_.setZero();
   P_(0, 0) = P_(1, 1) = 0.05 * 0.05;
-  P_(2, 2) = kPi * kPi;
+  P_(2, 2) = std::numbers::pi * std::numbers::pi;
   const double b2 = options_.initial_bias_sigma_rad_s * options_.initial_bias_sigma_rad_s;
   P_(3, 3) = P_(4, 4) = P_(5, 5) = b2;
   if (options_.keep_smoother_history && initialized_) smoother_open(Eigen::Matrix3d::Zero(), true, t_ns_);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -12,7 +13,6 @@ namespace ave::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 void require_non_negative(double value, const char* name) {
   if (!(value >= 0.0) || !std::isfinite(value)) throw std::invalid_argument(std::string(name) + " must be finite and >= 0");
@@ -98,7 +98,7 @@ double MagDisturbance::envelope(double t_s) const {
   if (edge >= ramp) return 1.0;
   // Raised cosine: a magnet brought near and taken away, without a step a filter could spot
   // trivially.
-  return 0.5 - 0.5 * std::cos(kPi * edge / ramp);
+  return 0.5 - 0.5 * std::cos(std::numbers::pi * edge / ramp);
 }
 
 MagSim::MagSim(const MagOptions& options, Rng rng, const Eigen::Vector3d& B_W_uT, std::vector<MagDisturbance> disturbances)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -11,7 +12,6 @@ namespace ave::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kEarthRate_rad_s = 7.2921150e-5;  // WGS84
 
 std::int64_t to_ns(double t_s) { return std::llround(t_s * 1e9); }
@@ -69,7 +69,7 @@ TruthSample make_truth(std::int64_t t_ns, const DeviceClock& clock, const Trajec
 } // namespace
 
 double normal_gravity_m_s2(double lat_deg, double h_m) {
-  const double s = std::sin(lat_deg * kPi / 180.0);
+  const double s = std::sin(lat_deg * std::numbers::pi / 180.0);
   const double s2 = s * s;
   return 9.7803253359 * (1.0 + 0.00193185265241 * s2) / std::sqrt(1.0 - 0.00669437999013 * s2) - 3.086e-6 * h_m;
 }
@@ -104,7 +104,7 @@ SimLog simulate(const SimOptions& o) {
   }
   P.earth_field_W_uT = enu_to_W * P.earth_field_enu_uT;
   if (o.earth_rotation) {
-    const double lat = o.anchor.lat_deg * kPi / 180.0;
+    const double lat = o.anchor.lat_deg * std::numbers::pi / 180.0;
     P.earth_rate_W_rad_s = enu_to_W * Eigen::Vector3d(0.0, kEarthRate_rad_s * std::cos(lat), kEarthRate_rad_s * std::sin(lat));
   }
 

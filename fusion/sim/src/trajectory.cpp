@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -15,9 +16,8 @@ using detail::Jet;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
-constexpr double kTwoPi = 2.0 * kPi;
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kGridS = 0.05;     // quadrature grid of the travelled displacement
 constexpr double kSlackS = 1e-3;    // state_at accepts this much outside [0, duration]
 
@@ -154,7 +154,7 @@ struct TrajectoryMotion {
         constexpr double amplitude = 60.0 * kDeg;
         const double omega = (10.0 * kDeg) * std::asin(kTriK) / (kTriK * amplitude);
         // Start at a turnaround (-60°, rate 0) so the sweep begins from rest.
-        const Jet sweep = amplitude * smooth_triangle(omega * t - 0.5 * kPi);
+        const Jet sweep = amplitude * smooth_triangle(omega * t - 0.5 * std::numbers::pi);
         const Jet yaw = tr.heading0_rad_ + sweep + wave(t, 0.06 * kDeg, 9.2, ph[3]) + wave(t, 0.4 * kDeg, 0.3, ph[4]);
         const Jet pitch_down = 5.0 * kDeg + wave(t, 0.06 * kDeg, 8.7, ph[5]) + wave(t, 0.5 * kDeg, 0.23, ph[6]);
         const Jet roll = wave(t, 0.05 * kDeg, 10.3, ph[7]) + wave(t, 0.5 * kDeg, 0.19, ph[0]);

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <sstream>
 
 namespace {
@@ -132,7 +133,7 @@ TEST(Broad, SmootherBeatsForwardFilterOnAverage) {
 TEST(Broad, MetricMatchesDefinition) {
   const Eigen::Quaterniond ref(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
   // A pure heading error of 5 degrees (about world z, applied on the left).
-  const double a = 5.0 * 3.14159265358979323846 / 180.0;
+  const double a = 5.0 * std::numbers::pi / 180.0;
   const Eigen::Quaterniond est = Eigen::Quaterniond(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ())) * ref;
   const auto e = ave::fusion::broad_error(est, ref);
   EXPECT_NEAR(e.total_rad, a, 1e-12);

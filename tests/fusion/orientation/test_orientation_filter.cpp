@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <numbers>
 #include <random>
 #include <thread>
 #include <vector>
@@ -19,8 +20,7 @@ using ave::fusion::OrientationFilterOptions;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 struct ImuSample {
   std::int64_t t_ns;

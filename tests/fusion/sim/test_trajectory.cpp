@@ -8,12 +8,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace ave::sim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kRadToDeg = 180.0 / kPi;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 // The rotation vector of q (angle * axis), for q near identity.
 Eigen::Vector3d log_map(const Eigen::Quaterniond& q) {
@@ -98,7 +98,7 @@ TEST(Trajectory, PanSweepsSixtyDegreesEachWayOfCentreAtAboutTenDegreesPerSecond)
     ASSERT_LT((s.p_W_m - tr.state_at(0.0).p_W_m).norm(), 0.02);  // standing
     const Eigen::Vector3d cam = s.q_W_B * -Eigen::Vector3d::UnitZ();
     double rel = std::atan2(cam.x(), cam.y()) - yaw0;
-    rel = std::remainder(rel, 2 * kPi) * kRadToDeg;
+    rel = std::remainder(rel, 2 * std::numbers::pi) * kRadToDeg;
     min_rel = std::min(min_rel, rel);
     max_rel = std::max(max_rel, rel);
     yaw_rate_max = std::max(yaw_rate_max, std::abs((s.q_W_B * s.omega_B_rad_s).z()) * kRadToDeg);

@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -16,7 +17,6 @@
 namespace ave::world {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Uniform in [lo, hi) from mt19937's raw output: std::uniform_real_distribution is not
 // specified bit-for-bit, and the town must be identical on every platform.
@@ -169,7 +169,7 @@ SynthTownManifest write_synth_town(const std::filesystem::path& dir, const Synth
   for (int j = 0; j < options.blocks_north; ++j) {
     for (int i = 0; i < options.blocks_east; ++i, ++k) {
       const Eigen::Vector2d c((i - sx) * options.block_spacing_m, (j - sy) * options.block_spacing_m);
-      const double w = rnd(10.0, 18.0), d = rnd(8.0, 14.0), angle = rnd(0.0, kPi / 2);
+      const double w = rnd(10.0, 18.0), d = rnd(8.0, 14.0), angle = rnd(0.0, std::numbers::pi / 2);
       const char* roof = kRoofs[static_cast<std::size_t>(k) % kRoofs.size()];
       std::vector<std::pair<std::string, std::string>> tags{{"building", kTypes[static_cast<std::size_t>(rnd.pick(5))]},
                                                             {"roof:shape", roof},
