@@ -1,5 +1,7 @@
 #include "ave/crowd_sim/crowd_sim.hpp"
 
+#include "ave/core/so3.hpp"
+
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -12,12 +14,6 @@ namespace {
 double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
 double gauss(std::mt19937_64& rng, double sigma) {
   return sigma > 0 ? std::normal_distribution<double>(0.0, sigma)(rng) : 0.0;
-}
-
-Eigen::Quaterniond exp_so3(const Eigen::Vector3d& theta) {
-  const double angle = theta.norm();
-  if (angle == 0.0) return Eigen::Quaterniond::Identity();
-  return Eigen::Quaterniond(Eigen::AngleAxisd(angle, theta / angle));
 }
 
 std::vector<float> noisy(const std::vector<float>& base, double sigma, std::mt19937_64& rng) {
@@ -132,7 +128,8 @@ Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world
     f.true_pose_W_C = cam.true_pose_at(t_s);
     advance_pose_error(cam, st, t_s, scenario.options.phone_pose_error_tau_s);
     // R_true = R_est · Exp(δθ), p_true = p_est + δp.
-    f.estimated_pose_W_C.q_W_C = (f.true_pose_W_C.q_W_C * exp_so3(st.xi.head<3>()).conjugate()).normalized();
+    f.estimated_pose_W_C.q_W_C =
+        (f.true_pose_W_C.q_W_C * so3_exp_quaternion(st.xi.head<3>()).conjugate()).normalized();
     f.estimated_pose_W_C.p_W_m = f.true_pose_W_C.p_W_m - st.xi.tail<3>();
     f.pose_covariance = cam.reported_covariance();
 

@@ -1,17 +1,13 @@
 #include "ave/fusion/frame_pose.hpp"
 
+#include "ave/core/so3.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <utility>
 
 namespace ave::fusion {
 namespace {
-
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
 
 // Rotation about z_B by `deg` (multiples of 90 exactly, so the matrices are exact integers).
 Eigen::Matrix3d rot_z(int deg) {

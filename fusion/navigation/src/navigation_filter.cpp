@@ -1,6 +1,7 @@
 #include "ave/fusion/navigation_filter.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/so3.hpp"
 #include "ave/fusion/key_value_text.hpp"
 
 #include <fmt/format.h>
@@ -19,12 +20,6 @@ using Vec9 = Eigen::Matrix<double, 9, 1>;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 
 constexpr double kNsPerS = 1e9;
-
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
 
 // Regularised lower incomplete gamma P(a, x): series for x < a + 1, Lentz's continued fraction
 // for the complement otherwise (Numerical Recipes §6.2); both converge fast in their ranges.

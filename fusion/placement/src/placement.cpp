@@ -1,5 +1,7 @@
 #include "ave/placement/placement.hpp"
 
+#include "ave/core/so3.hpp"
+
 #include <Eigen/Geometry>
 
 #include <array>
@@ -9,12 +11,6 @@ namespace ave::placement {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-Eigen::Matrix3d exp_so3(const Eigen::Vector3d& theta) {
-  const double angle = theta.norm();
-  if (angle == 0.0) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(angle, theta / angle).toRotationMatrix();
-}
 
 bool finite_box(const detect::BoxPx& b) {
   return std::isfinite(b.x_px) && std::isfinite(b.y_px) && std::isfinite(b.w_px) && std::isfinite(b.h_px) &&
@@ -45,7 +41,7 @@ struct FootRay {
   std::optional<world::RayHit> cast(const Eigen::Matrix<double, 8, 1>& x) const {
     const auto ray = camera.ray_C(foot_px + x.segment<2>(6));
     if (!ray) return std::nullopt;
-    const Eigen::Matrix3d dR = exp_so3(x.head<3>());
+    const Eigen::Matrix3d dR = so3_exp_matrix(x.head<3>());
     const Eigen::Matrix3d R = side == RotationErrorSide::camera ? Eigen::Matrix3d(R_W_C * dR) : Eigen::Matrix3d(dR * R_W_C);
     return world.cast(p_W_m + x.segment<3>(3), R * *ray);
   }
