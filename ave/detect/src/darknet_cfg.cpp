@@ -1,6 +1,7 @@
 #include "darknet_cfg.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/text.hpp"
 
 #include <fmt/format.h>
 
@@ -13,13 +14,6 @@
 
 namespace ave::detect::internal {
 namespace {
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
 
 struct Section {
   std::string type;
@@ -49,17 +43,17 @@ DarknetCfg read_darknet_cfg(const std::filesystem::path& cfg) {
   int n = 0;
   while (std::getline(in, line)) {
     ++n;
-    const std::string t = trim(line);
+    const std::string t(trim(line));
     if (t.empty() || t[0] == '#' || t[0] == ';') continue;
     if (t[0] == '[') {
       if (t.back() != ']') throw InputError(cfg.string(), fmt::format("line {}: malformed section header '{}'", n, t));
-      sections.push_back({trim(t.substr(1, t.size() - 2)), {}, n});
+      sections.push_back({std::string(trim(t.substr(1, t.size() - 2))), {}, n});
       continue;
     }
     const auto eq = t.find('=');
     if (eq == std::string::npos || sections.empty())
       throw InputError(cfg.string(), fmt::format("line {}: expected key=value inside a [section], got '{}'", n, t));
-    sections.back().keys[trim(t.substr(0, eq))] = trim(t.substr(eq + 1));
+    sections.back().keys[std::string(trim(t.substr(0, eq)))] = trim(t.substr(eq + 1));
   }
   if (in.bad()) throw InputError(cfg.string(), "read error");
   if (sections.empty() || (sections[0].type != "net" && sections[0].type != "network"))
@@ -102,7 +96,7 @@ DarknetCfg read_darknet_cfg(const std::filesystem::path& cfg) {
       while (std::getline(ss, item, ',')) {
         int idx = 0;
         try {
-          idx = std::stoi(trim(item));
+          idx = std::stoi(std::string(trim(item)));
         } catch (const std::exception&) {
           throw InputError(cfg.string(), fmt::format("line {}: [route] layers '{}' is not a list of integers", s.line, it->second));
         }

@@ -1,5 +1,7 @@
 #include "exif_time.hpp"
 
+#include "ave/core/text.hpp"
+
 #include <fmt/format.h>
 
 #include <cctype>
@@ -27,14 +29,6 @@ bool expect(std::string_view s, std::size_t& pos, std::string_view one_of) {
   if (pos >= s.size() || one_of.find(s[pos]) == std::string_view::npos) return false;
   ++pos;
   return true;
-}
-
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (std::isspace(static_cast<unsigned char>(s.front())) || s.front() == '\0'))
-    s.remove_prefix(1);
-  while (!s.empty() && (std::isspace(static_cast<unsigned char>(s.back())) || s.back() == '\0'))
-    s.remove_suffix(1);
-  return s;
 }
 
 unsigned days_in_month(int y, unsigned m) {
@@ -82,7 +76,7 @@ std::int64_t days_from_civil(int year, unsigned month, unsigned day) {
 }
 
 std::optional<std::int64_t> parse_date_days(std::string_view text) {
-  text = trim(text);
+  text = trim(text, kExifBlanks);
   std::size_t pos = 0;
   const auto d = date_days(text, pos);
   if (!d || pos != text.size()) return std::nullopt;
@@ -90,7 +84,7 @@ std::optional<std::int64_t> parse_date_days(std::string_view text) {
 }
 
 std::optional<ParsedDateTime> parse_date_time(std::string_view text) {
-  text = trim(text);
+  text = trim(text, kExifBlanks);
   std::size_t pos = 0;
   const auto days = date_days(text, pos);
   if (!days || !expect(text, pos, " T")) return std::nullopt;
@@ -127,7 +121,7 @@ std::optional<ParsedDateTime> parse_date_time(std::string_view text) {
 }
 
 std::optional<std::int64_t> parse_subsec_ns(std::string_view text) {
-  text = trim(text);
+  text = trim(text, kExifBlanks);
   if (text.empty()) return std::nullopt;
   std::int64_t ns = 0;
   std::int64_t scale = ns_per_s / 10;
@@ -141,7 +135,7 @@ std::optional<std::int64_t> parse_subsec_ns(std::string_view text) {
 }
 
 std::optional<int> parse_utc_offset_min(std::string_view text) {
-  text = trim(text);
+  text = trim(text, kExifBlanks);
   if (text.size() != 6 || (text[0] != '+' && text[0] != '-') || text[3] != ':') return std::nullopt;
   std::size_t pos = 1;
   const auto h = digits(text, pos, 2);

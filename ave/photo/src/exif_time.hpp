@@ -6,6 +6,10 @@
 
 namespace ave::photo::detail {
 
+// What EXIF and XMP text values are trimmed of (ave::trim): NUL padding and the blanks of
+// std::isspace in the "C" locale, which AVE never changes.
+inline constexpr std::string_view kExifBlanks{"\0 \t\n\v\f\r", 7};
+
 // Days since 1970-01-01 of a proleptic Gregorian date (Howard Hinnant's days_from_civil).
 std::int64_t days_from_civil(int year, unsigned month, unsigned day);
 

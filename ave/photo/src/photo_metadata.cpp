@@ -9,6 +9,7 @@
 #include "ave/photo/photo_metadata.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/text.hpp"
 #include "exif_time.hpp"
 #include "photo_reader_detail.hpp"
 
@@ -113,14 +114,6 @@ std::unique_ptr<Exiv2::Image> open_image_file(const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 // Typed access to EXIF entries, warning on wrong types instead of guessing.
 
-std::string trim(std::string s) {
-  auto bad = [](unsigned char c) { return c == '\0' || std::isspace(c); };
-  while (!s.empty() && bad(static_cast<unsigned char>(s.back()))) s.pop_back();
-  std::size_t i = 0;
-  while (i < s.size() && bad(static_cast<unsigned char>(s[i]))) ++i;
-  return s.substr(i);
-}
-
 class ExifView {
 public:
   explicit ExifView(const Exiv2::ExifData& ed) {
@@ -166,7 +159,7 @@ std::optional<std::string> exif_text(const Exiv2::Exifdatum* d, Warnings& w) {
                             Exiv2::TypeInfo::typeName(d->typeId()) ? Exiv2::TypeInfo::typeName(d->typeId()) : "?"));
     return std::nullopt;
   }
-  std::string s = trim(d->toString());
+  std::string s(trim(d->toString(), detail::kExifBlanks));
   if (s.empty()) return std::nullopt;
   return s;
 }
@@ -247,11 +240,12 @@ const Exiv2::Xmpdatum* xmp_find(const Exiv2::XmpData& xd, std::string_view prefi
 std::optional<std::string> xmp_text(const Exiv2::XmpData& xd, std::string_view prefix, std::string_view name) {
   const auto* d = xmp_find(xd, prefix, name);
   if (!d) return std::nullopt;
-  std::string s = trim(d->toString());
+  std::string s(trim(d->toString(), detail::kExifBlanks));
   // Language alternatives print as lang="x-default" text.
   if (s.rfind("lang=", 0) == 0) {
     const auto sp = s.find(' ');
-    s = sp == std::string::npos ? "" : trim(s.substr(sp + 1));
+    s = sp == std::string::npos ? std::string()
+                                : std::string(trim(std::string_view(s).substr(sp + 1), detail::kExifBlanks));
   }
   if (s.empty()) return std::nullopt;
   return s;
@@ -289,7 +283,7 @@ std::optional<double> xmp_number(const Exiv2::XmpData& xd, std::string_view pref
 // XMP GPS coordinate (XMP Specification Part 2, "GPSCoordinate"): "DDD,MM,SSk" or "DDD,MM.mmk",
 // k = N/S/E/W.
 std::optional<double> parse_xmp_coordinate(std::string s, char pos_ref, char neg_ref) {
-  s = trim(std::move(s));
+  s = std::string(trim(s, detail::kExifBlanks));
   if (s.size() < 2) return std::nullopt;
   const char ref = static_cast<char>(std::toupper(static_cast<unsigned char>(s.back())));
   if (ref != pos_ref && ref != neg_ref) return std::nullopt;

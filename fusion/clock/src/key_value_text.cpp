@@ -1,6 +1,7 @@
 #include "ave/fusion/key_value_text.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/text.hpp"
 
 #include <fmt/format.h>
 
@@ -11,12 +12,8 @@
 namespace ave::fusion {
 namespace {
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return s.substr(b, e - b + 1);
-}
+// Blanks around keys and values (lines come from getline(), so they hold no LF).
+constexpr std::string_view kLineBlanks = " \t\r";
 
 [[noreturn]] void bad_value(const KeyValue& kv, const std::string& source, const char* expected) {
   throw InputError(source, fmt::format("line {}: {} = '{}' is not {}", kv.line, kv.key, kv.value, expected));
@@ -32,11 +29,12 @@ std::vector<KeyValue> parse_key_values(const std::string& text, const std::strin
   while (std::getline(in, raw)) {
     ++line;
     const auto hash = raw.find('#');
-    const std::string content = trim(hash == std::string::npos ? raw : raw.substr(0, hash));
+    const std::string content(trim(hash == std::string::npos ? raw : raw.substr(0, hash), kLineBlanks));
     if (content.empty()) continue;
     const auto eq = content.find('=');
     if (eq == std::string::npos) throw InputError(source, fmt::format("line {}: expected key=value", line));
-    KeyValue kv{trim(content.substr(0, eq)), trim(content.substr(eq + 1)), line};
+    KeyValue kv{std::string(trim(std::string_view(content).substr(0, eq), kLineBlanks)),
+                std::string(trim(std::string_view(content).substr(eq + 1), kLineBlanks)), line};
     if (kv.key.empty()) throw InputError(source, fmt::format("line {}: empty key", line));
     out.push_back(std::move(kv));
   }

@@ -2,6 +2,7 @@
 
 #include "ave/core/atomic_file.hpp"
 #include "ave/core/error.hpp"
+#include "ave/core/text.hpp"
 
 #include <fmt/format.h>
 
@@ -19,13 +20,9 @@ namespace {
 constexpr std::size_t kMinFields = 6;
 constexpr std::size_t kMaxFields = 10;
 
-bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
-
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && is_blank(s.front())) s.remove_prefix(1);
-  while (!s.empty() && is_blank(s.back())) s.remove_suffix(1);
-  return s;
-}
+// Blanks between and around fields (lines are split at '\n' first).
+constexpr std::string_view kFieldBlanks = " \t\r\v\f";
+bool is_blank(char c) { return kFieldBlanks.find(c) != std::string_view::npos; }
 
 // Splits one line into fields: commas when the line has any (blanks around them ignored; one
 // trailing comma tolerated), else runs of blanks. Returns false for an empty field.
@@ -35,7 +32,8 @@ bool split_fields(std::string_view line, std::vector<std::string_view>& fields) 
     std::size_t start = 0;
     while (true) {
       const std::size_t comma = line.find(',', start);
-      const std::string_view field = trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
+      const std::size_t len = comma == std::string_view::npos ? std::string_view::npos : comma - start;
+      const std::string_view field = trim(line.substr(start, len), kFieldBlanks);
       if (comma == std::string_view::npos) {
         if (!field.empty()) fields.push_back(field);
         else if (fields.empty()) return false;
@@ -80,7 +78,7 @@ MotSequence parse_mot_text(std::string_view text, const std::string& source) {
     const std::string_view raw = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
     pos = nl == std::string_view::npos ? text.size() : nl + 1;
     ++line_no;
-    const std::string_view line = trim(raw);
+    const std::string_view line = trim(raw, kFieldBlanks);
     if (line.empty() || line.front() == '#') continue;
     auto fail = [&](const std::string& why) -> InputError {
       return InputError(source, fmt::format("line {}: {} (\"{}\")", line_no, why,

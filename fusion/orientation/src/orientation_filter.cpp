@@ -16,6 +16,7 @@
 #include "ave/fusion/orientation_filter.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/text.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -221,17 +222,13 @@ OrientationFilterOptions OrientationFilterOptions::parse(const std::string& text
   while (std::getline(in, line)) {
     ++line_no;
     if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
-    auto trim = [](std::string s) {
-      const auto b = s.find_first_not_of(" \t\r");
-      const auto e = s.find_last_not_of(" \t\r");
-      return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
-    };
-    line = trim(line);
+    constexpr std::string_view blanks = " \t\r";
+    line = std::string(trim(line, blanks));
     if (line.empty()) continue;
     const auto eq = line.find('=');
     if (eq == std::string::npos) throw InputError(source, "line " + std::to_string(line_no) + ": expected key=value");
-    const std::string key = trim(line.substr(0, eq));
-    const std::string value = trim(line.substr(eq + 1));
+    const std::string key(trim(std::string_view(line).substr(0, eq), blanks));
+    const std::string value(trim(std::string_view(line).substr(eq + 1), blanks));
     bool found = false;
     if (key == "mode") {
       found = true;

@@ -5,6 +5,7 @@
 #include "ave/world/s3db_tags.hpp"
 
 #include "ave/core/error.hpp"
+#include "ave/core/text.hpp"
 #include "parse.hpp"
 
 #include <algorithm>
@@ -135,7 +136,7 @@ void interpret_appearance(TagReader& reader, BuildingShape& shape) {
   if (const std::string* v = reader.get("roof:material")) shape.roof_material = *v;
 
   if (const std::string* v = reader.get("roof:shape")) {
-    const std::string name = lower(detail::trim(*v));
+    const std::string name = lower(trim(*v));
     const auto* it = std::find_if(kRoofShapes.begin(), kRoofShapes.end(),
                                   [&](const RoofShapeName& row) { return row.name == name; });
     if (it != kRoofShapes.end()) shape.roof_shape = it->shape;
@@ -147,7 +148,7 @@ void interpret_appearance(TagReader& reader, BuildingShape& shape) {
     else reader.warn("roof:direction", parsed.why);
   }
   if (const std::string* v = reader.get("roof:orientation")) {
-    const std::string name = lower(detail::trim(*v));
+    const std::string name = lower(trim(*v));
     if (name == "along") shape.roof_orientation = RoofOrientation::along;
     else if (name == "across") shape.roof_orientation = RoofOrientation::across;
     else reader.warn("roof:orientation", "not along or across; using along");

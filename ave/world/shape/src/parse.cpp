@@ -3,6 +3,7 @@
 // with a warning that names the value, so bad data is visible in the build statistics.
 #include "parse.hpp"
 
+#include "ave/core/text.hpp"
 #include "ave/world/s3db_tags.hpp"
 
 #include <array>
@@ -16,7 +17,6 @@ namespace {
 
 constexpr char ascii_lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
 
-bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
 
 bool iequals(std::string_view a, std::string_view b) {
@@ -91,12 +91,6 @@ std::optional<int> hex_digit(char c) {
 }
 
 } // namespace
-
-std::string_view trim(std::string_view text) {
-  while (!text.empty() && is_blank(text.front())) text.remove_prefix(1);
-  while (!text.empty() && is_blank(text.back())) text.remove_suffix(1);
-  return text;
-}
 
 Parsed<double> parse_decimal(std::string_view text) {
   text = trim(text);

@@ -14,8 +14,6 @@ template <typename T> struct Parsed {
   std::string_view why;  // empty when value is set
 };
 
-std::string_view trim(std::string_view text);
-
 // A non-negative decimal number "12", "12.5", ".5", "12." (digits and at most one '.').
 Parsed<double> parse_decimal(std::string_view text);
 Parsed<double> parse_length(std::string_view text);
