@@ -1,6 +1,7 @@
 #pragma once
 // CRC-32 as MCAP uses it (IEEE 802.3, reflected polynomial 0xEDB88320, initial value and final
-// XOR 0xFFFFFFFF: the zlib crc32). Incremental: crc32_update(crc32_update(0, a), b) == crc32(a+b).
+// XOR 0xFFFFFFFF), computed by zlib's crc32_z. Incremental: crc32_update(crc32_update(0, a), b) ==
+// crc32(a+b).
 #include <cstddef>
 #include <cstdint>
 

@@ -13,7 +13,8 @@
 namespace ave::recording {
 namespace {
 
-// Bitwise CRC-32 (IEEE, reflected 0xEDB88320), independent of the library's table version.
+// Bitwise CRC-32 (IEEE, reflected 0xEDB88320) from its definition: an oracle independent of the
+// zlib crc32 the library uses.
 std::uint32_t bit_crc(const std::vector<std::uint8_t>& v, std::size_t from, std::size_t to) {
   std::uint32_t c = 0xFFFFFFFFU;
   for (std::size_t i = from; i < to; ++i) {
