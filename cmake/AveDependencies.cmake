@@ -12,6 +12,8 @@ find_package(EXPAT REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(BZip2 REQUIRED)
 find_package(CURL REQUIRED)
+# libcrypto: SHA-256 of stored images (ave_store), base64 of recorded frames (ave_recording).
+find_package(OpenSSL REQUIRED)
 
 # GeographicLib ships only a find module on Debian.
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)

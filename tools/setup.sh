@@ -13,7 +13,7 @@ packages=(
   # world model: OSM, terrain, geometry, glTF
   libosmium2-dev libprotozero-dev libexpat1-dev zlib1g-dev libbz2-dev
   libgdal-dev gdal-bin libgeos-dev libtinygltf-dev libstb-dev
-  libcurl4-openssl-dev
+  libcurl4-openssl-dev libssl-dev
   # reference tools the tests compare against
   osmium-tool nodejs
   # photos and the store

@@ -5,5 +5,5 @@ ave_library(ave_recording
   SOURCES src/crc32.cpp src/compression.cpp src/file_source.cpp src/mcap_writer.cpp src/mcap_reader.cpp src/recover.cpp
           src/base64.cpp src/device_json.cpp src/device_log.cpp
   PUBLIC_DEPS ave_core
-  PRIVATE_DEPS ZLIB::ZLIB PkgConfig::ZSTD PkgConfig::LZ4 nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
+  PRIVATE_DEPS ZLIB::ZLIB OpenSSL::Crypto PkgConfig::ZSTD PkgConfig::LZ4 nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
 target_compile_definitions(ave_recording PRIVATE AVE_RECORDING_VERSION="${PROJECT_VERSION}")

@@ -1,70 +1,59 @@
 #include "base64.hpp"
 
-#include <array>
+#include <openssl/evp.h>
+
+#include <algorithm>
+#include <cstddef>
 
 namespace ave::recording::detail {
 namespace {
-constexpr char alphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-constexpr std::array<std::int8_t, 256> make_decode() {
-  std::array<std::int8_t, 256> t{};
-  for (auto& v : t) v = -1;
-  for (int i = 0; i < 64; ++i) t[static_cast<unsigned char>(alphabet[i])] = static_cast<std::int8_t>(i);
-  return t;
+
+// EVP_{En,De}codeBlock take an int length: larger inputs go through in pieces that are whole
+// base64 quanta (3 bytes in, 4 characters out).
+constexpr std::size_t kEncodePieceBytes = std::size_t{3} << 28;
+constexpr std::size_t kDecodePieceChars = std::size_t{4} << 28;
+
+bool in_alphabet(char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '+' || c == '/';
 }
-constexpr auto decode_table = make_decode();
+
 } // namespace
 
 std::string base64_encode(const std::uint8_t* data, std::size_t size) {
-  std::string out;
-  out.reserve((size + 2) / 3 * 4);
-  std::size_t i = 0;
-  for (; i + 3 <= size; i += 3) {
-    const std::uint32_t v = static_cast<std::uint32_t>(data[i]) << 16 | static_cast<std::uint32_t>(data[i + 1]) << 8 | data[i + 2];
-    out += alphabet[v >> 18];
-    out += alphabet[(v >> 12) & 63];
-    out += alphabet[(v >> 6) & 63];
-    out += alphabet[v & 63];
+  // +1: EVP_EncodeBlock writes a terminating NUL after the last quantum.
+  std::string out((size + 2) / 3 * 4 + 1, '\0');
+  auto* t = reinterpret_cast<unsigned char*>(out.data());
+  for (std::size_t done = 0; done < size;) {
+    const std::size_t n = std::min(size - done, kEncodePieceBytes);
+    t += EVP_EncodeBlock(t, data + done, static_cast<int>(n));
+    done += n;
   }
-  if (size - i == 1) {
-    const std::uint32_t v = static_cast<std::uint32_t>(data[i]) << 16;
-    out += alphabet[v >> 18];
-    out += alphabet[(v >> 12) & 63];
-    out += "==";
-  } else if (size - i == 2) {
-    const std::uint32_t v = static_cast<std::uint32_t>(data[i]) << 16 | static_cast<std::uint32_t>(data[i + 1]) << 8;
-    out += alphabet[v >> 18];
-    out += alphabet[(v >> 12) & 63];
-    out += alphabet[(v >> 6) & 63];
-    out += '=';
-  }
+  out.pop_back();
   return out;
 }
 
 std::optional<std::vector<std::uint8_t>> base64_decode(std::string_view text) {
+  // EVP_DecodeBlock is lenient where this contract is strict: it skips leading blanks and
+  // trailing non-base64 characters, decodes '=' anywhere as zero bits and counts padding as
+  // output bytes. So the text is checked here first and the padding taken off the result.
   if (text.size() % 4 != 0) return std::nullopt;
-  std::vector<std::uint8_t> out;
-  out.reserve(text.size() / 4 * 3);
-  for (std::size_t i = 0; i < text.size(); i += 4) {
-    const bool last = i + 4 == text.size();
-    int pad = 0;
-    std::uint32_t v = 0;
-    for (std::size_t k = 0; k < 4; ++k) {
-      const char ch = text[i + k];
-      if (ch == '=') {
-        if (!last || k < 2) return std::nullopt;
-        ++pad;
-        v <<= 6;
-        continue;
-      }
-      if (pad > 0) return std::nullopt;  // data after padding
-      const std::int8_t d = decode_table[static_cast<unsigned char>(ch)];
-      if (d < 0) return std::nullopt;
-      v = v << 6 | static_cast<std::uint32_t>(d);
-    }
-    out.push_back(static_cast<std::uint8_t>(v >> 16));
-    if (pad < 2) out.push_back(static_cast<std::uint8_t>(v >> 8));
-    if (pad < 1) out.push_back(static_cast<std::uint8_t>(v));
+  std::size_t pad = 0;
+  if (!text.empty() && text.back() == '=') pad = text[text.size() - 2] == '=' ? 2 : 1;
+  const std::size_t data_chars = text.size() - pad;
+  for (std::size_t i = 0; i < data_chars; ++i)
+    if (!in_alphabet(text[i])) return std::nullopt;  // '=' before the last quantum's end included
+
+  std::vector<std::uint8_t> out(text.size() / 4 * 3);
+  auto* t = out.data();
+  const auto* f = reinterpret_cast<const unsigned char*>(text.data());
+  for (std::size_t done = 0; done < text.size();) {
+    const std::size_t n = std::min(text.size() - done, kDecodePieceChars);
+    const int got = EVP_DecodeBlock(t, f + done, static_cast<int>(n));
+    if (got < 0) return std::nullopt;
+    t += got;
+    done += n;
   }
+  out.erase(out.end() - static_cast<std::ptrdiff_t>(pad), out.end());
   return out;
 }
 
