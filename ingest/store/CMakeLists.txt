@@ -3,7 +3,7 @@
 ave_library(ave_store
   SOURCES src/store.cpp src/schema.cpp src/sqlite.cpp src/sha256.cpp
   PUBLIC_DEPS ave_core nlohmann_json::nlohmann_json
-  PRIVATE_DEPS SQLite::SQLite3 fmt::fmt)
+  PRIVATE_DEPS SQLite::SQLite3 OpenSSL::Crypto fmt::fmt)
 
 if(TARGET ave_photo)
   add_subdirectory(photos)

@@ -1,5 +1,6 @@
 #pragma once
-// SHA-256 (FIPS 180-4), the content hash that names every image in the store.
+// SHA-256 (FIPS 180-4), the content hash that names every image in the store. Computed by
+// OpenSSL's libcrypto (EVP); its types stay out of this header.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -8,25 +9,31 @@
 #include <string>
 #include <string_view>
 
+struct evp_md_ctx_st;  // OpenSSL's EVP_MD_CTX
+
 namespace ave::store {
 
 using Sha256Digest = std::array<std::uint8_t, 32>;
 
 // Incremental hasher: update() any number of times, then finish() once.
+// Copying copies the state so far; a moved-from hasher throws std::logic_error when used.
+// std::bad_alloc when libcrypto cannot allocate, std::runtime_error when it fails otherwise.
 class Sha256 {
 public:
   Sha256();
+  Sha256(const Sha256& other);
+  Sha256& operator=(const Sha256& other);
+  Sha256(Sha256&& other) noexcept;
+  Sha256& operator=(Sha256&& other) noexcept;
+  ~Sha256();
+
   void update(std::span<const std::uint8_t> bytes);
   void update(std::string_view text);
   // Returns the digest; the object must not be updated afterwards (throws std::logic_error).
   Sha256Digest finish();
 
 private:
-  void compress(const std::uint8_t* block);
-  std::array<std::uint32_t, 8> h_{};
-  std::array<std::uint8_t, 64> buffer_{};
-  std::size_t buffered_ = 0;
-  std::uint64_t total_bytes_ = 0;
+  evp_md_ctx_st* ctx_ = nullptr;
   bool finished_ = false;
 };
 
