@@ -6,6 +6,7 @@
 #include "test_support.hpp"
 #include "tool_runner.hpp"
 
+#include <GeographicLib/UTMUPS.hpp>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -303,6 +304,64 @@ TEST(UtmRoundTrip, ForwardThenReverseOverAGridInStandardAndNeighbouringZones) {
   EXPECT_GT(count, 1000);
   EXPECT_LT(max_m, 1e-6);
   std::cout << "UTM round trip (" << count << " projections): max error " << max_m * 1e9 << " nm\n";
+}
+
+// reverse() gives the convergence and scale that forward() gives for the same point (and both are
+// GeographicLib's own values), in standard, neighbouring and across-the-equator zones and in UPS.
+TEST(UtmRoundTrip, ReverseReturnsForwardsConvergenceAndScale) {
+  struct Case {
+    Geodetic p;
+    UtmZone zone;
+  };
+  std::vector<Case> cases;
+  for (double lat = -79.5; lat <= 83.5; lat += 7.9) {
+    for (double lon = -179.9; lon < 180.0; lon += 13.7) {
+      const Geodetic p{lat, lon};
+      const UtmZone standard = UtmProjection::standard_zone(p);
+      for (int dz : {-1, 0, 1}) cases.push_back({p, {(standard.zone - 1 + dz + 60) % 60 + 1, standard.northern}});
+    }
+  }
+  for (double lat : {-1.5, -0.2, 0.3, 1.8})  // across the equator from the world's hemisphere
+    for (bool northern : {true, false}) cases.push_back({{lat, 3.7}, {31, northern}});
+  for (double lat : {84.5, 87.0, 89.9}) cases.push_back({{lat, 40.0}, {0, true}});  // UPS
+  for (double lat : {-80.5, -86.0, -89.9}) cases.push_back({{lat, -120.0}, {0, false}});
+
+  int count = 0;
+  double max_convergence_deg = 0, max_scale = 0;
+  for (const auto& k : cases) {
+    SCOPED_TRACE("lat " + num(k.p.lat_deg) + " lon " + num(k.p.lon_deg) + " zone " + std::to_string(k.zone.zone) +
+                 (k.zone.northern ? "n" : "s"));
+    const UtmProjection proj(k.zone);
+    UtmCoordinates c;
+    try {
+      c = proj.forward(k.p);
+    } catch (const std::invalid_argument&) {
+      continue;  // a neighbouring zone too far east or west at this latitude
+    }
+    const GeodeticCoordinates r = proj.reverse(c.easting_m, c.northing_m);
+    EXPECT_NEAR(r.convergence_deg, c.convergence_deg, 1e-9);
+    EXPECT_NEAR(r.scale, c.scale, 1e-12);
+    max_convergence_deg = std::max(max_convergence_deg, std::abs(r.convergence_deg - c.convergence_deg));
+    max_scale = std::max(max_scale, std::abs(r.scale - c.scale));
+
+    // GeographicLib directly: forward in the zone, and reverse of our (hemisphere-kept) coordinates.
+    int zone_out = 0;
+    bool northp_out = false;
+    double x = 0, y = 0, gamma_f = 0, k_f = 0;
+    GeographicLib::UTMUPS::Forward(k.p.lat_deg, k.p.lon_deg, zone_out, northp_out, x, y, gamma_f, k_f, k.zone.zone);
+    EXPECT_EQ(c.convergence_deg, gamma_f);
+    EXPECT_EQ(c.scale, k_f);
+    double lat = 0, lon = 0, gamma_r = 0, k_r = 0;
+    GeographicLib::UTMUPS::Reverse(k.zone.zone, k.zone.northern, c.easting_m, c.northing_m, lat, lon, gamma_r, k_r);
+    EXPECT_EQ(r.convergence_deg, gamma_r);
+    EXPECT_EQ(r.scale, k_r);
+    EXPECT_EQ(r.lat_deg, lat);
+    EXPECT_EQ(r.lon_deg, lon);
+    ++count;
+  }
+  EXPECT_GT(count, 300);
+  std::cout << "UTM reverse convergence/scale (" << count << " points): max |Δγ| " << max_convergence_deg
+            << " deg, max |Δk| " << max_scale << " vs forward\n";
 }
 
 TEST(UtmErrors, InvalidZonesAndCoordinatesThrow) {

@@ -51,13 +51,14 @@ UtmCoordinates UtmProjection::forward(const Geodetic& p) const {
   return out;
 }
 
-Geodetic UtmProjection::reverse(double easting_m, double northing_m) const {
+GeodeticCoordinates UtmProjection::reverse(double easting_m, double northing_m) const {
   if (!std::isfinite(easting_m) || !std::isfinite(northing_m))
     throw std::invalid_argument("UTM/UPS coordinates not finite: easting " + std::to_string(easting_m) + ", northing " +
                                 std::to_string(northing_m));
-  Geodetic g;
+  GeodeticCoordinates g;
   try {
-    GeographicLib::UTMUPS::Reverse(zone_.zone, zone_.northern, easting_m, northing_m, g.lat_deg, g.lon_deg);
+    GeographicLib::UTMUPS::Reverse(zone_.zone, zone_.northern, easting_m, northing_m, g.lat_deg, g.lon_deg,
+                                   g.convergence_deg, g.scale);
   } catch (const GeographicLib::GeographicErr& e) {
     throw std::invalid_argument(e.what());
   }

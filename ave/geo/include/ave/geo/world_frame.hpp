@@ -19,11 +19,19 @@ struct UtmZone {
   bool operator==(const UtmZone&) const = default;
 };
 
+// What forward() gives: grid coordinates, with the grid's convergence and scale at the point.
 struct UtmCoordinates {
   double easting_m = 0.0;
   double northing_m = 0.0;
-  double convergence_deg = 0.0;  // meridian convergence: bearing of grid north clockwise from true north
-  double scale = 1.0;            // point scale factor k
+  double convergence_deg = 0.0;  // meridian convergence γ, degrees: bearing of grid north clockwise from true north
+  double scale = 1.0;            // point scale factor k (grid distance / ellipsoid distance), dimensionless
+};
+
+// What reverse() gives: the geodetic position, with the same convergence and scale as forward()
+// gives for it. A Geodetic, so callers that want only the position keep using it as one.
+struct GeodeticCoordinates : Geodetic {
+  double convergence_deg = 0.0;  // meridian convergence γ, degrees, as in UtmCoordinates
+  double scale = 1.0;            // point scale factor k, dimensionless, as in UtmCoordinates
 };
 
 // UTM/UPS in one zone, chosen once. Points outside the zone's usual 6° strip are still projected
@@ -43,7 +51,8 @@ public:
   // Throw std::invalid_argument for latitude outside [-90, 90], non-finite values, or coordinates
   // outside the ranges above.
   UtmCoordinates forward(const Geodetic& p) const;
-  Geodetic reverse(double easting_m, double northing_m) const;
+  // Grid coordinates (metres, this world's hemisphere: see above) to WGS84.
+  GeodeticCoordinates reverse(double easting_m, double northing_m) const;
   const UtmZone& zone() const { return zone_; }
 
 private:
