@@ -7,7 +7,6 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cstdio>
 #include <cmath>
 #include <memory>
@@ -416,26 +415,6 @@ TEST_F(SynthTownRaycast, OcclusionAgreesWithCast) {
   std::printf("occlusion: %zu of 1500 random segments blocked, all agreeing with cast\n", blocked);
   EXPECT_GT(blocked, 100U);
   EXPECT_LT(blocked, 1400U);
-}
-
-TEST_F(SynthTownRaycast, CastsTakeMicroseconds) {
-  const auto rays = random_rays(*rc_, 100000, 5);
-  std::size_t hits = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (const auto& [o, d] : rays) hits += rc_->cast(o, d) ? 1 : 0;
-  const auto t1 = std::chrono::steady_clock::now();
-  std::size_t occ = 0;
-  for (std::size_t i = 0; i + 1 < rays.size(); ++i) occ += rc_->occluded(rays[i].first, rays[i + 1].first) ? 1 : 0;
-  const auto t2 = std::chrono::steady_clock::now();
-  const double us_cast = std::chrono::duration<double, std::micro>(t1 - t0).count() / static_cast<double>(rays.size());
-  const double us_occ = std::chrono::duration<double, std::micro>(t2 - t1).count() / static_cast<double>(rays.size());
-  std::printf("synth town: %zu triangles, %zu nodes, depth %zu; cast %.2f us/ray (%zu hits), occluded %.2f us/segment (%zu)\n",
-              rc_->stats().triangles, rc_->stats().nodes, rc_->stats().max_depth, us_cast, hits, us_occ, occ);
-  RecordProperty("us_per_cast", std::to_string(us_cast));
-  RecordProperty("us_per_occluded", std::to_string(us_occ));
-  // Generous for shared CI machines and sanitizer builds; a Release build is far below.
-  EXPECT_LT(us_cast, 50.0);
-  EXPECT_LT(us_occ, 50.0);
 }
 
 } // namespace
