@@ -12,11 +12,14 @@ option(AVE_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(AVE_BUILD_FUZZERS "Build the libFuzzer targets (clang only; tests/fuzz/run_fuzzers.sh)" OFF)
 set(AVE_ONLY_MODULES "" CACHE STRING "Build only these optional modules of devices/ and ingest/ (empty: all)")
 set(AVE_SANITIZERS "" CACHE STRING "Comma-separated -fsanitize= list, e.g. address,undefined")
-
-# Fuzz builds instrument every library for coverage, not just the fuzz targets: the parsers under
-# test live in the libraries, and a fuzzer that cannot see their branches fuzzes blind.
-if(AVE_BUILD_FUZZERS)
-  add_compile_options(-fsanitize=fuzzer-no-link)
+# CI's clean builds compile each target's sources in batches, parsing the heavy third-party headers
+# (Eigen, nlohmann/json, GoogleTest, CLI11, OpenCV, GDAL) once per batch instead of once per file.
+# Off by default: a developer's one-line edit then recompiles one file, not its batch.
+option(AVE_UNITY_BUILD "Compile each target's sources in batches (CI's clean builds)" OFF)
+set(AVE_UNITY_BATCH_SIZE 8 CACHE STRING "Sources per batch when AVE_UNITY_BUILD is on")
+if(AVE_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${AVE_UNITY_BATCH_SIZE})
 endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
@@ -38,6 +41,7 @@ add_subdirectory(ingest)
 # What people look at: posed frames for the viewer (GL-free), the OpenGL renderer, the viewer.
 add_subdirectory(ave/scene)
 add_subdirectory(ave/render)
+add_subdirectory(ave/synthetic)
 add_subdirectory(ave/projection)
 add_subdirectory(ave/viewer)
 add_subdirectory(ave/cli)

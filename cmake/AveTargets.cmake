@@ -9,6 +9,15 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   list(APPEND AVE_WARNING_FLAGS -Wno-restrict)
 endif()
 
+# lld links the large test executables several times faster than GNU ld (both compilers).
+option(AVE_USE_LLD "Link with lld when it is installed" ON)
+if(AVE_USE_LLD)
+  find_program(AVE_LLD_PROGRAM ld.lld)
+  if(AVE_LLD_PROGRAM)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
+
 if(AVE_SANITIZERS)
   add_compile_options(-fsanitize=${AVE_SANITIZERS} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${AVE_SANITIZERS})

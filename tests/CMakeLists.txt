@@ -2,17 +2,56 @@ include(GoogleTest)
 
 # ave_add_gtest(<name> SOURCES ... LIBS ...): one GoogleTest executable, its tests discovered
 # into CTest. A test that calls GTEST_SKIP() (e.g. ../shared absent) is reported as skipped.
+# Its tests carry the labels of the table below (default: unit).
 function(ave_add_gtest name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} ave_test_support GTest::gtest_main GTest::gmock)
   ave_target_defaults(${name})
+  set(labels unit)
+  if(DEFINED AVE_TEST_LABELS_${name})
+    set(labels ${AVE_TEST_LABELS_${name}})
+  endif()
   gtest_discover_tests(${name}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     DISCOVERY_TIMEOUT 60
     PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
-               ENVIRONMENT "AVE_BINARY_DIR=${PROJECT_BINARY_DIR}")
+               ENVIRONMENT "AVE_BINARY_DIR=${PROJECT_BINARY_DIR}"
+               LABELS "${labels}")
 endfunction()
+
+# CTest labels, so that a developer can run one kind (`ctest --preset release -L gl`):
+#   unit      fast, self-contained checks of one module
+#   accuracy  estimation and tracking scored against known answers (simulated or recorded)
+#   gl        needs an OpenGL context (EGL/Mesa offscreen, or a window under Xvfb)
+#   realdata  reads ../shared (skips, saying why, when it is absent; fails in CI)
+#   cli       runs AVE's programs (ave, aved) as processes
+# A program's tests share its labels; programs not listed are `unit`.
+set(AVE_TEST_LABELS_test_render gl cli)
+set(AVE_TEST_LABELS_test_viewer gl cli)
+set(AVE_TEST_LABELS_test_synthetic gl accuracy)
+set(AVE_TEST_LABELS_test_cli cli realdata)
+set(AVE_TEST_LABELS_test_track_cli cli realdata accuracy)
+set(AVE_TEST_LABELS_test_detect realdata accuracy cli)
+set(AVE_TEST_LABELS_test_world_osm unit realdata)
+set(AVE_TEST_LABELS_test_world_build unit realdata)
+set(AVE_TEST_LABELS_test_world_terrain unit realdata)
+set(AVE_TEST_LABELS_test_world_camera unit realdata)
+set(AVE_TEST_LABELS_test_world_tsai_camera unit realdata)
+set(AVE_TEST_LABELS_test_photo unit realdata cli)
+set(AVE_TEST_LABELS_test_devices_hid unit realdata)
+set(AVE_TEST_LABELS_test_fusion_mot unit realdata)
+set(AVE_TEST_LABELS_test_fusion_orientation accuracy realdata)
+set(AVE_TEST_LABELS_test_fusion_navigation accuracy)
+set(AVE_TEST_LABELS_test_fusion_closed_loop accuracy realdata)
+set(AVE_TEST_LABELS_test_fusion_crowd_sim accuracy realdata)
+set(AVE_TEST_LABELS_test_camera_tracking accuracy realdata)
+set(AVE_TEST_LABELS_test_fusion_placement unit realdata)
+set(AVE_TEST_LABELS_test_detection_stage unit realdata)
+set(AVE_TEST_LABELS_test_aved cli)
+set(AVE_TEST_LABELS_test_replay_logs cli accuracy)
+set(AVE_TEST_LABELS_test_store unit cli)
+set(AVE_TEST_LABELS_test_track_export unit cli)
 
 add_library(ave_test_support STATIC support/test_support.cpp)
 target_include_directories(ave_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
@@ -48,5 +87,7 @@ add_subdirectory(devices)
 add_subdirectory(ingest)
 add_subdirectory(scene)
 add_subdirectory(render)
+add_subdirectory(synthetic)
 add_subdirectory(viewer)
 add_subdirectory(cli)
+add_subdirectory(tools)

@@ -2,10 +2,11 @@
 # Installs every Debian 12 package AVE needs to build, run and test.
 # Non-interactive and idempotent: packages already present are left alone.
 set -euo pipefail
+cd "$(dirname "$0")/.."
 
 packages=(
   # toolchain and test frameworks
-  build-essential cmake ninja-build pkg-config git clang libclang-rt-14-dev
+  build-essential cmake ninja-build pkg-config git clang libclang-rt-14-dev lld
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   # bottom layer: geodesy, logging, CLI, JSON
   libgeographiclib-dev geographiclib-tools proj-data
@@ -45,3 +46,6 @@ if [ ${#missing[@]} -gt 0 ]; then
 else
   echo "setup: all ${#packages[@]} packages already installed"
 fi
+
+# tools/run_tests.sh reports this in its stage-time table (the README's test command runs both).
+mkdir -p build && echo "$SECONDS" >build/.setup-seconds

@@ -1,10 +1,22 @@
 # The `ave` program: thin; each subcommand parses its options and calls a module.
-add_executable(ave main.cpp world_command.cpp demo_command.cpp exif_command.cpp store_command.cpp fusion_command.cpp sim_command.cpp
+# The subcommands are one library, compiled once: `ave` (main.cpp) and the tests that run a
+# command in process link it.
+add_library(ave_cli STATIC
+  world_command.cpp demo_command.cpp exif_command.cpp store_command.cpp fusion_command.cpp sim_command.cpp
   render_command.cpp view_command.cpp log_command.cpp log_synth_command.cpp
   detect_command.cpp track_mot_command.cpp track_score_command.cpp track_export_command.cpp)
-target_link_libraries(ave PRIVATE ave_core ave_world_build ave_world_export ave_world_synth ave_photo ave_ingest_photos ave_store ave_fusion_orientation ave_fusion_sim
-  ave_scene ave_render ave_projection ave_viewer ave_ingest_synthetic ave_recording ave_pipeline ave_detect ave_camera_tracking ave_mot ave_track_export ave_dep_opencv nlohmann_json::nlohmann_json CLI11::CLI11 spdlog::spdlog fmt::fmt)
-ave_target_defaults(ave)
+target_include_directories(ave_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ave_cli
+  PUBLIC ave_core CLI11::CLI11 spdlog::spdlog fmt::fmt
+  PRIVATE ave_world_build ave_world_export ave_world_synth ave_photo ave_ingest_photos ave_store
+          ave_fusion_orientation ave_fusion_sim ave_scene ave_render ave_projection ave_viewer
+          ave_ingest_synthetic ave_synthetic ave_recording ave_pipeline ave_detect ave_camera_tracking ave_mot
+          ave_track_export ave_dep_opencv nlohmann_json::nlohmann_json)
+ave_target_defaults(ave_cli)
 # The demo finds the bundled replay log and the daemon in the trees it was built from.
-target_compile_definitions(ave PRIVATE AVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AVE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_compile_definitions(ave_cli PRIVATE AVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AVE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+add_executable(ave main.cpp)
+target_link_libraries(ave PRIVATE ave_cli)
+ave_target_defaults(ave)
 add_dependencies(ave aved)

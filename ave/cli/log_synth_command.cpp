@@ -10,7 +10,7 @@
 
 #include "ave/core/error.hpp"
 #include "ave/ingest/synthetic_phone.hpp"
-#include "ave/ingest/synthetic_session.hpp"
+#include "ave/synthetic/synthetic_session.hpp"
 #include "ave/pipeline/session_description.hpp"
 #include "ave/recording/device_log.hpp"
 #include "ave/render/gl_context.hpp"
@@ -70,13 +70,13 @@ void run_synth(const SynthOptions& o) {
   po.seed = o.seed;
   po.anchor = geo::Geodetic{model.anchor.lat_deg, model.anchor.lon_deg};
   po.zone = geo::UtmZone{model.anchor.utm_zone, model.anchor.northern_hemisphere};
-  po.start_W_m = ingest::synthetic_standing_point(model, facades);
+  po.start_W_m = synthetic::synthetic_standing_point(model, facades);
   po.photo_interval_s = o.photo_interval_s;
   po.convergence_s = o.convergence_s;
   po.photo_width_px = o.width_px;
   po.photo_height_px = o.height_px;
   auto render = [&](const world::CameraPose& pose, const world::CameraIntrinsics& k) {
-    return ingest::render_synthetic_photo_jpeg(facades, pose, k, 90);
+    return synthetic::render_synthetic_photo_jpeg(facades, pose, k, 90);
   };
   spdlog::info("log synth: simulating {} s of a {} phone at W ({:.1f}, {:.1f}, {:.1f}) m in '{}'", o.duration_s, o.scenario,
                po.start_W_m.x(), po.start_W_m.y(), po.start_W_m.z(), world_name);

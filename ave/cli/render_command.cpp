@@ -13,6 +13,7 @@
 #include "ave/store/store.hpp"
 #include "ave/viewer/track_drawing.hpp"
 #include "ave/world/world_cache.hpp"
+#include "ave/store/world_records.hpp"
 
 #include <fmt/format.h>
 
@@ -220,7 +221,7 @@ void run_bake(const BakeArgs& args) {
   options.mode = store::OpenMode::read_write;
   store::Store store = store::Store::open(args.db, options);
   const std::string name = args.world_name.empty() ? std::filesystem::path(args.world).stem().string() : args.world_name;
-  const std::int64_t world_id = scene::ensure_world_record(store, world, name);
+  const std::int64_t world_id = store::ensure_world_record(store, world.anchor, name);
   render::OffscreenContext context = make_context("bake");
   render::RendererOptions renderer_options;
   render::SceneRenderer renderer(world, renderer_options);

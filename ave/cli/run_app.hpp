@@ -1,7 +1,6 @@
 #pragma once
 // Parses and runs a command-line app with AVE's exception to exit-code mapping (README: 0 ok,
-// 1 internal error, 2 bad command line, 3 bad input, 4 output failed). Shared by `ave` and the
-// test harnesses that run one command file without the whole program.
+// 1 internal error, 2 bad command line, 3 bad input, 4 output failed). Used by `ave`'s main().
 #include "commands.hpp"
 
 #include "ave/core/error.hpp"

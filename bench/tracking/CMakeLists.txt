@@ -7,5 +7,5 @@ ave_target_defaults(bench_pets09)
 # A simulated crowd in Monaco seen by fixed cameras and a phone (fusion/crowd_sim), scored in world
 # coordinates: placement error per camera kind, MOTA / MOTP / IDF1 at 1 m.
 add_executable(bench_monaco_tracking monaco_bench.cpp)
-target_link_libraries(bench_monaco_tracking PRIVATE ave_crowd_sim ave_core)
+target_link_libraries(bench_monaco_tracking PRIVATE ave_crowd_sim ave_world_build ave_core)
 ave_target_defaults(bench_monaco_tracking)

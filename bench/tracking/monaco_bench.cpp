@@ -10,6 +10,7 @@
 #include "ave/core/shared_data.hpp"
 #include "ave/crowd_sim/crowd_sim.hpp"
 #include "ave/crowd_sim/pipeline.hpp"
+#include "ave/world/world_builder.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -35,7 +36,9 @@ int main(int argc, char** argv) {
   so.phones = 1;
   so.area_radius_m = 160.0;
   so.fixed_rates_hz = {5.0, 2.0, 5.0, 2.0};
-  crowd_sim::MonacoAreaOptions area;
+  world::SquareAreaOptions area;
+  area.centre_lat_deg = crowd_sim::kMonacoCentreLatDeg;
+  area.centre_lon_deg = crowd_sim::kMonacoCentreLonDeg;
   area.half_size_m = 300.0;
   std::uint64_t detector_seed = 1;
   for (int i = 1; i < argc; ++i) {
@@ -74,7 +77,7 @@ int main(int argc, char** argv) {
   area.dem_file = *shared / "data/geo/N43E007.hgt";
   try {
     auto t0 = std::chrono::steady_clock::now();
-    const world::WorldModel world = crowd_sim::build_monaco_area(area);
+    const world::WorldModel world = world::build_square_area(area);
     const world::WorldRaycaster rc(world);
     const double t_world = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();

@@ -4,4 +4,4 @@
 ave_library(ave_crowd_sim
   SOURCES src/scenario.cpp src/detector_model.cpp src/pipeline.cpp
   PUBLIC_DEPS ave_world_camera ave_world_raycast ave_world_model ave_placement ave_tracking ave_mot Eigen3::Eigen
-  PRIVATE_DEPS ave_world_build ave_core fmt::fmt)
+  PRIVATE_DEPS ave_core fmt::fmt)

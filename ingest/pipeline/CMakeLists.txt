@@ -17,7 +17,7 @@ ave_library(ave_pipeline
 
 add_executable(aved src/aved_main.cpp src/aved_run.cpp src/device_sources.cpp)
 target_link_libraries(aved PRIVATE ave_pipeline ave_daemon_config ave_service ave_devices_framing ave_devices_aoa
-                                   ave_devices_hid ave_devices_rig ave_scene ave_world_export
+                                   ave_devices_hid ave_devices_rig ave_world_export
                                    ave_geo ave_store CLI11::CLI11 fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(aved PRIVATE AVE_VERSION="${PROJECT_VERSION}")
 # The detection stage (ingest/detection, added after this directory) when it is part of the build.

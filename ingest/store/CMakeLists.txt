@@ -1,8 +1,8 @@
 # ave_store: the SQLite store every part of AVE writes to and reads from, with content-addressed
 # images beside the database.
 ave_library(ave_store
-  SOURCES src/store.cpp src/schema.cpp src/sqlite.cpp src/sha256.cpp
-  PUBLIC_DEPS ave_core nlohmann_json::nlohmann_json
+  SOURCES src/store.cpp src/schema.cpp src/sqlite.cpp src/sha256.cpp src/world_records.cpp
+  PUBLIC_DEPS ave_core ave_world_model nlohmann_json::nlohmann_json
   PRIVATE_DEPS SQLite::SQLite3 OpenSSL::Crypto fmt::fmt)
 
 if(TARGET ave_photo)

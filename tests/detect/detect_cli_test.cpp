@@ -1,4 +1,4 @@
-// `ave detect` through the CLI harness (ave/cli/detect_command.cpp behind main()'s exit codes).
+// `ave detect`, run as the real program (exit codes as README.md lists them).
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>

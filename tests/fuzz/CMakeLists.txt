@@ -7,6 +7,17 @@ function(ave_add_fuzzer name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  # The parser under test lives in the library the target links: instrument that library for
+  # coverage (a fuzzer that cannot see its branches fuzzes blind), and only it, so that the rest
+  # of the sanitizer tree, whose tests run in the same build, stays uninstrumented and fast.
+  foreach(lib ${ARG_LIBS})
+    if(TARGET ${lib})
+      get_target_property(lib_imported ${lib} IMPORTED)
+      if(NOT lib_imported)
+        target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
+      endif()
+    endif()
+  endforeach()
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   ave_target_defaults(${name})

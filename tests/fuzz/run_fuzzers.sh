@@ -3,23 +3,28 @@
 #   tests/fuzz/run_fuzzers.sh [SECONDS_PER_TARGET=60] [TARGET...]
 # Targets: exif_fuzz (photo metadata), hid_descriptor_fuzz (HID report descriptors and reports),
 # framing_fuzz (the device protocol, docs/PROTOCOL.md), mcap_fuzz (replay logs).
-# Builds build/fuzz with clang (address,undefined sanitizers everywhere, -fsanitize=fuzzer on the
-# targets), seeds a temporary corpus per target (../shared's photos and HID descriptors, never
-# copied into the tree; the project's own replay logs), and exits non-zero when a fuzzer finds a
-# crash, leak, timeout or out-of-memory input; the reproducer is left in build/fuzz/artifacts/.
+# With AVE_FUZZ_BUILD_DIR set (CI: build/ci-asan, the sanitizer tree that builds the fuzzers too)
+# the targets are built there; else build/fuzz is configured with clang (address,undefined
+# sanitizers everywhere, -fsanitize=fuzzer on the targets). Each target's corpus lives in
+# BUILD/fuzz-corpus/TARGET and is kept between runs; it is seeded each run (../shared's photos and
+# HID descriptors, never copied into the tree; the project's own replay logs). Exits non-zero when
+# a fuzzer finds a crash, leak, timeout or out-of-memory input; the reproducer is left in
+# BUILD/artifacts/.
 set -euo pipefail
 seconds="${1:-60}"
 shift || true
 root="$(cd "$(dirname "$0")/../.." && pwd)"
-build="$root/build/fuzz"
+build="${AVE_FUZZ_BUILD_DIR:-$root/build/fuzz}"
 shared="${AVE_SHARED_DIR:-$root/../shared}"
 all_targets=(exif_fuzz hid_descriptor_fuzz framing_fuzz mcap_fuzz)
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=("${all_targets[@]}")
 
-CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DAVE_BUILD_FUZZERS=ON -DAVE_BUILD_TESTS=OFF -DAVE_BUILD_BENCH=OFF \
-  -DAVE_SANITIZERS=address,undefined >/dev/null
+if [ -z "${AVE_FUZZ_BUILD_DIR:-}" ]; then
+  CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DAVE_BUILD_FUZZERS=ON -DAVE_BUILD_TESTS=OFF -DAVE_BUILD_BENCH=OFF \
+    -DAVE_SANITIZERS=address,undefined >/dev/null
+fi
 cmake --build "$build" --target "${targets[@]}" -j"$(nproc 2>/dev/null || echo 2)"
 
 seed() {  # seed TARGET CORPUS_DIR
@@ -58,14 +63,14 @@ seed() {  # seed TARGET CORPUS_DIR
 mkdir -p "$build/artifacts"
 status=0
 for target in "${targets[@]}"; do
-  corpus="$(mktemp -d)"
+  corpus="$build/fuzz-corpus/$target"
+  mkdir -p "$corpus"
   seed "$target" "$corpus"
-  echo "=== fuzz: $target, $seconds s, $(find "$corpus" -type f | wc -l) seeds"
+  echo "=== fuzz: $target, $seconds s, corpus of $(find "$corpus" -type f | wc -l) inputs ($corpus)"
   if ! "$build/tests/fuzz/$target" "$corpus" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
       -max_len=262144 -artifact_prefix="$build/artifacts/$target-" -print_final_stats=1; then
     echo "=== fuzz: $target FAILED (reproducer in $build/artifacts/)"
     status=1
   fi
-  rm -rf "$corpus"
 done
 exit $status

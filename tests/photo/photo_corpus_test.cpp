@@ -1,6 +1,7 @@
 // read_photo_metadata against exiftool 12.57's reading of every real photo in
 // ../shared/data/photos (exiftool -j -n -G1 -u --System:all), and the malformed files.
 #include "ave/core/error.hpp"
+#include "photo_reference.hpp"
 #include "ave/photo/photo_metadata.hpp"
 #include "test_support.hpp"
 
@@ -20,16 +21,13 @@
 
 namespace {
 
+using ave::photo::test::diag35;
+using ave::photo::test::print_rel_tol;
+
 namespace fs = std::filesystem;
 using ave::photo::PhotoMetadata;
 using Value = std::variant<std::monostate, double, std::string>;
 
-constexpr double diag35 = 43.266615305567875;
-
-// exiftool prints rationals with 10 significant digits and other numbers with 15 (%.10g /
-// %.15g); rounding to 10 digits moves a value by at most 5e-10 of itself, so that is "agreeing
-// to the precision exiftool prints".
-constexpr double print_rel_tol = 5.1e-10;
 
 std::vector<fs::path> reference_files() {
   std::vector<fs::path> out;

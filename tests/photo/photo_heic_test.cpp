@@ -4,6 +4,7 @@
 // photo_corpus_test.cpp does for the JPEGs. Also an exiftool-edited HEIC, a HEIC without EXIF and
 // truncated HEICs.
 #include "ave/core/error.hpp"
+#include "photo_reference.hpp"
 #include "ave/photo/photo_metadata.hpp"
 #include "test_support.hpp"
 
@@ -23,13 +24,13 @@
 
 namespace {
 
+using ave::photo::test::diag35;
+using ave::photo::test::print_rel_tol;
+
 namespace fs = std::filesystem;
 using ave::photo::PhotoMetadata;
 using nlohmann::json;
 
-constexpr double diag35 = 43.266615305567875;
-// exiftool -n prints rationals with 10 significant digits (see photo_corpus_test.cpp).
-constexpr double print_rel_tol = 5.1e-10;
 
 // A Canon EOS 600D JPEG (150x100 px) with make, model, LensModel, GPS (west longitude, altitude),
 // DateTimeOriginal + SubSecTimeOriginal and focal-plane resolution; heif-enc encodes it in ~0.2 s.
@@ -89,7 +90,7 @@ void expect_same_text(const char* field, const std::string& ours, const std::opt
 }
 
 // exiftool's "YYYY:MM:DD HH:MM:SS[.ff]" -> ns of that wall clock.
-std::optional<std::int64_t> parse_ref_time(const std::string& s) {
+std::optional<std::int64_t> parse_ref_time_ns(const std::string& s) {
   int y, mo, d, h, mi, se;
   if (std::sscanf(s.c_str(), "%4d:%2d:%2d %2d:%2d:%2d", &y, &mo, &d, &h, &mi, &se) != 6) return std::nullopt;
   std::int64_t frac = 0, scale = 100'000'000;
@@ -149,7 +150,7 @@ void expect_agrees_with_exiftool(const PhotoMetadata& m, const json& e) {
                                                                       : ref_str(e, "ExifIFD:DateTimeOriginal");
   ASSERT_EQ(m.capture_time.has_value(), ref_dto.has_value()) << "datetime_original";
   if (ref_dto) {
-    const auto ns = parse_ref_time(*ref_dto);
+    const auto ns = parse_ref_time_ns(*ref_dto);
     ASSERT_TRUE(ns) << *ref_dto;
     EXPECT_EQ(m.capture_time->local_ns, *ns) << "datetime_original " << *ref_dto;
   }

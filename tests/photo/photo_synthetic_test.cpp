@@ -2,6 +2,7 @@
 // so every rule (signs, refs, time zones, orientation, each intrinsics source) is checked
 // against values known exactly.
 #include "ave/core/error.hpp"
+#include "photo_reference.hpp"
 #include "ave/photo/photo_metadata.hpp"
 
 #include <gtest/gtest.h>
@@ -22,6 +23,8 @@
 #include <vector>
 
 namespace {
+
+using ave::photo::test::diag35;
 
 using ave::photo::read_photo_metadata;
 
@@ -50,7 +53,6 @@ ave::photo::PhotoMetadata read(const std::vector<std::uint8_t>& b) {
   return read_photo_metadata(std::span<const std::uint8_t>(b), "synthetic.jpg");
 }
 
-constexpr double diag35 = 43.266615305567875;
 
 TEST(PhotoSynthetic, GpsSignsAltitudeAndDirections) {
   const auto m = read(make_jpeg([](Exiv2::ExifData& e, Exiv2::XmpData&) {

@@ -10,7 +10,7 @@
 namespace ave::render::test {
 namespace {
 
-constexpr int tolerance = 4;                  // per channel, 8-bit levels
+constexpr int golden_tolerance = 4;                  // per channel, 8-bit levels
 constexpr double allowed_outlier_share = 0.002;  // rasterisation of edges and lines may differ
 
 void check_golden(const Rgba8Image& actual, const std::string& name) {
@@ -31,14 +31,14 @@ void check_golden(const Rgba8Image& actual, const std::string& name) {
     int d = 0;
     for (std::size_t c = 0; c < 3; ++c) d = std::max(d, std::abs(actual.rgba[i + c] - expected.rgba[i + c]));
     worst = std::max(worst, d);
-    if (d > tolerance) ++outliers;
+    if (d > golden_tolerance) ++outliers;
   }
   const double share = static_cast<double>(outliers) / static_cast<double>(actual.rgba.size() / 4);
   if (share > allowed_outlier_share) {
     const auto dir = std::filesystem::current_path();
     write_png(dir / (name + "_actual.png"), actual);
     write_png(dir / (name + "_diff.png"), diff_image(actual, expected));
-    ADD_FAILURE() << name << ": " << outliers << " pixels differ by more than " << tolerance << " (worst " << worst
+    ADD_FAILURE() << name << ": " << outliers << " pixels differ by more than " << golden_tolerance << " (worst " << worst
                   << "); actual: " << (dir / (name + "_actual.png")).string()
                   << ", diff: " << (dir / (name + "_diff.png")).string();
   }

@@ -169,7 +169,7 @@ world::WorldModel wall_world() {
   return w;
 }
 
-Rgba8Image solid(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
+Rgba8Image solid_image(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
   Rgba8Image img(w, h);
   for (int i = 0; i < w * h; ++i) {
     img.rgba[4 * static_cast<std::size_t>(i)] = r;
@@ -193,7 +193,7 @@ TEST_F(RenderTest, DistortedProjectorLandsWhereProjectSays) {
   const Eigen::Vector3d X(-17.0, 30.0, 9.0);
   const auto marker = p.intrinsics.project(p.pose.to_camera(X));
   ASSERT_TRUE(marker);
-  p.image = solid(640, 480, 40, 40, 40);
+  p.image = solid_image(640, 480, 40, 40, 40);
   for (int y = -3; y <= 3; ++y)
     for (int x = -3; x <= 3; ++x) {
       std::uint8_t* px = p.image.pixel(static_cast<int>(marker->x()) + x, static_cast<int>(marker->y()) + y);
@@ -237,7 +237,7 @@ TEST_F(RenderTest, OpacityZeroHasNoEffectAndHalfMixes) {
   p.frame_id = 5;
   p.intrinsics = world::CameraIntrinsics::from_hfov(64, 48, 50);
   p.pose = cam.pose;
-  p.image = solid(64, 48, 250, 0, 0);
+  p.image = solid_image(64, 48, 250, 0, 0);
   p.opacity = 0.0f;
   renderer.set_projector(p);
   EXPECT_EQ(renderer.render_image(cam, opt).rgba, none.rgba);
@@ -261,11 +261,11 @@ TEST_F(RenderTest, AtTimeFiltersProjectorsAndRecencyFavoursNewer) {
   red.time_ns = 0;
   red.intrinsics = world::CameraIntrinsics::from_hfov(64, 48, 50);
   red.pose = cam.pose;
-  red.image = solid(64, 48, 255, 0, 0);
+  red.image = solid_image(64, 48, 255, 0, 0);
   Projector blue = red;
   blue.frame_id = 2;
   blue.time_ns = 600'000'000'000;  // 10 minutes later: 10 half-lives
-  blue.image = solid(64, 48, 0, 0, 255);
+  blue.image = solid_image(64, 48, 0, 0, 255);
   renderer.set_projector(red);
   renderer.set_projector(blue);
   DrawOptions opt;
@@ -301,11 +301,11 @@ TEST_F(RenderTest, BlendWeightsFollowResolutionAndViewingAngle) {
   near_p.frame_id = 1;
   near_p.intrinsics = world::CameraIntrinsics::from_hfov(64, 48, 50);
   near_p.pose = look_at({0, 20, 20}, {0, 30, 20}, 64, 48, 50).pose;
-  near_p.image = solid(64, 48, 255, 0, 0);
+  near_p.image = solid_image(64, 48, 255, 0, 0);
   Projector far_p = near_p;
   far_p.frame_id = 2;
   far_p.pose = look_at({0, -10, 20}, {0, 30, 20}, 64, 48, 50).pose;
-  far_p.image = solid(64, 48, 0, 0, 255);
+  far_p.image = solid_image(64, 48, 0, 0, 255);
   renderer.set_projector(near_p);
   renderer.set_projector(far_p);
   std::array<int, 4> px = centre_rgba(renderer.render_image(cam, opt));
@@ -335,13 +335,13 @@ TEST_F(RenderTest, DepthMapsAreCachedUntilPoseOrIntrinsicsChange) {
   p.frame_id = 9;
   p.intrinsics = pc.intrinsics;
   p.pose = pc.pose;
-  p.image = solid(128, 96, 10, 200, 10);
+  p.image = solid_image(128, 96, 10, 200, 10);
   renderer.set_projector(p);
   EXPECT_EQ(renderer.depth_map_renders(), 0u);  // rendered lazily, when first needed
   DrawOptions opt;
   for (int i = 0; i < 3; ++i) renderer.render_image(view, opt);
   EXPECT_EQ(renderer.depth_map_renders(), 1u);
-  p.image = solid(128, 96, 200, 10, 10);  // a new image, same camera
+  p.image = solid_image(128, 96, 200, 10, 10);  // a new image, same camera
   renderer.set_projector(p);
   renderer.set_projector_opacity(9, 0.7f);
   renderer.render_image(view, opt);
@@ -380,7 +380,7 @@ TEST_F(RenderTest, ProjectorsOutsideTheViewAreCulledAndDrawNothing) {
   p.frame_id = 3;
   p.intrinsics = away.intrinsics;
   p.pose = away.pose;
-  p.image = solid(64, 48, 255, 0, 255);
+  p.image = solid_image(64, 48, 255, 0, 255);
   renderer.set_projector(p);
   DrawOptions opt;
   renderer.render_image(view, opt);

@@ -5,6 +5,7 @@
 #include "ave/scene/store_frames.hpp"
 #include "ave/store/store.hpp"
 #include "ave/world/world_cache.hpp"
+#include "ave/store/world_records.hpp"
 #include "test_support.hpp"
 
 #include <cmath>
@@ -101,7 +102,7 @@ TEST_F(RenderTest, CliDrawsTheStoresTracks) {
   const auto ground = [](double x, double y) { return 0.3 * std::sin(x / 17.0) * std::cos(y / 23.0); };  // ground_mesh
   {
     store::Store db = store::Store::open(dir / "ave.db");
-    const std::int64_t world_id = scene::ensure_world_record(db, world, "block");
+    const std::int64_t world_id = ave::store::ensure_world_record(db, world.anchor, "block");
     store::Transaction tx(db);
     store::SessionRecord session;
     session.started_utc_ns = 1;
@@ -188,7 +189,7 @@ TEST_F(RenderTest, CliFromFrameWithStoreProjectorsReproducesThePhoto) {
   std::int64_t frame_id = 0;
   {
     store::Store db = store::Store::open(dir / "ave.db");
-    const std::int64_t world_id = scene::ensure_world_record(db, world, "block");
+    const std::int64_t world_id = ave::store::ensure_world_record(db, world.anchor, "block");
     const store::StoredImage image = db.put_image(bytes, "png");
     store::Transaction tx(db);
     store::SessionRecord session;

@@ -10,7 +10,7 @@
 namespace {
 
 using namespace ave;
-constexpr double deg = std::numbers::pi / 180.0;
+constexpr double opensfm_deg = std::numbers::pi / 180.0;
 
 // The Berlin README's table: centre lat/lon/h and optical-axis azimuth (true north) / elevation.
 struct Expected {
@@ -38,7 +38,7 @@ TEST(OpenSfm, BerlinShotsLoadWithTheirPosesAndFrustaPointWhereTheReadmeSays) {
     EXPECT_NEAR(g.lon_deg, e.lon, 2e-7) << s.name;
     EXPECT_NEAR(s.pose_W.p_W_m.z(), e.h, 0.01) << s.name;
     const auto axis = world::optical_axis_direction(s.pose_W);
-    const double true_azimuth = axis.azimuth_grid_deg + world.grid_convergence_rad(g) / deg;
+    const double true_azimuth = axis.azimuth_grid_deg + world.grid_convergence_rad(g) / opensfm_deg;
     EXPECT_NEAR(true_azimuth, e.azimuth_true_deg, 0.06) << s.name;
     EXPECT_NEAR(axis.elevation_deg, e.elevation_deg, 0.06) << s.name;
     EXPECT_NEAR(s.intrinsics.fx_px, 0.8696658484855359 * 3264, 1e-6);
@@ -50,7 +50,7 @@ TEST(OpenSfm, BerlinShotsLoadWithTheirPosesAndFrustaPointWhereTheReadmeSays) {
   // The README: the phone compass reads about 20-27° clockwise of the SfM viewing direction.
   for (const auto& s : r.shots) {
     const auto g = world.to_geodetic(s.pose_W.p_W_m.head<2>());
-    const double sfm = world::optical_axis_direction(s.pose_W).azimuth_grid_deg + world.grid_convergence_rad(g) / deg;
+    const double sfm = world::optical_axis_direction(s.pose_W).azimuth_grid_deg + world.grid_convergence_rad(g) / opensfm_deg;
     EXPECT_GT(*s.compass_true_deg - sfm, 19.0);
     EXPECT_LT(*s.compass_true_deg - sfm, 28.0);
   }

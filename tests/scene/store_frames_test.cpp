@@ -2,6 +2,7 @@
 #include "ave/geo/world_frame.hpp"
 #include "ave/scene/store_frames.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -70,12 +71,12 @@ struct Fixture {
 TEST(StoreFrames, EnsureWorldRecordIsIdempotentAndRejectsAnotherAnchor) {
   Fixture fx;
   const auto w = monaco_world();
-  const auto id = scene::ensure_world_record(fx.store, w, "monaco");
-  EXPECT_EQ(scene::ensure_world_record(fx.store, w, "monaco"), id);
+  const auto id = store::ensure_world_record(fx.store, w.anchor, "monaco");
+  EXPECT_EQ(store::ensure_world_record(fx.store, w.anchor, "monaco"), id);
   auto other = w;
   other.anchor.lat_deg += 0.01;
-  EXPECT_THROW(scene::ensure_world_record(fx.store, other, "monaco"), InputError);
-  EXPECT_NE(scene::ensure_world_record(fx.store, other, "monaco-2"), id);
+  EXPECT_THROW(store::ensure_world_record(fx.store, other.anchor, "monaco"), InputError);
+  EXPECT_NE(store::ensure_world_record(fx.store, other.anchor, "monaco-2"), id);
 }
 
 TEST(StoreFrames, GeoPoseGivesPartialPoseWithTrueHeading) {
@@ -116,7 +117,7 @@ TEST(StoreFrames, MagneticHeadingIsTurnedToTrueNorth) {
 TEST(StoreFrames, ManualBeatsEkfBeatsExifAndSourceSeesNewPoses) {
   Fixture fx;
   const auto w = monaco_world();
-  const auto world_id = scene::ensure_world_record(fx.store, w, "monaco");
+  const auto world_id = store::ensure_world_record(fx.store, w.anchor, "monaco");
   const auto f1 = fx.add_frame(2000);
   const auto f2 = fx.add_frame(1000);
   const auto f3 = fx.add_frame(3000, false);  // no intrinsics: never posed
@@ -165,7 +166,7 @@ TEST(StoreFrames, ManualBeatsEkfBeatsExifAndSourceSeesNewPoses) {
 TEST(StoreFrames, ManualPoseKeepsTheIntrinsicsItWasAlignedWith) {
   Fixture fx;
   const auto w = monaco_world();
-  const auto world_id = scene::ensure_world_record(fx.store, w, "monaco");
+  const auto world_id = store::ensure_world_record(fx.store, w.anchor, "monaco");
   const auto f = fx.add_frame(1000);
   fx.add_geo(f, 43.7390, 7.4250, 10.0, true);
   auto zoomed = world::CameraIntrinsics::from_hfov(4000, 3000, 40.0);
@@ -188,7 +189,7 @@ TEST(StoreFrames, PosesOfAnotherWorldAreIgnored) {
   elsewhere.anchor.lat_deg = 52.5;
   elsewhere.anchor.lon_deg = 13.4;
   elsewhere.anchor.utm_zone = 33;
-  const auto other_id = scene::ensure_world_record(fx.store, elsewhere, "berlin");
+  const auto other_id = store::ensure_world_record(fx.store, elsewhere.anchor, "berlin");
   const auto f = fx.add_frame(1000);
   {
     store::Transaction tx(fx.store);

@@ -2,6 +2,7 @@
 #include "ave/scene/store_frames.hpp"
 #include "ave/scene/surface_textures.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -30,7 +31,7 @@ TEST(SurfaceTextures, SaveLoadRoundTripAndNewerReplaces) {
   auto store = store::Store::open(dir / "ave.db");
   world::WorldModel w;
   w.anchor = {43.7, 7.4, 32, true, 0, 0};
-  const auto world_id = scene::ensure_world_record(store, w, "m");
+  const auto world_id = ave::store::ensure_world_record(store, w.anchor, "m");
   const std::vector<scene::SurfaceTexture> in{make_texture("w123", 17, 9, 1), make_texture("terrain", 4, 4, 9)};
   scene::save_surface_textures(store, world_id, in);
   auto out = scene::load_surface_textures(store, world_id);
@@ -56,7 +57,7 @@ TEST(SurfaceTextures, InvalidInputIsRejectedBeforeAnythingIsWritten) {
   auto store = store::Store::open(dir / "ave.db");
   world::WorldModel w;
   w.anchor = {43.7, 7.4, 32, true, 0, 0};
-  const auto world_id = scene::ensure_world_record(store, w, "m");
+  const auto world_id = ave::store::ensure_world_record(store, w.anchor, "m");
   auto bad = make_texture("w1", 3, 3, 0);
   bad.source_index[4] = 5;  // only 2 sources
   EXPECT_THROW(scene::save_surface_textures(store, world_id, {make_texture("w2", 2, 2, 0), bad}), std::invalid_argument);
@@ -71,7 +72,7 @@ TEST(SurfaceTextures, CorruptFileIsNamed) {
   auto store = store::Store::open(dir / "ave.db");
   world::WorldModel w;
   w.anchor = {43.7, 7.4, 32, true, 0, 0};
-  const auto world_id = scene::ensure_world_record(store, w, "m");
+  const auto world_id = ave::store::ensure_world_record(store, w.anchor, "m");
   scene::save_surface_textures(store, world_id, {make_texture("w9", 6, 6, 0)});
   const auto row = store.surface_textures(world_id).at(0);
   const auto path = store.image_path(row.colour_sha256, row.colour_ext);

@@ -4,6 +4,7 @@
 #include "ave/scene/store_frames.hpp"
 #include "ave/scene/track_overlay.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -13,7 +14,7 @@ namespace {
 using namespace ave;
 using scene::TrackFilter;
 
-world::WorldModel monaco_world() {
+world::WorldModel overlay_world() {
   world::WorldModel w;
   w.anchor.lat_deg = 43.7384;
   w.anchor.lon_deg = 7.4246;
@@ -25,15 +26,15 @@ world::WorldModel monaco_world() {
 constexpr std::int64_t t0 = 1'700'000'000'000'000'000;
 constexpr std::int64_t s = 1'000'000'000;
 
-struct Fixture {
+struct OverlayFixture {
   test::ScratchDir dir;
   store::Store store = store::Store::open(dir / "ave.db");
-  world::WorldModel world = monaco_world();
+  world::WorldModel world = overlay_world();
   std::int64_t world_id = 0, other_world_id = 0;
   std::int64_t session_a = 0, session_b = 0;
 
-  Fixture() {
-    world_id = scene::ensure_world_record(store, world, "town");
+  OverlayFixture() {
+    world_id = ave::store::ensure_world_record(store, world.anchor, "town");
     store::Transaction tx(store);
     store::WorldRecord other;
     other.name = "elsewhere";
@@ -87,7 +88,7 @@ TEST(TrackClass, FirstWordLowerCasedAndGroups) {
 }
 
 TEST(TrackOverlay, LoadsTracksInThisWorldInTimeOrder) {
-  Fixture f;
+  OverlayFixture f;
   const auto walker = f.add_track(f.session_a, "person");
   // Inserted out of order: the overlay orders sightings by time.
   const auto p2 = f.add_point(walker, t0 + 2 * s, t0 + 9, {20, 5, 1.5});
@@ -232,7 +233,7 @@ TEST(TrackOverlay, FilterByWindowAndClass) {
 }
 
 TEST(StoreTrackSource, SeesPointsAnotherConnectionAdds) {
-  Fixture f;
+  OverlayFixture f;
   const auto walker = f.add_track(f.session_a, "person");
   f.add_point(walker, t0, std::nullopt, {0, 0, 0});
   scene::StoreTrackSource source(f.store.database_path(), f.world);

@@ -18,12 +18,7 @@ if(TARGET ave_ingest_photos)
 endif()
 
 if(TARGET ave_ingest_photos)
-  # ave/cli/store_command.cpp behind a main() that maps errors to exit codes as ave/cli/main.cpp
-  # does, so the CLI is tested here whether or not `ave` links it yet.
-  add_executable(store_cli_harness store_cli_harness.cpp ${PROJECT_SOURCE_DIR}/ave/cli/store_command.cpp)
-  target_include_directories(store_cli_harness PRIVATE ${PROJECT_SOURCE_DIR}/ave/cli)
-  target_link_libraries(store_cli_harness PRIVATE ave_ingest_photos ave_store ave_core CLI11::CLI11 spdlog::spdlog fmt::fmt)
-  ave_target_defaults(store_cli_harness)
-  add_dependencies(test_store store_cli_harness)
-  target_compile_definitions(test_store PRIVATE AVE_STORE_CLI="$<TARGET_FILE:store_cli_harness>")
+  # `ave ingest` and `ave db` are run as the real program.
+  add_dependencies(test_store ave)
+  target_compile_definitions(test_store PRIVATE AVE_STORE_CLI="$<TARGET_FILE:ave>")
 endif()

@@ -14,7 +14,16 @@ extern "C" const char* __lsan_default_suppressions() {
       ;
 }
 
+// GCC defines __SANITIZE_ADDRESS__; clang 14 only answers __has_feature.
 #if defined(__SANITIZE_ADDRESS__)
+#define AVE_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define AVE_TEST_ASAN 1
+#endif
+#endif
+
+#if defined(AVE_TEST_ASAN)
 namespace {
 // GLFW unloads libGL (and glvnd the Mesa vendor library and its driver) at glfwTerminate, so
 // what Mesa keeps until exit would be reported from "<unknown module>" frames that no

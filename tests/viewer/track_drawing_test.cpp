@@ -13,7 +13,7 @@
 namespace {
 
 using namespace ave;
-constexpr std::int64_t s = 1'000'000'000;
+constexpr std::int64_t ns_per_s = 1'000'000'000;
 
 scene::Track make_track(std::int64_t id, const std::string& label, std::vector<std::pair<std::int64_t, Eigen::Vector3d>> pts,
                         bool utc = true) {
@@ -44,10 +44,10 @@ TEST(TrackDrawing, ClassColoursTellPeopleFromVehicles) {
 }
 
 TEST(TrackDrawing, MarkerAtTheCurrentSightingLineThroughTheShownOnes) {
-  const scene::TrackOverlay o({make_track(1, "person", {{0, {0, 0, 10}}, {10 * s, {5, 0, 10}}, {20 * s, {9, 3, 11}}}),
-                               make_track(2, "car 4", {{5 * s, {-20, 0, 9}}})});
+  const scene::TrackOverlay o({make_track(1, "person", {{0, {0, 0, 10}}, {10 * ns_per_s, {5, 0, 10}}, {20 * ns_per_s, {9, 3, 11}}}),
+                               make_track(2, "car 4", {{5 * ns_per_s, {-20, 0, 9}}})});
   scene::TrackFilter f;
-  f.at_time_ns = 15 * s;
+  f.at_time_ns = 15 * ns_per_s;
   const auto shown = o.shown(f);
   viewer::TrackStyle style;
   style.lift_m = 0.5;
@@ -106,9 +106,9 @@ TEST(TrackDrawing, TimeLabelsAtProjectedSightingsDecluttered) {
   // Sightings 1 m (1 px) apart along x, then one 60 m east (60 px), then one outside the image,
   // then one above the camera (behind it).
   std::vector<std::pair<std::int64_t, Eigen::Vector3d>> pts;
-  for (int i = 0; i < 10; ++i) pts.push_back({i * s, Eigen::Vector3d(i, 0, 0)});
-  pts.push_back({20 * s, Eigen::Vector3d(-60, 0, 0)});
-  pts.push_back({30 * s, Eigen::Vector3d(500, 0, 0)});
+  for (int i = 0; i < 10; ++i) pts.push_back({i * ns_per_s, Eigen::Vector3d(i, 0, 0)});
+  pts.push_back({20 * ns_per_s, Eigen::Vector3d(-60, 0, 0)});
+  pts.push_back({30 * ns_per_s, Eigen::Vector3d(500, 0, 0)});
   const scene::TrackOverlay o({make_track(1, "person", pts, false)});
   const auto shown = o.shown({});
   auto labels = viewer::time_labels(shown, cam, 0, 0.0, 48.0);
@@ -123,7 +123,7 @@ TEST(TrackDrawing, TimeLabelsAtProjectedSightingsDecluttered) {
   EXPECT_NEAR(labels[1].pixel.x(), 109.0, 1e-9);
   // At 9.5 s the cluster's latest (9 s) is current and labelled; spacing 0 labels every one.
   scene::TrackFilter at;
-  at.at_time_ns = 9 * s + s / 2;
+  at.at_time_ns = 9 * ns_per_s + ns_per_s / 2;
   labels = viewer::time_labels(o.shown(at), cam, 0, 0.0, 0.0);
   ASSERT_EQ(labels.size(), 10u);
   EXPECT_TRUE(labels[0].current);

@@ -6,6 +6,7 @@
 #include "ave/viewer/camera_controller.hpp"
 #include "ave/viewer/track_drawing.hpp"
 #include "ave/viewer/viewer.hpp"
+#include "ave/store/world_records.hpp"
 #include "viewer_fixture.hpp"
 
 #include <gtest/gtest.h>
@@ -38,7 +39,7 @@ std::vector<Eigen::Vector3d> ground_points_in_view(const ave::world::WorldModel&
 void add_track(const fs::path& db, const ave::world::WorldModel& world, const std::string& label,
                const std::vector<Eigen::Vector3d>& points) {
   ave::store::Store s = ave::store::Store::open(db);
-  const std::int64_t world_id = ave::scene::ensure_world_record(s, world, "town");
+  const std::int64_t world_id = ave::store::ensure_world_record(s, world.anchor, "town");
   ave::store::Transaction tx(s);
   ave::store::SessionRecord session;
   session.kind = ave::store::SessionKind::live;

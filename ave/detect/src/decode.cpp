@@ -1,4 +1,5 @@
 #include "ave/detect/decode.hpp"
+#include "tensor_text.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -13,12 +14,6 @@ namespace ave::detect {
 namespace {
 
 const std::string network_output = "network output";
-
-std::string shape_text(const cv::Mat& m) {
-  std::string s;
-  for (int i = 0; i < m.dims; ++i) s += (i ? "x" : "") + std::to_string(m.size[i]);
-  return s.empty() ? "empty" : s;
-}
 
 // A tensor seen as rows x cols floats: 2-D R x C, or 3-D 1 x R x C.
 struct Table {

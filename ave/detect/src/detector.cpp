@@ -1,4 +1,5 @@
 #include "ave/detect/detector.hpp"
+#include "tensor_text.hpp"
 
 #include "darknet_cfg.hpp"
 
@@ -72,12 +73,6 @@ std::size_t largest_output(const std::vector<cv::Mat>& outs) {
   for (std::size_t i = 1; i < outs.size(); ++i)
     if (outs[i].total() > outs[best].total()) best = i;
   return best;
-}
-
-std::string shape_text(const cv::Mat& m) {
-  std::string s;
-  for (int i = 0; i < m.dims; ++i) s += (i ? "x" : "") + std::to_string(m.size[i]);
-  return s.empty() ? "empty" : s;
 }
 
 } // namespace

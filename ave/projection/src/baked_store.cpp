@@ -4,6 +4,7 @@
 #include "ave/scene/store_frames.hpp"
 #include "ave/scene/surface_textures.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -55,7 +56,7 @@ std::size_t save_baked_surfaces(store::Store& store, std::int64_t world_id, cons
 }
 
 std::size_t load_baked_surfaces(const store::Store& store, const world::WorldModel& world, render::SceneRenderer& renderer) {
-  for (const auto world_id : scene::world_record_ids(store, world)) {
+  for (const auto world_id : store::world_record_ids(store, world.anchor)) {
     const auto textures = scene::load_surface_textures(store, world_id);
     if (textures.empty()) continue;
     std::vector<render::BakedSurface> surfaces;

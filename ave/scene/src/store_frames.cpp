@@ -4,6 +4,7 @@
 #include "ave/geo/magnetic_model.hpp"
 #include "ave/geo/world_frame.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -22,11 +23,6 @@ constexpr double deg = std::numbers::pi / 180.0;
 geo::WorldFrame frame_of(const world::WorldModel& world) {
   return geo::WorldFrame(geo::Geodetic{world.anchor.lat_deg, world.anchor.lon_deg},
                          geo::UtmZone{world.anchor.utm_zone, world.anchor.northern_hemisphere});
-}
-
-bool same_anchor(const store::WorldRecord& w, const world::WorldModel& world) {
-  return std::abs(w.anchor_lat_deg - world.anchor.lat_deg) < 1e-9 && std::abs(w.anchor_lon_deg - world.anchor.lon_deg) < 1e-9 &&
-         w.utm_zone == world.anchor.utm_zone && w.northern == world.anchor.northern_hemisphere;
 }
 
 int pose_rank(store::PoseSource s) {
@@ -84,36 +80,6 @@ std::optional<std::pair<world::CameraPose, bool>> pose_from_geo(const store::Geo
 
 } // namespace
 
-std::vector<std::int64_t> world_record_ids(const store::Store& store, const world::WorldModel& world) {
-  std::vector<std::int64_t> ids;
-  for (const auto& w : store.worlds())
-    if (same_anchor(w, world)) ids.push_back(w.id);
-  return ids;
-}
-
-std::int64_t ensure_world_record(store::Store& store, const world::WorldModel& world, const std::string& name) {
-  for (const auto& w : store.worlds()) {
-    if (w.name != name) continue;
-    if (!same_anchor(w, world))
-      throw InputError(store.database_path().string(),
-                       fmt::format("world '{}' is stored with another anchor ({:.9f}, {:.9f}, zone {}) than this world's "
-                                   "({:.9f}, {:.9f}, zone {})",
-                                   name, w.anchor_lat_deg, w.anchor_lon_deg, w.utm_zone, world.anchor.lat_deg,
-                                   world.anchor.lon_deg, world.anchor.utm_zone));
-    return w.id;
-  }
-  store::Transaction tx(store);
-  store::WorldRecord record;
-  record.name = name;
-  record.anchor_lat_deg = world.anchor.lat_deg;
-  record.anchor_lon_deg = world.anchor.lon_deg;
-  record.utm_zone = world.anchor.utm_zone;
-  record.northern = world.anchor.northern_hemisphere;
-  const auto id = store.add_world(record);
-  tx.commit();
-  return id;
-}
-
 std::optional<PosedFrame> load_posed_frame(const store::Store& store, const world::WorldModel& world, std::int64_t frame_id) {
   const auto frame = store.frame(frame_id);
   if (!frame) throw InputError(store.database_path().string(), fmt::format("there is no frame {}", frame_id));
@@ -140,7 +106,7 @@ std::optional<PosedFrame> load_posed_frame(const store::Store& store, const worl
   out.label = frame->source_path.empty() ? fmt::format("frame {}", frame->id)
                                          : std::filesystem::path(frame->source_path).filename().string();
 
-  const auto ids = world_record_ids(store, world);
+  const auto ids = store::world_record_ids(store, world.anchor);
   const std::set<std::int64_t> worlds(ids.begin(), ids.end());
   std::optional<store::PoseRecord> best;
   for (const auto& p : store.poses_of_frame(frame_id)) {

@@ -7,7 +7,7 @@
 namespace ave::scene {
 namespace {
 
-bool earlier(const PosedFrame& a, const PosedFrame& b) {
+bool frame_earlier(const PosedFrame& a, const PosedFrame& b) {
   return a.time_ns != b.time_ns ? a.time_ns < b.time_ns : a.frame_id < b.frame_id;
 }
 
@@ -16,7 +16,7 @@ bool earlier(const PosedFrame& a, const PosedFrame& b) {
 void Timeline::add(const PosedFrame& frame) {
   const auto same = std::find_if(frames_.begin(), frames_.end(), [&](const PosedFrame& f) { return f.frame_id == frame.frame_id; });
   if (same != frames_.end()) frames_.erase(same);
-  frames_.insert(std::upper_bound(frames_.begin(), frames_.end(), frame, earlier), frame);
+  frames_.insert(std::upper_bound(frames_.begin(), frames_.end(), frame, frame_earlier), frame);
 }
 
 void Timeline::include(std::int64_t t_ns) {

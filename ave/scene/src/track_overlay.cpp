@@ -2,6 +2,7 @@
 
 #include "ave/scene/store_frames.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -14,7 +15,7 @@
 namespace ave::scene {
 namespace {
 
-bool earlier(const TrackSighting& a, const TrackSighting& b) {
+bool sighting_earlier(const TrackSighting& a, const TrackSighting& b) {
   return a.time_ns != b.time_ns ? a.time_ns < b.time_ns : a.point_id < b.point_id;
 }
 
@@ -55,7 +56,7 @@ std::span<const TrackSighting> ShownTrack::sightings() const {
 
 TrackOverlay::TrackOverlay(std::vector<Track> tracks) : tracks_(std::move(tracks)) {
   std::sort(tracks_.begin(), tracks_.end(), [](const Track& a, const Track& b) { return a.track_id < b.track_id; });
-  for (Track& t : tracks_) std::stable_sort(t.sightings.begin(), t.sightings.end(), earlier);
+  for (Track& t : tracks_) std::stable_sort(t.sightings.begin(), t.sightings.end(), sighting_earlier);
 }
 
 const Track* TrackOverlay::find(std::int64_t track_id) const {
@@ -107,7 +108,7 @@ std::vector<ShownTrack> TrackOverlay::shown(const TrackFilter& filter) const {
 
 TrackOverlay load_tracks(const store::Store& store, const world::WorldModel& world, const TrackLoadOptions& options,
                          TrackLoadReport* report) {
-  const std::vector<std::int64_t> ids = world_record_ids(store, world);
+  const std::vector<std::int64_t> ids = store::world_record_ids(store, world.anchor);
   const std::set<std::int64_t> worlds(ids.begin(), ids.end());
   TrackLoadReport r;
   std::vector<Track> tracks;

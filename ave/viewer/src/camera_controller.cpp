@@ -1,5 +1,6 @@
 // The viewer's camera controller; see camera_controller.hpp.
 #include "ave/viewer/camera_controller.hpp"
+#include "angle_units.hpp"
 
 #include <algorithm>
 #include <array>
@@ -10,7 +11,6 @@
 namespace ave::viewer {
 namespace {
 
-constexpr double deg = std::numbers::pi / 180.0;
 constexpr double max_orbit_elevation_rad = 89.0 * deg;
 constexpr double max_look_elevation_rad = 89.5 * deg;
 

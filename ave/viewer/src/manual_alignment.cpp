@@ -5,6 +5,7 @@
 #include "ave/geo/world_frame.hpp"
 #include "ave/scene/store_frames.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -75,7 +76,7 @@ std::int64_t save_manual_alignment(const std::filesystem::path& database, const 
   options.mode = store::OpenMode::read_write;
   store::Store db = store::Store::open(database, options);
   if (!db.frame(frame_id)) throw InputError(database.string(), "frame " + std::to_string(frame_id) + " does not exist");
-  const std::int64_t world_id = scene::ensure_world_record(db, world, world_name);
+  const std::int64_t world_id = store::ensure_world_record(db, world.anchor, world_name);
   return scene::save_manual_pose(db, world_id, frame_id, pose, intrinsics);
 }
 

@@ -1,5 +1,6 @@
 // The tour; see tour.hpp.
 #include "ave/viewer/tour.hpp"
+#include "angle_units.hpp"
 
 #include "ave/viewer/camera_controller.hpp"
 
@@ -10,8 +11,6 @@
 
 namespace ave::viewer {
 namespace {
-
-constexpr double deg = std::numbers::pi / 180.0;
 
 // Smooth start and stop (zero velocity at both ends), so gliding never jerks.
 double smootherstep(double x) {

@@ -3,6 +3,7 @@
 // ImGui and GL resource is owned by an RAII object; GLFW callbacks reach their state through the
 // window user pointer, never through globals.
 #include "window.hpp"
+#include "angle_units.hpp"
 
 #include "ave/core/error.hpp"
 #include "ave/projection/baked_store.hpp"
@@ -18,6 +19,7 @@
 #include "ave/viewer/tour.hpp"
 #include "ave/viewer/track_drawing.hpp"
 #include "ave/viewer/wall_layout.hpp"
+#include "ave/store/world_records.hpp"
 #include "projector_feed.hpp"
 
 #include <epoxy/gl.h>
@@ -42,8 +44,6 @@
 
 namespace ave::viewer {
 namespace {
-
-constexpr double deg = std::numbers::pi / 180.0;
 
 static_assert(keys::space == GLFW_KEY_SPACE && keys::escape == GLFW_KEY_ESCAPE && keys::f == GLFW_KEY_F &&
               keys::h == GLFW_KEY_H && keys::n == GLFW_KEY_N && keys::p == GLFW_KEY_P && keys::q == GLFW_KEY_Q &&
@@ -306,7 +306,7 @@ public:
     try {
       renderer_->bake_projectors(draw_.at_time_ns);
       store::Store db = store::Store::open(*o_.database, {store::OpenMode::read_write});
-      const std::int64_t world_id = scene::ensure_world_record(db, world_, o_.world_name);
+      const std::int64_t world_id = store::ensure_world_record(db, world_.anchor, o_.world_name);
       const std::size_t saved = projection::save_baked_surfaces(db, world_id, *renderer_);
       status_ = fmt::format("baked and saved {} surfaces", saved);
       spdlog::info("viewer: {}", status_);
@@ -760,7 +760,10 @@ void WindowViewer::panel_tracks() {
   ImGui::Checkbox("Lines", &c.lines);
   ImGui::SameLine();
   ImGui::Checkbox("Time labels", &c.labels);
-  for (auto& [name, on] : c.classes) {
+  for (auto& entry : c.classes) {
+    // A named reference, not a structured binding: clang 14 cannot capture bindings in lambdas.
+    const std::string& name = entry.first;
+    bool& on = entry.second;
     const auto rgba = class_colour(name);
     ImGui::ColorButton(("##colour " + name).c_str(), ImVec4(rgba[0], rgba[1], rgba[2], rgba[3]),
                        ImGuiColorEditFlags_NoTooltip | ImGuiColorEditFlags_NoPicker, ImVec2(12, 12));

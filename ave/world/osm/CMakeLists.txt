@@ -5,4 +5,4 @@ ave_library(ave_world_osm
   PRIVATE_DEPS ave_dep_osmium nlohmann_json::nlohmann_json CURL::libcurl spdlog::spdlog fmt::fmt)
 # GCC 12 at -O3 reports a false -Wstringop-overread inside libosmium's AreaBuilder (osmium's
 # own code, inlined into ours, so the include-site pragma cannot reach it).
-target_compile_options(ave_world_osm PRIVATE -Wno-stringop-overread)
+target_compile_options(ave_world_osm PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overread>)

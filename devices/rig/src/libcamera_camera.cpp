@@ -1,4 +1,5 @@
 #include "ave/devices/libcamera_camera.hpp"
+#include "map_failed.hpp"
 
 #include "ave/core/error.hpp"
 
@@ -31,11 +32,6 @@
 
 namespace ave::devices {
 namespace {
-
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wold-style-cast"
-void* const map_failed = MAP_FAILED;
-#pragma GCC diagnostic pop
 
 std::atomic<bool>& manager_alive() {
   // libcamera itself allows one CameraManager per process (a second one is a fatal log); this

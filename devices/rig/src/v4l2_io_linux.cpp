@@ -1,6 +1,7 @@
 // The real V4l2Io. The VIDIOC_* request macros expand to C casts (_IOWR), so they are turned into
 // constants here, once, with -Wold-style-cast silenced only around them.
 #include "ave/devices/v4l2_io.hpp"
+#include "map_failed.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -27,7 +28,6 @@ constexpr unsigned long req_qbuf = VIDIOC_QBUF;
 constexpr unsigned long req_dqbuf = VIDIOC_DQBUF;
 constexpr unsigned long req_streamon = VIDIOC_STREAMON;
 constexpr unsigned long req_streamoff = VIDIOC_STREAMOFF;
-void* const map_failed = MAP_FAILED;
 #pragma GCC diagnostic pop
 
 class LinuxV4l2Io final : public V4l2Io {

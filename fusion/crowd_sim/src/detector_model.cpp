@@ -1,4 +1,5 @@
 #include "ave/crowd_sim/crowd_sim.hpp"
+#include "random_draws.hpp"
 
 #include "ave/core/so3.hpp"
 
@@ -11,16 +12,12 @@
 namespace ave::crowd_sim {
 namespace {
 
-double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
-double gauss(std::mt19937_64& rng, double sigma) {
-  return sigma > 0 ? std::normal_distribution<double>(0.0, sigma)(rng) : 0.0;
-}
 
 std::vector<float> noisy(const std::vector<float>& base, double sigma, std::mt19937_64& rng) {
   std::vector<float> v(base.size());
   double n2 = 0;
   for (std::size_t i = 0; i < base.size(); ++i) {
-    const double x = std::max(0.0, static_cast<double>(base[i]) + gauss(rng, sigma));
+    const double x = std::max(0.0, static_cast<double>(base[i]) + gauss_or_zero(rng, sigma));
     v[i] = static_cast<float>(x);
     n2 += x * x;
   }
@@ -34,7 +31,7 @@ std::vector<float> fresh_appearance(std::size_t dims, std::mt19937_64& rng) {
   std::vector<float> v(std::max<std::size_t>(dims, 1), 0.0F);
   double n2 = 0;
   for (float& x : v) {
-    const double g = std::max(0.0, gauss(rng, 1.0));
+    const double g = std::max(0.0, gauss_or_zero(rng, 1.0));
     x = static_cast<float>(g);
     n2 += g * g;
   }
@@ -74,7 +71,7 @@ void advance_pose_error(const SimCamera& cam, CameraState& st, double t_s, doubl
   auto draw = [&](double a) {
     for (int i = 0; i < 6; ++i) {
       const double sigma = i < 3 ? cam.rotation_sigma_rad : cam.position_sigma_m;
-      st.xi(i) = a * st.xi(i) + std::sqrt(std::max(0.0, 1.0 - a * a)) * gauss(st.rng, sigma);
+      st.xi(i) = a * st.xi(i) + std::sqrt(std::max(0.0, 1.0 - a * a)) * gauss_or_zero(st.rng, sigma);
     }
   };
   if (!st.started) {
@@ -146,8 +143,8 @@ Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world
       ++f.detected;
       f.detected_small += small ? 1 : 0;
       const double sigma = model.box_sigma_fraction_of_height * v.box.h_px;
-      double x0 = v.box.x_px + gauss(rng, sigma), y0 = v.box.y_px + gauss(rng, sigma);
-      double x1 = v.box.right_px() + gauss(rng, sigma), y1 = v.box.bottom_px() + gauss(rng, sigma);
+      double x0 = v.box.x_px + gauss_or_zero(rng, sigma), y0 = v.box.y_px + gauss_or_zero(rng, sigma);
+      double x1 = v.box.right_px() + gauss_or_zero(rng, sigma), y1 = v.box.bottom_px() + gauss_or_zero(rng, sigma);
       if (x1 < x0) std::swap(x0, x1);
       if (y1 < y0) std::swap(y0, y1);
       SimDetection d;

@@ -1,7 +1,7 @@
 #include "ave/crowd_sim/crowd_sim.hpp"
+#include "random_draws.hpp"
 
 #include "ave/core/error.hpp"
-#include "ave/world/world_builder.hpp"
 
 #include <Eigen/Geometry>
 
@@ -18,8 +18,6 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kGridStepM = 3.0;
 
-double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
-double gauss(std::mt19937_64& rng, double sigma) { return std::normal_distribution<double>(0.0, sigma)(rng); }
 
 // Bearing clockwise from grid north of a horizontal direction, degrees.
 double bearing_deg(const Eigen::Vector2d& d) { return std::atan2(d.x(), d.y()) / kDeg; }
@@ -212,21 +210,6 @@ std::vector<PathPoint> random_walk(const world::WorldRaycaster& world, const Gri
 }
 
 } // namespace
-
-world::WorldModel build_monaco_area(const MonacoAreaOptions& options) {
-  if (!(options.half_size_m > 0.0)) throw std::invalid_argument("crowd_sim: half_size_m must be > 0");
-  constexpr double kMetresPerDegreeLat = 111320.0;
-  const double dlat = options.half_size_m / kMetresPerDegreeLat;
-  const double dlon = options.half_size_m / (kMetresPerDegreeLat * std::cos(options.centre_lat_deg * kDeg));
-  world::WorldBuildOptions b;
-  b.osm_file = options.osm_file;
-  b.dem_file = options.dem_file;
-  b.bbox = world::GeoBounds{options.centre_lon_deg - dlon, options.centre_lat_deg - dlat,
-                            options.centre_lon_deg + dlon, options.centre_lat_deg + dlat};
-  b.anchor = geo::Geodetic{options.centre_lat_deg, options.centre_lon_deg};
-  b.terrain_spacing_m = options.terrain_spacing_m;
-  return world::build_world(b).world;
-}
 
 std::optional<double> ground_height_m(const world::WorldRaycaster& world, double x_m, double y_m) {
   if (world.stats().triangles == 0 || !std::isfinite(x_m) || !std::isfinite(y_m)) return std::nullopt;

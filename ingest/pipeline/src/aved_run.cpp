@@ -13,9 +13,9 @@
 #include "ave/pipeline/recording_sink.hpp"
 #include "ave/pipeline/replay.hpp"
 #include "ave/publish/publisher.hpp"
-#include "ave/scene/store_frames.hpp"
 #include "ave/store/store.hpp"
 #include "ave/world/world_cache.hpp"
+#include "ave/store/world_records.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -69,7 +69,7 @@ ave::store::WorldRecord world_of(const ave::daemon::DaemonConfig& cfg, ave::stor
   if (const auto* cache = std::get_if<ave::daemon::WorldCache>(&cfg.world)) {
     const auto model = ave::world::read_world_cache(cache->cache);
     const std::string name = cache->name.empty() ? cache->cache.stem().string() : cache->name;
-    const std::int64_t id = ave::scene::ensure_world_record(store, model, name);
+    const std::int64_t id = ave::store::ensure_world_record(store, model.anchor, name);
     for (const auto& w : store.worlds())
       if (w.id == id) return w;
     throw ave::InputError(cfg.source.string(), "world: the store lost its world record");

@@ -2,6 +2,7 @@
 // the placement → world tracking → world MOT scores run on it.
 #include "ave/crowd_sim/crowd_sim.hpp"
 #include "ave/crowd_sim/pipeline.hpp"
+#include "ave/world/world_builder.hpp"
 
 #include "ave/core/error.hpp"
 #include "test_support.hpp"
@@ -57,10 +58,12 @@ protected:
     const auto dem = test::shared_file(kDem);
     if (!osm || !dem) return;
     const auto t0 = std::chrono::steady_clock::now();
-    MonacoAreaOptions a;
+    world::SquareAreaOptions a;
     a.osm_file = *osm;
     a.dem_file = *dem;
-    world_ = std::make_unique<world::WorldModel>(build_monaco_area(a));
+    a.centre_lat_deg = kMonacoCentreLatDeg;
+    a.centre_lon_deg = kMonacoCentreLonDeg;
+    world_ = std::make_unique<world::WorldModel>(world::build_square_area(a));
     rc_ = std::make_unique<world::WorldRaycaster>(*world_);
     const auto t1 = std::chrono::steady_clock::now();
     run_ = std::make_unique<SimRun>(run_all(*rc_, 7, 11));

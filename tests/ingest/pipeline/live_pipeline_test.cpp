@@ -22,7 +22,7 @@ ingest::SyntheticPhoneLog phone(std::uint64_t seed) {
   return ingest::simulate_phone(o, ingest::pattern_jpeg);
 }
 
-struct Collect final : PosedFrameSubscriber {
+struct LiveCollect final : PosedFrameSubscriber {
   std::map<std::string, std::size_t> per_device;
   void on_posed_frame(const PosedFrameEvent& f) override { ++per_device[f.device]; }
 };
@@ -58,7 +58,7 @@ TEST(LivePipeline, ThreePhonesAtOnceLoseNothingAndAreAllPosed) {
   o.world = test_util::add_test_world(store);
   o.clock_anchor = {logs[0].utc_ns_at_host_epoch, logs[0].host_epoch_ns};
   PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
-  Collect c;
+  LiveCollect c;
   core.add_subscriber(&c);
   LivePipelineOptions lo;
   lo.queue.max_messages = 64;  // small: the producers are throttled, not dropped

@@ -15,7 +15,7 @@
 namespace ave::pipeline {
 namespace {
 
-const ingest::SyntheticPhoneLog& phone_log() {
+const ingest::SyntheticPhoneLog& core_phone_log() {
   static const ingest::SyntheticPhoneLog log = [] {
     ingest::SyntheticPhoneOptions o;
     o.duration_s = 30;
@@ -27,7 +27,7 @@ const ingest::SyntheticPhoneLog& phone_log() {
   return log;
 }
 
-struct Collect final : PosedFrameSubscriber {
+struct CoreCollect final : PosedFrameSubscriber {
   std::vector<PosedFrameEvent> frames;
   void on_posed_frame(const PosedFrameEvent& f) override { frames.push_back(f); }
 };
@@ -43,9 +43,9 @@ std::vector<PosedFrameEvent> run(const std::filesystem::path& db, const std::vec
   PipelineOptions o;
   o.world = test_util::add_test_world(store);
   o.session_kind = store::SessionKind::replay;
-  o.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
+  o.clock_anchor = {core_phone_log().utc_ns_at_host_epoch, core_phone_log().host_epoch_ns};
   PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
-  Collect c;
+  CoreCollect c;
   CountRecorder r;
   core.add_subscriber(&c);
   core.set_recorder(&r);
@@ -60,7 +60,7 @@ std::vector<PosedFrameEvent> run(const std::filesystem::path& db, const std::vec
 }
 
 TEST(PipelineCore, PosesEveryFrameOfASimulatedPhoneNearTheTruth) {
-  const auto& log = phone_log();
+  const auto& log = core_phone_log();
   ASSERT_GE(log.truth.size(), 6u);
   test::ScratchDir dir;
   PipelineCounters counters;
@@ -96,7 +96,7 @@ TEST(PipelineCore, PosesEveryFrameOfASimulatedPhoneNearTheTruth) {
 }
 
 TEST(PipelineCore, SameMessagesGiveBitIdenticalStoreRowsWhateverTheBatching) {
-  const auto& log = phone_log();
+  const auto& log = core_phone_log();
   test::ScratchDir dir;
   run(dir / "a.db", log.messages, 64);
   run(dir / "b.db", log.messages, 64);
@@ -109,8 +109,8 @@ TEST(PipelineCore, SameMessagesGiveBitIdenticalStoreRowsWhateverTheBatching) {
 }
 
 TEST(PipelineCore, MalformedFramesAndSamplesAreCountedAndTheRestGoesOn) {
-  auto messages = phone_log().messages;
-  const std::string dev = phone_log().device;
+  auto messages = core_phone_log().messages;
+  const std::string dev = core_phone_log().device;
   std::size_t corrupted = 0, nan_samples = 0;
   for (auto& m : messages) {
     if (auto* f = std::get_if<CameraFrame>(&m.payload); f && corrupted < 2) {
@@ -130,23 +130,23 @@ TEST(PipelineCore, MalformedFramesAndSamplesAreCountedAndTheRestGoesOn) {
   const auto& dc = counters.devices.at(dev);
   EXPECT_EQ(dc.frames_rejected, 2u);
   EXPECT_EQ(dc.samples_rejected, nan_samples);
-  EXPECT_EQ(frames.size(), phone_log().truth.size() - 2);
+  EXPECT_EQ(frames.size(), core_phone_log().truth.size() - 2);
 }
 
 TEST(PipelineCore, DevicesWithoutIntrinsicsAreStoredButNotPosed) {
-  auto messages = phone_log().messages;
+  auto messages = core_phone_log().messages;
   for (auto& m : messages)
     if (auto* f = std::get_if<CameraFrame>(&m.payload)) f->fx_px = f->fy_px = 0;
   test::ScratchDir dir;
   PipelineCounters counters;
   const auto frames = run(dir / "a.db", messages, 64, &counters);
   EXPECT_TRUE(frames.empty());
-  EXPECT_EQ(counters.devices.at(phone_log().device).frames_stored, phone_log().truth.size());
+  EXPECT_EQ(counters.devices.at(core_phone_log().device).frames_stored, core_phone_log().truth.size());
 }
 
 TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
   // The phone reboots halfway: its clock restarts 100 s earlier (host time runs on).
-  auto messages = phone_log().messages;
+  auto messages = core_phone_log().messages;
   const std::size_t half = messages.size() / 2;
   std::size_t frames_before = 0;
   for (std::size_t i = 0; i < messages.size(); ++i) {
@@ -166,21 +166,21 @@ TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
   auto store = store::Store::open(dir / "a.db");
   PipelineOptions o;
   o.world = test_util::add_test_world(store);
-  o.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
+  o.clock_anchor = {core_phone_log().utc_ns_at_host_epoch, core_phone_log().host_epoch_ns};
   PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
-  Collect c;
+  CoreCollect c;
   core.add_subscriber(&c);
   for (std::size_t i = 0; i < messages.size(); i += 64)
     core.process_batch(std::span<const DeviceMessage>(messages.data() + i, std::min<std::size_t>(64, messages.size() - i)));
-  const auto* est = core.estimator(phone_log().device);
+  const auto* est = core.estimator(core_phone_log().device);
   ASSERT_NE(est, nullptr);
-  const auto* clock = est->clock(phone_log().device);
+  const auto* clock = est->clock(core_phone_log().device);
   ASSERT_NE(clock, nullptr);
   EXPECT_GE(clock->counters().jumps_detected + clock->counters().rejected(), 1u);
   core.finish();
-  const auto& dc = core.counters().devices.at(phone_log().device);
+  const auto& dc = core.counters().devices.at(core_phone_log().device);
   EXPECT_EQ(dc.messages, messages.size());                // nothing lost: every message processed
-  EXPECT_EQ(dc.frames_stored, phone_log().truth.size());  // and every frame stored
+  EXPECT_EQ(dc.frames_stored, core_phone_log().truth.size());  // and every frame stored
   EXPECT_GE(c.frames.size(), frames_before > 0 ? frames_before - 1 : 0);  // the poses before the jump
 }
 

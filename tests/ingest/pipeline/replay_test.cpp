@@ -15,7 +15,7 @@
 namespace ave::pipeline {
 namespace {
 
-const ingest::SyntheticPhoneLog& phone_log() {
+const ingest::SyntheticPhoneLog& replay_phone_log() {
   static const ingest::SyntheticPhoneLog log = [] {
     ingest::SyntheticPhoneOptions o;
     o.duration_s = 20;
@@ -31,7 +31,7 @@ const ingest::SyntheticPhoneLog& phone_log() {
 
 SessionDescription description() {
   SessionDescription s;
-  s.clock_anchor = {phone_log().utc_ns_at_host_epoch, phone_log().host_epoch_ns};
+  s.clock_anchor = {replay_phone_log().utc_ns_at_host_epoch, replay_phone_log().host_epoch_ns};
   s.world.name = "replay-test";
   s.world.anchor_lat_deg = 43.7384;
   s.world.anchor_lon_deg = 7.4246;
@@ -39,7 +39,7 @@ SessionDescription description() {
   s.world.northern = true;
   DeviceSettings d;
   d.clock.window_ns = 30'000'000'000;
-  s.devices.emplace(phone_log().device, d);
+  s.devices.emplace(replay_phone_log().device, d);
   s.label = "test";
   return s;
 }
@@ -48,7 +48,7 @@ void write_log(const std::filesystem::path& path, std::size_t chunk_bytes = 64 *
   recording::DeviceLogOptions o;
   o.mcap.chunk_size_bytes = chunk_bytes;
   LogRecorder rec(path, description(), o);
-  for (const auto& m : phone_log().messages) rec.record(m);
+  for (const auto& m : replay_phone_log().messages) rec.record(m);
   rec.close();
   ASSERT_EQ(rec.failed(), 0u);
 }
@@ -84,8 +84,8 @@ TEST(Replay, TwoReplaysOfOneLogAreBitIdenticalWhateverThePacing) {
   paced.speed = 200;  // 20 s of log in about 0.1 s, through the sleeping path
   paced.max_batch = 7;
   const auto c = replay(dir / "phone.mcap", dir / "c.db", paced);
-  EXPECT_EQ(a.result.messages, phone_log().messages.size());
-  EXPECT_EQ(a.published_frames, phone_log().truth.size());
+  EXPECT_EQ(a.result.messages, replay_phone_log().messages.size());
+  EXPECT_EQ(a.published_frames, replay_phone_log().truth.size());
   EXPECT_GT(a.published_frames, 4u);
   EXPECT_EQ(a.store.tables, b.store.tables);
   EXPECT_EQ(a.published, b.published);
@@ -113,7 +113,7 @@ TEST(Replay, ReplayDoesWhatTheLiveCoreDidOnTheSameMessages) {
     LogRecorder rec(dir / "live.mcap", s);
     core.set_recorder(&rec);
     core.add_subscriber(&live_published);
-    const auto& m = phone_log().messages;
+    const auto& m = replay_phone_log().messages;
     for (std::size_t i = 0; i < m.size(); i += 100) core.process_batch(std::span(m.data() + i, std::min<std::size_t>(100, m.size() - i)));
     core.finish();
     rec.close();
@@ -136,15 +136,15 @@ TEST(Replay, ALogCutShortReplaysUpToItsLastCompleteChunk) {
   fast.fast = true;
   const auto r = replay(dir / "cut.mcap", dir / "cut.db", fast);
   EXPECT_FALSE(r.result.log_complete);
-  EXPECT_GT(r.result.messages, phone_log().messages.size() / 3);
-  EXPECT_LT(r.result.messages, phone_log().messages.size());
+  EXPECT_GT(r.result.messages, replay_phone_log().messages.size() / 3);
+  EXPECT_LT(r.result.messages, replay_phone_log().messages.size());
 }
 
 TEST(Replay, ALogWithoutSessionDescriptionIsRefusedNamingIt) {
   test::ScratchDir dir;
   recording::DeviceLogWriter w;
   w.open(dir / "bare.mcap");
-  w.write(phone_log().messages.front());
+  w.write(replay_phone_log().messages.front());
   w.close();
   auto store = store::Store::open(dir / "x.db");
   try {

@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 
 namespace ave::world {
@@ -393,6 +394,23 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
                  return n;
                }());
   return result;
+}
+
+WorldModel build_square_area(const SquareAreaOptions& options) {
+  if (!(options.half_size_m > 0.0)) throw std::invalid_argument("square area: half_size_m must be > 0");
+  // A spherical metres-per-degree is enough here: the square only selects buildings.
+  constexpr double kMetresPerDegreeLat = 111320.0;
+  constexpr double kRadPerDeg = std::numbers::pi / 180.0;
+  const double dlat = options.half_size_m / kMetresPerDegreeLat;
+  const double dlon = options.half_size_m / (kMetresPerDegreeLat * std::cos(options.centre_lat_deg * kRadPerDeg));
+  WorldBuildOptions b;
+  b.osm_file = options.osm_file;
+  b.dem_file = options.dem_file;
+  b.bbox = GeoBounds{options.centre_lon_deg - dlon, options.centre_lat_deg - dlat, options.centre_lon_deg + dlon,
+                     options.centre_lat_deg + dlat};
+  b.anchor = geo::Geodetic{options.centre_lat_deg, options.centre_lon_deg};
+  b.terrain_spacing_m = options.terrain_spacing_m;
+  return build_world(b).world;
 }
 
 } // namespace ave::world

@@ -91,12 +91,12 @@ constexpr std::array kTypes{
     BuildingTypeDefaults{"yes", 3.0, false},
 };
 
-constexpr bool sorted_unique() {
+constexpr bool types_sorted_unique() {
   for (std::size_t i = 1; i < kTypes.size(); ++i)
     if (!(kTypes[i - 1].type < kTypes[i].type)) return false;
   return true;
 }
-static_assert(sorted_unique(), "kTypes must be sorted by type for binary search");
+static_assert(types_sorted_unique(), "kTypes must be sorted by type for binary search");
 
 constexpr const BuildingTypeDefaults* find_type(std::string_view type) {
   const auto* it = std::lower_bound(kTypes.begin(), kTypes.end(), type,

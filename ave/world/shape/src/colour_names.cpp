@@ -174,12 +174,12 @@ constexpr std::array kColours{
     NamedColour{"yellowgreen", 0x9ACD32, true},
 };
 
-constexpr bool sorted_unique() {
+constexpr bool colours_sorted_unique() {
   for (std::size_t i = 1; i < kColours.size(); ++i)
     if (!(kColours[i - 1].name < kColours[i].name)) return false;
   return true;
 }
-static_assert(sorted_unique(), "kColours must be sorted by name for binary search");
+static_assert(colours_sorted_unique(), "kColours must be sorted by name for binary search");
 
 constexpr std::size_t count_css() {
   std::size_t n = 0;

@@ -16,14 +16,6 @@ class Store;
 
 namespace ave::scene {
 
-// The store's `worlds` row for this world (matched by name and anchor), added when absent.
-// Throws ave::InputError when a world of that name exists with another anchor or zone.
-std::int64_t ensure_world_record(store::Store& store, const world::WorldModel& world, const std::string& name);
-
-// The store's world record ids whose anchor and zone are `world`'s (any name), ascending: the
-// records that are this world's frame W.
-std::vector<std::int64_t> world_record_ids(const store::Store& store, const world::WorldModel& world);
-
 // The best pose of one frame in `world`: manual > ekf > exif `poses` rows of that world, else one
 // derived from the frame's EXIF geo pose (position through the world frame, heading from the
 // compass when present, pitch/roll from EXIF when present, else 0 and pose_partial = true).

@@ -57,19 +57,10 @@ namespace ave::crowd_sim {
 
 // ---- The world ------------------------------------------------------------------------------
 
-struct MonacoAreaOptions {
-  std::filesystem::path osm_file;  // e.g. ../shared/data/geo/monaco-latest.osm.pbf
-  std::filesystem::path dem_file;  // e.g. ../shared/data/geo/N43E007.hgt
-  // Centre of the area (becomes W's origin) and the half size of the square of buildings kept.
-  double centre_lat_deg = 43.7395;  // Place du Casino, Monte-Carlo
-  double centre_lon_deg = 7.4275;
-  double half_size_m = 250.0;
-  double terrain_spacing_m = 5.0;
-};
-
-// Builds the world (buildings intersecting the square, SRTM terrain under them) through
-// world::build_world. Throws ave::InputError naming the file when it cannot be read.
-world::WorldModel build_monaco_area(const MonacoAreaOptions& options);
+// The area the tests and bench_monaco_tracking build (world::build_square_area): centred on the
+// Place du Casino, Monte-Carlo, which becomes W's origin.
+inline constexpr double kMonacoCentreLatDeg = 43.7395;
+inline constexpr double kMonacoCentreLonDeg = 7.4275;
 
 // The ground height under (x, y): a vertical ray from above that meets terrain (not a roof);
 // nullopt inside a building's footprint or off the world.

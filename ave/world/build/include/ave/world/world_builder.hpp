@@ -66,6 +66,21 @@ using BuildProgress = std::function<void(std::string_view stage, std::size_t don
 // invalid, or when nothing buildable is left: a partial world is never returned as complete.
 WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgress& progress = {});
 
+// A square area of a larger extract: the buildings intersecting a square of half size
+// `half_size_m` around a centre (which becomes W's origin), on the DEM's terrain.
+struct SquareAreaOptions {
+  std::filesystem::path osm_file;  // OSM PBF/XML/Overpass JSON, e.g. ../shared/data/geo/monaco-latest.osm.pbf
+  std::filesystem::path dem_file;  // any GDAL DEM, e.g. ../shared/data/geo/N43E007.hgt
+  double centre_lat_deg = 0.0;     // [-90, 90]
+  double centre_lon_deg = 0.0;     // [-180, 180]
+  double half_size_m = 250.0;      // > 0
+  double terrain_spacing_m = 5.0;  // > 0
+};
+
+// Builds a SquareAreaOptions area through build_world. Throws std::invalid_argument for a
+// half size that is not > 0, and what build_world throws.
+WorldModel build_square_area(const SquareAreaOptions& options);
+
 // Parses "W,S,E,N" in degrees; throws std::invalid_argument naming what is wrong.
 GeoBounds parse_bbox(std::string_view text);
 

@@ -1,4 +1,4 @@
-#include "ave/ingest/synthetic_session.hpp"
+#include "ave/synthetic/synthetic_session.hpp"
 #include "ave/render/gl_context.hpp"
 #include "ave/render/scene_renderer.hpp"
 #include "ave/scene/store_frames.hpp"
@@ -41,13 +41,13 @@ TEST(SyntheticSession, StoresPosedPhotosWhosePosesMatchTheTruth) {
   Town town;
   render::SceneRenderer facades(town.world);
   auto store = store::Store::open(town.dir / "ave.db");
-  ingest::SyntheticSessionOptions o;
+  synthetic::SyntheticSessionOptions o;
   o.duration_s = 27.0;
   o.convergence_s = 15.0;
   o.photo_interval_s = 3.0;
   o.photo_width_px = 240;
   o.photo_height_px = 320;
-  const auto r = ingest::write_synthetic_session(store, town.world, facades, o);
+  const auto r = synthetic::write_synthetic_session(store, town.world, facades, o);
   // Photos at 15, 18, 21, 24 s and, when a frame falls at or after it before the end, 27 s.
   EXPECT_GE(r.photos, 4u);
   EXPECT_LE(r.photos, 5u);
@@ -90,14 +90,14 @@ TEST(SyntheticSession, IsDeterministic) {
   if (!ctx) GTEST_SKIP() << "no OpenGL context (EGL device or surfaceless) on this machine";
   Town town;
   render::SceneRenderer facades(town.world);
-  ingest::SyntheticSessionOptions o;
+  synthetic::SyntheticSessionOptions o;
   o.duration_s = 21.0;
   o.photo_width_px = 120;
   o.photo_height_px = 160;
   auto a = store::Store::open(town.dir / "a.db");
   auto b = store::Store::open(town.dir / "b.db");
-  const auto ra = ingest::write_synthetic_session(a, town.world, facades, o);
-  const auto rb = ingest::write_synthetic_session(b, town.world, facades, o);
+  const auto ra = synthetic::write_synthetic_session(a, town.world, facades, o);
+  const auto rb = synthetic::write_synthetic_session(b, town.world, facades, o);
   EXPECT_EQ(a.frame_image_hashes(), b.frame_image_hashes());
   ASSERT_EQ(ra.photos, rb.photos);
   const auto fa = a.frames_of_session(ra.session_id), fb = b.frames_of_session(rb.session_id);
@@ -115,12 +115,12 @@ TEST(SyntheticSession, RejectsBadOptions) {
   Town town;
   render::SceneRenderer facades(town.world);
   auto store = store::Store::open(town.dir / "ave.db");
-  ingest::SyntheticSessionOptions o;
+  synthetic::SyntheticSessionOptions o;
   o.photo_interval_s = 0;
-  EXPECT_THROW(ingest::write_synthetic_session(store, town.world, facades, o), std::invalid_argument);
+  EXPECT_THROW(synthetic::write_synthetic_session(store, town.world, facades, o), std::invalid_argument);
   o = {};
   o.convergence_s = o.duration_s;
-  EXPECT_THROW(ingest::write_synthetic_session(store, town.world, facades, o), std::invalid_argument);
+  EXPECT_THROW(synthetic::write_synthetic_session(store, town.world, facades, o), std::invalid_argument);
   EXPECT_TRUE(store.frame_image_hashes().empty());
 }
 

@@ -22,7 +22,7 @@ namespace ave::store {
 class Store;
 }
 
-namespace ave::ingest {
+namespace ave::synthetic {
 
 struct SyntheticSessionOptions {
   sim::Scenario scenario = sim::Scenario::pan;  // pan: standing in a street, looking around
@@ -67,4 +67,4 @@ std::vector<std::uint8_t> render_synthetic_photo_jpeg(render::SceneRenderer& fac
 SyntheticSessionResult write_synthetic_session(store::Store& store, const world::WorldModel& world,
                                                render::SceneRenderer& facades, const SyntheticSessionOptions& options);
 
-} // namespace ave::ingest
+} // namespace ave::synthetic

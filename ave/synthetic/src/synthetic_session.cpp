@@ -1,4 +1,4 @@
-#include "ave/ingest/synthetic_session.hpp"
+#include "ave/synthetic/synthetic_session.hpp"
 
 #include "ave/core/error.hpp"
 #include "ave/fusion/pose_estimator.hpp"
@@ -6,8 +6,8 @@
 #include "ave/geo/geoid.hpp"
 #include "ave/geo/magnetic_model.hpp"
 #include "ave/render/scene_renderer.hpp"
-#include "ave/scene/store_frames.hpp"
 #include "ave/store/store.hpp"
+#include "ave/store/world_records.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -22,7 +22,7 @@
 #include <stdexcept>
 #include <variant>
 
-namespace ave::ingest {
+namespace ave::synthetic {
 namespace {
 
 constexpr double deg = std::numbers::pi / 180.0;
@@ -184,7 +184,7 @@ SyntheticSessionResult write_synthetic_session(store::Store& store, const world:
     return a.host_ns != b.host_ns ? a.host_ns < b.host_ns : a.stream < b.stream;
   });
 
-  const std::int64_t world_id = scene::ensure_world_record(store, w, o.world_name);
+  const std::int64_t world_id = store::ensure_world_record(store, w.anchor, o.world_name);
   result.world_id = world_id;
   std::int64_t device_id = 0;
   {
@@ -294,4 +294,4 @@ SyntheticSessionResult write_synthetic_session(store::Store& store, const world:
   return result;
 }
 
-} // namespace ave::ingest
+} // namespace ave::synthetic

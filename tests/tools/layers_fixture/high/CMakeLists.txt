@@ -1,0 +1,1 @@
+add_library(high STATIC high.c)

@@ -1,0 +1,1 @@
+add_library(low STATIC low.c)
