@@ -7,6 +7,12 @@ set(AVE_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-c
     -Wimplicit-fallthrough)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   list(APPEND AVE_WARNING_FLAGS -Wno-restrict)
+  # GCC warns when a class outside the main file has a member of a type in an anonymous namespace,
+  # since a header's class would then differ between TUs; a unity batch #includes each .cpp into
+  # one generated main file, where that cannot happen.
+  if(AVE_UNITY_BUILD)
+    list(APPEND AVE_WARNING_FLAGS -Wno-subobject-linkage)
+  endif()
 endif()
 
 # lld links the large test executables several times faster than GNU ld (both compilers).

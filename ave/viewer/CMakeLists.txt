@@ -2,14 +2,13 @@
 #   ave_viewer_core  GL-free: camera controller, tour, wall layout, timeline playback, manual
 #                    alignment, options (unit-tested without a display)
 #   ave_viewer       the GLFW + Dear ImGui window, the projector feed and headless snapshots
-# render::ViewCamera is a plain struct in scene_renderer.hpp; the core uses the header only and
-# never links the renderer.
+# The core uses render::ViewCamera (scene_renderer.hpp) and links the renderer for it; it makes no
+# GL call, so its tests need no display.
 ave_library(ave_viewer_core
   SOURCES src/camera_controller.cpp src/tour.cpp src/wall_layout.cpp src/playback.cpp
           src/manual_alignment.cpp src/viewer_options.cpp src/key_bindings.cpp src/track_drawing.cpp
-  PUBLIC_DEPS ave_scene ave_world_camera ave_world_model Eigen3::Eigen
+  PUBLIC_DEPS ave_scene ave_render ave_world_camera ave_world_model Eigen3::Eigen
   PRIVATE_DEPS ave_core ave_geo ave_store fmt::fmt)
-target_include_directories(ave_viewer_core PUBLIC ${PROJECT_SOURCE_DIR}/ave/render/include)
 
 ave_library(ave_viewer
   SOURCES src/projector_feed.cpp src/snapshots.cpp src/window.cpp src/run_viewer.cpp

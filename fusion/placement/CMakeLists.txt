@@ -2,6 +2,4 @@
 # 3D position with covariance, and a range cross-check from the box height.
 ave_library(ave_placement
   SOURCES src/placement.cpp
-  PUBLIC_DEPS ave_world_camera ave_world_raycast Eigen3::Eigen)
-# Header-only use of the detection types (BoxPx, Detection); ave_detect is not linked.
-target_include_directories(ave_placement PUBLIC ${PROJECT_SOURCE_DIR}/ave/detect/include)
+  PUBLIC_DEPS ave_world_camera ave_world_raycast ave_detect Eigen3::Eigen)
