@@ -15,6 +15,8 @@
 //    disturbed when its strength or dip leaves the gates around that reference.
 #include "ave/fusion/orientation_filter.hpp"
 
+#include "orientation_math.hpp"
+
 #include "ave/core/error.hpp"
 #include "ave/core/text.hpp"
 
@@ -31,61 +33,10 @@
 namespace ave::fusion {
 namespace {
 
-
-// Exp map of a rotation vector to a unit quaternion. The series branch avoids sin/cos for the
-// small per-sample increments (|v| < 0.05 rad: the truncation error is below 1e-13).
-Eigen::Quaterniond quat_exp(const Eigen::Vector3d& v) {
-  const double a2 = v.squaredNorm();
-  double c, s;  // cos(|v|/2), sin(|v|/2)/|v|
-  if (a2 < 0.0025) {
-    c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0;
-    s = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0;
-  } else {
-    const double a = std::sqrt(a2);
-    c = std::cos(0.5 * a);
-    s = std::sin(0.5 * a) / a;
-  }
-  return Eigen::Quaterniond(c, s * v.x(), s * v.y(), s * v.z());
-}
-
-// Log map of a unit quaternion to a rotation vector (the shorter rotation).
-Eigen::Vector3d quat_log(const Eigen::Quaterniond& q_in) {
-  Eigen::Quaterniond q = q_in;
-  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
-  const double vn = q.vec().norm();
-  if (vn < 1e-9) return 2.0 * q.vec() / q.w();
-  return (2.0 * std::atan2(vn, q.w()) / vn) * q.vec();
-}
-
-
-// One scalar Kalman update with H = e_index on an accumulated correction dx (so several
-// scalars of one measurement form a joint update). Returns false if gated out.
-bool kalman_scalar(Eigen::Matrix<double, 6, 6>& P, Eigen::Matrix<double, 6, 1>& dx, int index,
-                   double y, double r, double gate_sigma) {
-  const double innovation = y - dx(index);
-  const double s = P(index, index) + r;
-  if (!(s > 0.0)) return false;
-  if (innovation * innovation > gate_sigma * gate_sigma * s) return false;
-  const Eigen::Matrix<double, 6, 1> p = P.col(index);
-  const Eigen::Matrix<double, 6, 1> k = p / s;
-  dx.noalias() += k * innovation;
-  P.noalias() -= k * p.transpose();
-  return true;
-}
-
-// The same with H = (h(0), h(1), 0, 0, 0, 0): a tilt component about a rotated horizontal axis.
-bool kalman_tilt(Eigen::Matrix<double, 6, 6>& P, Eigen::Matrix<double, 6, 1>& dx, const Eigen::Vector2d& h, double y,
-                 double r, double gate_sigma) {
-  const double innovation = y - (h(0) * dx(0) + h(1) * dx(1));
-  const Eigen::Matrix<double, 6, 1> p = P.col(0) * h(0) + P.col(1) * h(1);
-  const double s = h(0) * p(0) + h(1) * p(1) + r;
-  if (!(s > 0.0)) return false;
-  if (innovation * innovation > gate_sigma * gate_sigma * s) return false;
-  const Eigen::Matrix<double, 6, 1> k = p / s;
-  dx.noalias() += k * innovation;
-  P.noalias() -= k * p.transpose();
-  return true;
-}
+using orientation_detail::kalman_scalar;
+using orientation_detail::kalman_tilt;
+using orientation_detail::quat_exp;
+using orientation_detail::quat_log;
 
 // Visits every option with its name, so printing and parsing cannot drift apart.
 template <class Options, class F>
