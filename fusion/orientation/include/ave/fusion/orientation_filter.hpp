@@ -11,7 +11,7 @@
 // State: q_W_B and the gyro bias b_g (body, rad/s). The 6x6 error covariance is on
 // [δθ_W (world-frame rotation error, rad), δb_g (rad/s)]; q_true = Exp(δθ_W) ⊗ q_est. In this
 // parametrisation δθ_W.z is the heading error and δθ_W.x/y the tilt, so the accelerometer and the
-// magnetometer updates are scalar updates with unit H rows (see orientation_filter.cpp).
+// magnetometer updates are scalar updates with unit H rows (see src/orientation_filter.cpp).
 //
 // Time: device nanoseconds. Samples may arrive out of order within `reorder_window_ns`; the
 // filter processes them in device-time order once they are older than the newest sample by
@@ -31,6 +31,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -202,6 +203,13 @@ std::optional<OrientationEstimate> interpolate_estimate(const std::vector<Orient
 class OrientationFilter {
 public:
   explicit OrientationFilter(OrientationFilterOptions options = {});
+  // A value: copies are independent filters with the same state. A moved-from filter may only be
+  // assigned to or destroyed.
+  OrientationFilter(const OrientationFilter& other);
+  OrientationFilter& operator=(const OrientationFilter& other);
+  OrientationFilter(OrientationFilter&& other) noexcept;
+  OrientationFilter& operator=(OrientationFilter&& other) noexcept;
+  ~OrientationFilter();
 
   // Sets the expected field (e.g. from ave::geo::MagneticModel::wmm2025().field(...)). With
   // mag_learn_reference the strength/dip are then only the starting point; declination is kept.
@@ -221,7 +229,7 @@ public:
   void update(std::int64_t device_ns, const Eigen::Vector3d& gyro_B_rad_s,
               const Eigen::Vector3d& accel_B_m_s2, const Eigen::Vector3d* mag_B_uT);
 
-  bool initialized() const { return initialized_; }
+  bool initialized() const;
   // The newest processed state; nullopt before initialisation (first accelerometer sample).
   std::optional<OrientationEstimate> current() const;
   // The state at `device_ns`, slerped between the stored states around it; nullopt when the time
@@ -253,10 +261,10 @@ public:
   // added covariance. Empty without keep_smoother_history or before initialisation.
   std::vector<OrientationEstimate> smooth() const;
   // Number of smoother events kept (0 without keep_smoother_history).
-  std::size_t smoother_events() const { return smoother_.size(); }
+  std::size_t smoother_events() const;
 
-  const OrientationWarnings& warnings() const { return warnings_; }
-  const OrientationFilterOptions& options() const { return options_; }
+  const OrientationWarnings& warnings() const;
+  const OrientationFilterOptions& options() const;
   // Covariance (rad², this filter's W) of the attitude error from the unmodelled accelerometer
   // errors (accel_bias_sigma_m_s2, accel_misalignment_sigma_rad): per tilt axis s² = (σ_b/g)² +
   // σ_m², and tan²(dip)·s² on the heading while the magnetometer sets it (marg_9d, heading
@@ -265,143 +273,14 @@ public:
   // tilt it causes cancel in the horizontal acceleration, is not fed it.
   Eigen::Matrix3d unmodelled_rotation_cov_rad2() const;
   // Reference field the disturbance test uses now (learned or set).
-  MagneticReference magnetic_reference() const { return reference_; }
+  MagneticReference magnetic_reference() const;
   // Hard-iron offset applied to the magnetometer (µT, body); zero until calibration engages.
-  Eigen::Vector3d mag_hard_iron_uT() const { return hi_offset_uT_; }
+  Eigen::Vector3d mag_hard_iron_uT() const;
 
 private:
-  enum class Kind : std::uint8_t { gyro = 0, accel = 1, mag = 2 };
-  struct Pending {
-    std::int64_t device_ns;
-    Kind kind;
-    std::uint64_t seq;   // arrival order: ties between equal times broken deterministically
-    Eigen::Vector3d v;
-  };
-  struct StuckTracker {
-    Eigen::Vector3d last = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    std::uint32_t repeats = 0;
-  };
-  using Mat6 = Eigen::Matrix<double, 6, 6>;
-
-  bool accept_input(Kind kind, std::int64_t device_ns, const Eigen::Vector3d& v);
-  void enqueue(Kind kind, std::int64_t device_ns, const Eigen::Vector3d& v);
-  void drain(std::int64_t up_to_ns);
-  void process(Kind kind, std::int64_t device_ns, const Eigen::Vector3d& v);
-
-  void initialise(std::int64_t device_ns, const Eigen::Vector3d& f_B);
-  void on_gyro(std::int64_t device_ns, const Eigen::Vector3d& omega_B);
-  void on_accel(std::int64_t device_ns, const Eigen::Vector3d& f_B);
-  void on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_B);
-  void propagate(double dt_s, const Eigen::Vector3d& omega_B, std::int64_t to_ns);
-  void update_rest(double dt_s, const Eigen::Vector3d& omega_B, const Eigen::Vector3d& f_B);
-  // Scalar Kalman update with H = e_index (the error state is chosen so that every measurement
-  // has a unit H row); returns false (and changes nothing) when the gate rejects it.
-  bool scalar_update(int index, double y, double r, double gate_sigma);
-  void apply_correction(const Eigen::Matrix<double, 6, 1>& dx);
-  void guard_covariance();
-  void record_history();
-  OrientationEstimate make_estimate() const;
-
-  // Smoother bookkeeping (keep_smoother_history): smoother_close() before an event stores the
-  // state after the previous event's updates; smoother_open() after it stores the new prior.
-  struct SmootherNominal {
-    Eigen::Quaterniond q;
-    Eigen::Vector3d b;
-    Mat6 P;
-  };
-  struct SmootherEvent {
-    std::int64_t device_ns;
-    bool chain_break;          // nothing flows back across this event
-    Eigen::Matrix3d G;         // F = [[I, G], [0, I]] for the step into this event (-R dt)
-    SmootherNominal prior;     // just after the event (propagation / inflation)
-    SmootherNominal post;      // after the updates that followed (until the next event)
-    Eigen::Vector3d omega_raw; // the gyro sample held at the event
-  };
-  void smoother_close();
-  void smoother_open(const Eigen::Matrix3d& G, bool chain_break, std::int64_t device_ns);
-  std::vector<SmootherEvent> smoother_;
-
-  OrientationFilterOptions options_;
-  MagneticReference reference_;
-
-  bool initialized_ = false;
-  std::int64_t t_ns_ = 0;                 // device time of the state
-  bool have_gyro_ = false;
-  bool heading_initialised_ = false;
-  std::int64_t last_gyro_ns_ = 0;
-  Eigen::Quaterniond q_W_B_ = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d bias_ = Eigen::Vector3d::Zero();
-  Eigen::Vector3d omega_raw_ = Eigen::Vector3d::Zero();   // last gyro sample (held)
-  Mat6 P_ = Mat6::Identity();
-
-  Eigen::Vector3d accel_lp_W_ = Eigen::Vector3d::Zero();
-  std::int64_t last_accel_ns_ = 0;
-  double lp_dt_s_ = -1.0, lp_alpha_ = 0.0;   // cached low-pass coefficient for the last dt
-
-  Eigen::Vector3d rest_gyro_mean_ = Eigen::Vector3d::Zero();
-  Eigen::Vector3d rest_accel_mean_ = Eigen::Vector3d::Zero();
-  bool rest_init_ = false;
-  double rest_time_s_ = 0.0;
-  bool gyro_still_ = false, accel_still_ = false;
-  double rest_gyro_dt_s_ = -1.0, rest_gyro_alpha_ = 0.0;     // cached low-pass coefficients
-  double rest_accel_dt_s_ = -1.0, rest_accel_alpha_ = 0.0;
-  double cached_declination_rad_ = 0.0, sin_declination_ = 0.0, cos_declination_ = 1.0;
-  bool at_rest_ = false;
-
-  // magnetometer reference learning and disturbance bookkeeping
-  bool have_mag_ = false;
-  std::int64_t last_mag_ns_ = 0;
-  std::int64_t init_ns_ = 0;
-  bool reference_final_ = false;          // learned (or set and not learning)
-  double learn_norm_sum_ = 0.0, learn_dip_sum_ = 0.0;
-  std::uint64_t learn_n_ = 0;
-  double candidate_norm_uT_ = 0.0, candidate_dip_rad_ = 0.0, candidate_time_s_ = 0.0;
-  bool candidate_valid_ = false;
-  double since_heading_update_s_ = 0.0;
-  double mag_pass_s_ = 0.0;               // time the field has passed the strength/dip test in a row
-  bool mag_used_ = false;
-
-  // magnetometer hard-iron calibration (see mag_hard_iron_calibration)
-  struct HardIronSample {
-    Eigen::Vector3d m_B;   // raw field
-    Eigen::Vector3d up_B;  // world up in body at the sample
-  };
-  void hard_iron_add(std::int64_t device_ns, const Eigen::Vector3d& m_raw_B);
-  void hard_iron_fit(std::int64_t device_ns);
-  bool hi_have_set_reference_ = false;
-  MagneticReference hi_set_reference_;
-  std::vector<HardIronSample> hi_buffer_;   // ring of decimated samples
-  std::size_t hi_head_ = 0;
-  std::int64_t hi_last_add_ns_ = 0, hi_last_fit_ns_ = 0;
-  bool hi_have_add_ = false, hi_have_fit_ = false;
-  bool hi_applied_ = false;
-  Eigen::Vector3d hi_estimate_uT_ = Eigen::Vector3d::Zero();
-  Eigen::Vector3d hi_offset_uT_ = Eigen::Vector3d::Zero();   // applied: m = m_raw - offset
-
-  // input bookkeeping
-  std::vector<Pending> pending_;          // reorder buffer, sorted by (time, kind, seq)
-  std::uint64_t seq_ = 0;
-  std::int64_t newest_ns_ = std::numeric_limits<std::int64_t>::min();
-  std::int64_t drained_ns_ = std::numeric_limits<std::int64_t>::min();
-  std::int64_t last_ns_[3] = {std::numeric_limits<std::int64_t>::min(),
-                              std::numeric_limits<std::int64_t>::min(),
-                              std::numeric_limits<std::int64_t>::min()};
-  StuckTracker stuck_[3];
-
-  std::vector<OrientationEstimate> history_;   // ring buffer of processed states
-  std::size_t history_head_ = 0;               // next write position
-  std::size_t history_size_ = 0;
-
-  OrientationWarnings warnings_;
-
-  // linear-acceleration compensation of the accelerometer update
-  bool have_linear_accel_ = false;
-  std::int64_t linear_accel_ns_ = 0;
-  Eigen::Vector3d linear_accel_W_ = Eigen::Vector3d::Zero();
-  double linear_accel_sigma_ = 0.0;
-  bool have_linear_along_ = false;
-  Eigen::Vector2d linear_along_W_ = Eigen::Vector2d::UnitX();   // unit, horizontal
-  double linear_along_sigma_ = 0.0;                               // may be +inf
+  // State and processing (src/orientation_filter_impl.hpp), one file per concern in src/.
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 } // namespace ave::fusion
