@@ -226,8 +226,12 @@ OrientationFilter::~OrientationFilter() = default;
 void OrientationFilter::set_magnetic_reference(const MagneticReference& reference) {
   impl_->set_magnetic_reference(reference);
 }
-void OrientationFilter::add_gyro(const GyroSample& s) { impl_->enqueue(Impl::Kind::gyro, s.t.device_ns, s.omega_B_rad_s); }
-void OrientationFilter::add_accel(const AccelSample& s) { impl_->enqueue(Impl::Kind::accel, s.t.device_ns, s.f_B_m_s2); }
+void OrientationFilter::add_gyro(const GyroSample& s) {
+  impl_->enqueue(Impl::Kind::gyro, s.t.device_ns, s.omega_B_rad_s);
+}
+void OrientationFilter::add_accel(const AccelSample& s) {
+  impl_->enqueue(Impl::Kind::accel, s.t.device_ns, s.f_B_m_s2);
+}
 void OrientationFilter::add_mag(const MagSample& s) { impl_->enqueue(Impl::Kind::mag, s.t.device_ns, s.m_B_uT); }
 void OrientationFilter::flush() { impl_->drain(std::numeric_limits<std::int64_t>::max()); }
 void OrientationFilter::update(std::int64_t device_ns, const Eigen::Vector3d& gyro_B_rad_s,
@@ -255,7 +259,9 @@ std::vector<OrientationEstimate> OrientationFilter::smooth() const { return impl
 std::size_t OrientationFilter::smoother_events() const { return impl_->smoother_.size(); }
 const OrientationWarnings& OrientationFilter::warnings() const { return impl_->warnings_; }
 const OrientationFilterOptions& OrientationFilter::options() const { return impl_->options_; }
-Eigen::Matrix3d OrientationFilter::unmodelled_rotation_cov_rad2() const { return impl_->unmodelled_rotation_cov_rad2(); }
+Eigen::Matrix3d OrientationFilter::unmodelled_rotation_cov_rad2() const {
+  return impl_->unmodelled_rotation_cov_rad2();
+}
 MagneticReference OrientationFilter::magnetic_reference() const { return impl_->mag_reference_.reference(); }
 Eigen::Vector3d OrientationFilter::mag_hard_iron_uT() const { return impl_->hard_iron_.offset_uT(); }
 
@@ -321,7 +327,7 @@ void OrientationFilter::Impl::process(Kind kind, std::int64_t device_ns, const E
 }
 
 // ---------------------------------------------------------------------------------------------
-// Initialisation and gyro propagation (aiding updates: accelerometer_update.cpp, magnetometer_update.cpp)
+// Initialisation and gyro propagation (the aiding updates have their own files)
 
 void OrientationFilter::Impl::initialise(std::int64_t device_ns, const Eigen::Vector3d& f_B) {
   const double n = f_B.norm();
