@@ -20,6 +20,7 @@
 #include <vector>
 
 #include <fcntl.h>
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -115,52 +116,54 @@ inline std::vector<std::int64_t> make_store(const std::filesystem::path& db, con
 // A private X server for one test: Xvfb on a free display number, killed at the end.
 class Xvfb {
 public:
+  // Xvfb chooses a free display number itself and writes it to a pipe once it accepts clients
+  // (-displayfd): tests that run in parallel never race for a number, and a test never takes
+  // another test's server for its own.
   Xvfb() {
     if (!ave::test::program_available("Xvfb")) {
       reason_ = "Xvfb is not installed (apt-get install xvfb)";
       return;
     }
-    for (int n = 91; n < 200; ++n) {
-      const std::string socket = "/tmp/.X11-unix/X" + std::to_string(n);
-      const std::string lock = "/tmp/.X" + std::to_string(n) + "-lock";
-      if (std::filesystem::exists(socket) || std::filesystem::exists(lock)) continue;
-      const std::string display = ":" + std::to_string(n);
-      std::vector<std::string> args{"Xvfb", display, "-screen", "0", "1280x720x24", "-nolisten", "tcp"};
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      posix_spawn_file_actions_t actions;
-      posix_spawn_file_actions_init(&actions);
-      posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-      posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-      const int rc = posix_spawnp(&pid_, "Xvfb", &actions, nullptr, argv.data(), environ);
-      posix_spawn_file_actions_destroy(&actions);
-      if (rc != 0) {
-        reason_ = "cannot start Xvfb";
-        pid_ = -1;
-        return;
-      }
-      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
-      while (std::chrono::steady_clock::now() < deadline) {
-        if (std::filesystem::exists(socket)) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(200));
-          display_ = display;
-          return;
-        }
-        int status = 0;
-        if (waitpid(pid_, &status, WNOHANG) == pid_) {  // lost a race for this number: try the next
-          pid_ = -1;
-          break;
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      }
-      if (pid_ > 0) {
-        stop();
-        reason_ = "Xvfb did not create its socket within 15 s";
-        return;
-      }
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0) {
+      reason_ = "cannot make a pipe for Xvfb's -displayfd";
+      return;
     }
-    if (reason_.empty()) reason_ = "no free X display number";
+    std::vector<std::string> args{"Xvfb", "-displayfd", "3", "-screen", "0", "1280x720x24", "-nolisten", "tcp"};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], 3);  // dup2 clears close-on-exec on fd 3
+    const int rc = posix_spawnp(&pid_, "Xvfb", &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    close(fds[1]);
+    if (rc != 0) {
+      close(fds[0]);
+      reason_ = "cannot start Xvfb";
+      pid_ = -1;
+      return;
+    }
+    std::string number;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+    while (std::chrono::steady_clock::now() < deadline) {
+      pollfd p{fds[0], POLLIN, 0};
+      if (poll(&p, 1, 100) <= 0) continue;
+      char c = 0;
+      if (read(fds[0], &c, 1) != 1) break;  // Xvfb exited before it wrote a number
+      if (c == '\n') break;
+      number.push_back(c);
+    }
+    close(fds[0]);
+    if (number.empty() || number.find_first_not_of("0123456789") != std::string::npos) {
+      stop();
+      reason_ = "Xvfb did not report a display within 15 s";
+      return;
+    }
+    display_ = ":" + number;
   }
   ~Xvfb() { stop(); }
   Xvfb(const Xvfb&) = delete;
