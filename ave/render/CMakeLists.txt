@@ -17,7 +17,8 @@ add_custom_command(
 
 ave_library(ave_render
   SOURCES src/gl_context.cpp src/image.cpp src/scene_renderer.cpp src/atlas_layout.cpp
-          src/camera_math.cpp ${ave_render_shader_header}
+          src/camera_math.cpp src/shader_program.cpp src/world_geometry.cpp src/projector_slots.cpp
+          src/overlays.cpp src/baking.cpp ${ave_render_shader_header}
   PUBLIC_DEPS ave_world_camera ave_world_model Eigen3::Eigen
   PRIVATE_DEPS ave_core ave_geo PkgConfig::EPOXY PkgConfig::EGL ave_dep_opencv fmt::fmt)
 target_include_directories(ave_render PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
