@@ -1,8 +1,9 @@
 // The windowed viewer: GLFW window with an OpenGL 3.3 core context (libepoxy resolves GL),
 // SceneRenderer drawing into the default framebuffer, Dear ImGui panels on top. Every GLFW,
-// ImGui and GL resource is owned by an RAII object; GLFW callbacks reach their state through the
-// window user pointer, never through globals.
+// ImGui and GL resource is owned by an RAII object (window_raii.hpp); GLFW callbacks reach their
+// state through the window user pointer, never through globals.
 #include "window.hpp"
+#include "window_raii.hpp"
 #include "angle_units.hpp"
 
 #include "ave/core/error.hpp"
@@ -22,12 +23,6 @@
 #include "ave/store/world_records.hpp"
 #include "projector_feed.hpp"
 
-#include <epoxy/gl.h>
-#define GLFW_INCLUDE_NONE
-#include <GLFW/glfw3.h>
-#include <imgui.h>
-#include <backends/imgui_impl_glfw.h>
-#include <backends/imgui_impl_opengl3.h>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -43,97 +38,12 @@
 #include <vector>
 
 namespace ave::viewer {
+namespace window_detail {
 namespace {
 
 static_assert(keys::space == GLFW_KEY_SPACE && keys::escape == GLFW_KEY_ESCAPE && keys::f == GLFW_KEY_F &&
               keys::h == GLFW_KEY_H && keys::n == GLFW_KEY_N && keys::p == GLFW_KEY_P && keys::q == GLFW_KEY_Q &&
               keys::t == GLFW_KEY_T && keys::mod_control == GLFW_MOD_CONTROL);
-
-// ---- RAII for GLFW, ImGui and GL -----------------------------------------------------------
-
-void log_glfw_error(int code, const char* description) {
-  spdlog::debug("GLFW error 0x{:x}: {}", code, description != nullptr ? description : "");
-}
-
-class GlfwLibrary {
-public:
-  GlfwLibrary() {
-    glfwSetErrorCallback(log_glfw_error);
-    if (glfwInit() != GLFW_TRUE) throw WindowUnavailable("glfwInit failed (no usable display server)");
-  }
-  ~GlfwLibrary() { glfwTerminate(); }
-  GlfwLibrary(const GlfwLibrary&) = delete;
-  GlfwLibrary& operator=(const GlfwLibrary&) = delete;
-};
-
-struct WindowDeleter {
-  void operator()(GLFWwindow* w) const { glfwDestroyWindow(w); }
-};
-using WindowPtr = std::unique_ptr<GLFWwindow, WindowDeleter>;
-
-class ImGuiSession {
-public:
-  explicit ImGuiSession(GLFWwindow* window) {
-    IMGUI_CHECKVERSION();
-    context_ = ImGui::CreateContext();
-    ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini left in the working directory
-    ImGui::StyleColorsDark();
-    // install_callbacks: ImGui chains to the callbacks the viewer installed before it.
-    if (!ImGui_ImplGlfw_InitForOpenGL(window, true)) {
-      ImGui::DestroyContext(context_);
-      throw render::RenderError("ImGui_ImplGlfw_InitForOpenGL failed");
-    }
-    if (!ImGui_ImplOpenGL3_Init("#version 330 core")) {
-      ImGui_ImplGlfw_Shutdown();
-      ImGui::DestroyContext(context_);
-      throw render::RenderError("ImGui_ImplOpenGL3_Init failed");
-    }
-  }
-  ~ImGuiSession() {
-    ImGui_ImplOpenGL3_Shutdown();
-    ImGui_ImplGlfw_Shutdown();
-    ImGui::DestroyContext(context_);
-  }
-  ImGuiSession(const ImGuiSession&) = delete;
-  ImGuiSession& operator=(const ImGuiSession&) = delete;
-
-private:
-  ImGuiContext* context_ = nullptr;
-};
-
-// A GL texture holding one photo for the overlay.
-class GlTexture {
-public:
-  GlTexture() = default;
-  explicit GlTexture(const render::Rgba8Image& image) {
-    glGenTextures(1, &id_);
-    glBindTexture(GL_TEXTURE_2D, id_);
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, image.width_px, image.height_px, 0, GL_RGBA, GL_UNSIGNED_BYTE,
-                 image.rgba.data());
-    glBindTexture(GL_TEXTURE_2D, 0);
-  }
-  ~GlTexture() {
-    if (id_ != 0) glDeleteTextures(1, &id_);
-  }
-  GlTexture(GlTexture&& o) noexcept : id_(std::exchange(o.id_, 0)) {}
-  GlTexture& operator=(GlTexture&& o) noexcept {
-    if (this != &o) {
-      if (id_ != 0) glDeleteTextures(1, &id_);
-      id_ = std::exchange(o.id_, 0);
-    }
-    return *this;
-  }
-  GLuint id() const { return id_; }
-  ImTextureID imgui_id() const { return reinterpret_cast<ImTextureID>(static_cast<std::uintptr_t>(id_)); }
-
-private:
-  GLuint id_ = 0;
-};
 
 // ---- input through the window user pointer -------------------------------------------------
 
@@ -898,10 +808,11 @@ ViewerResult WindowViewer::run() {
 }
 
 } // namespace
+} // namespace window_detail
 
 ViewerResult run_window(const ViewerOptions& options, const world::WorldModel& world, scene::FrameSource* source) {
-  const GlfwLibrary glfw;
-  WindowViewer viewer(options, world, source);
+  const window_detail::GlfwLibrary glfw;
+  window_detail::WindowViewer viewer(options, world, source);
   return viewer.run();
 }
 
