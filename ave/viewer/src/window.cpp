@@ -1,72 +1,35 @@
 // The windowed viewer: GLFW window with an OpenGL 3.3 core context (libepoxy resolves GL),
 // SceneRenderer drawing into the default framebuffer, Dear ImGui panels on top. Every GLFW,
 // ImGui and GL resource is owned by an RAII object (window_raii.hpp); GLFW callbacks reach their
-// state through the window user pointer, never through globals.
-#include "window.hpp"
-#include "window_raii.hpp"
-#include "angle_units.hpp"
+// state through the window user pointer, never through globals. WindowViewer is declared in
+// window_viewer.hpp.
+#include "window_viewer.hpp"
 
 #include "ave/core/error.hpp"
 #include "ave/projection/baked_store.hpp"
-#include "ave/scene/store_frames.hpp"
-#include "ave/scene/track_overlay.hpp"
 #include "ave/store/store.hpp"
-#include "ave/render/gl_context.hpp"
-#include "ave/render/image.hpp"
-#include "ave/viewer/camera_controller.hpp"
-#include "ave/viewer/key_bindings.hpp"
-#include "ave/viewer/manual_alignment.hpp"
-#include "ave/viewer/playback.hpp"
-#include "ave/viewer/tour.hpp"
-#include "ave/viewer/track_drawing.hpp"
-#include "ave/viewer/wall_layout.hpp"
 #include "ave/store/world_records.hpp"
-#include "projector_feed.hpp"
-
-
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
+#include "ave/viewer/key_bindings.hpp"
+#include "ave/viewer/wall_layout.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
-#include <memory>
-#include <numbers>
+#include <exception>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ave::viewer {
 namespace window_detail {
 namespace {
 
+// key_bindings.hpp spells GLFW's key codes without GLFW's header: they must agree.
 static_assert(keys::space == GLFW_KEY_SPACE && keys::escape == GLFW_KEY_ESCAPE && keys::f == GLFW_KEY_F &&
               keys::h == GLFW_KEY_H && keys::n == GLFW_KEY_N && keys::p == GLFW_KEY_P && keys::q == GLFW_KEY_Q &&
               keys::t == GLFW_KEY_T && keys::mod_control == GLFW_MOD_CONTROL);
-
-// ---- input through the window user pointer -------------------------------------------------
-
-struct KeyPress {
-  int key = 0, mods = 0;
-};
-
-struct InputState {
-  double scroll_y = 0;
-  std::vector<KeyPress> presses;
-};
-
-void on_key(GLFWwindow* window, int key, int /*scancode*/, int action, int mods) {
-  auto* input = static_cast<InputState*>(glfwGetWindowUserPointer(window));
-  if (input != nullptr && action == GLFW_PRESS) input->presses.push_back({key, mods});
-}
-
-void on_scroll(GLFWwindow* window, double /*x*/, double y) {
-  auto* input = static_cast<InputState*>(glfwGetWindowUserPointer(window));
-  if (input != nullptr) input->scroll_y += y;
-}
-
-// ---- the window ----------------------------------------------------------------------------
 
 std::vector<MonitorRect> monitor_rects(GLFWmonitor** monitors, int count) {
   std::vector<MonitorRect> out;
@@ -133,175 +96,118 @@ render::Rgba8Image read_back_buffer(int w, int h) {
   return image;
 }
 
-std::string time_label(std::int64_t t_ns, std::int64_t start_ns) {
-  return fmt::format("{:+.1f} s", static_cast<double>(t_ns - start_ns) * 1e-9);
+} // namespace
+
+void on_key(GLFWwindow* window, int key, int /*scancode*/, int action, int mods) {
+  auto* input = static_cast<InputState*>(glfwGetWindowUserPointer(window));
+  if (input != nullptr && action == GLFW_PRESS) input->presses.push_back({key, mods});
 }
 
-class WindowViewer {
-public:
-  WindowViewer(const ViewerOptions& o, const world::WorldModel& world, scene::FrameSource* source)
-      : o_(o), world_(world), source_(source), window_(create_window(o)) {
-    glfwMakeContextCurrent(window_.get());
-    glfwSwapInterval(o.vsync ? 1 : 0);
-    glfwSetWindowUserPointer(window_.get(), &input_);
-    glfwSetKeyCallback(window_.get(), on_key);
-    glfwSetScrollCallback(window_.get(), on_scroll);
-    if (o.kiosk) glfwSetInputMode(window_.get(), GLFW_CURSOR, GLFW_CURSOR_HIDDEN);
-    imgui_.emplace(window_.get());
-    render::RendererOptions ropts;
-    ropts.projector_image_max_side_px = o.projector_max_side_px;
-    renderer_.emplace(world, ropts);
-    feed_.emplace(*renderer_, o.projector_max_side_px);
-    load_baked();
-    bounds_ = area_of_interest(world);
-    if (bounds_.isEmpty()) bounds_ = renderer_->world_bounds_W();
-    int w = 0, h = 0;
-    glfwGetFramebufferSize(window_.get(), &w, &h);
-    fit(w, h);
-    fly_speed_mps_ = std::clamp(bounds_.isEmpty() ? 20.0 : bounds_.diagonal().norm() / 8.0, 2.0, 500.0);
-    tour_active_ = o.tour;
-    show_ui_ = !o.no_ui;
-    open_tracks();
-    spdlog::info("viewer: {} on {}", source_ != nullptr ? source_->describe() : std::string("world only"),
-                 reinterpret_cast<const char*>(glGetString(GL_RENDERER)));
+void on_scroll(GLFWwindow* window, double /*x*/, double y) {
+  auto* input = static_cast<InputState*>(glfwGetWindowUserPointer(window));
+  if (input != nullptr) input->scroll_y += y;
+}
+
+WindowViewer::WindowViewer(const ViewerOptions& o, const world::WorldModel& world, scene::FrameSource* source)
+    : o_(o), world_(world), source_(source), window_(create_window(o)) {
+  glfwMakeContextCurrent(window_.get());
+  glfwSwapInterval(o.vsync ? 1 : 0);
+  glfwSetWindowUserPointer(window_.get(), &input_);
+  glfwSetKeyCallback(window_.get(), on_key);
+  glfwSetScrollCallback(window_.get(), on_scroll);
+  if (o.kiosk) glfwSetInputMode(window_.get(), GLFW_CURSOR, GLFW_CURSOR_HIDDEN);
+  imgui_.emplace(window_.get());
+  render::RendererOptions ropts;
+  ropts.projector_image_max_side_px = o.projector_max_side_px;
+  renderer_.emplace(world, ropts);
+  feed_.emplace(*renderer_, o.projector_max_side_px);
+  load_baked();
+  bounds_ = area_of_interest(world);
+  if (bounds_.isEmpty()) bounds_ = renderer_->world_bounds_W();
+  int w = 0, h = 0;
+  glfwGetFramebufferSize(window_.get(), &w, &h);
+  fit(w, h);
+  fly_speed_mps_ = std::clamp(bounds_.isEmpty() ? 20.0 : bounds_.diagonal().norm() / 8.0, 2.0, 500.0);
+  tour_active_ = o.tour;
+  show_ui_ = !o.no_ui;
+  open_tracks();
+  spdlog::info("viewer: {} on {}", source_ != nullptr ? source_->describe() : std::string("world only"),
+               reinterpret_cast<const char*>(glGetString(GL_RENDERER)));
+}
+
+// The store's baked textures (earlier sessions' photos painted onto the surfaces) go under the
+// live projectors from the first frame on.
+void WindowViewer::load_baked() {
+  if (!o_.database) return;
+  try {
+    const store::Store db = store::Store::open(*o_.database, {store::OpenMode::read_only});
+    projection::load_baked_surfaces(db, world_, *renderer_);
+  } catch (const InputError& e) {
+    spdlog::warn("viewer: baked textures not loaded: {}", e.what());
   }
+}
 
-  // The store's baked textures (earlier sessions' photos painted onto the surfaces) go under the
-  // live projectors from the first frame on.
-  void load_baked() {
-    if (!o_.database) return;
-    try {
-      const store::Store db = store::Store::open(*o_.database, {store::OpenMode::read_only});
-      projection::load_baked_surfaces(db, world_, *renderer_);
-    } catch (const InputError& e) {
-      spdlog::warn("viewer: baked textures not loaded: {}", e.what());
-    }
+// The store's tracks, re-read every tracks_refresh_s (a tracker may be writing them).
+void WindowViewer::open_tracks() {
+  if (!o_.database || !o_.tracks) return;
+  try {
+    scene::TrackLoadOptions to;
+    to.session_id = o_.track_session;
+    track_source_.emplace(*o_.database, world_, to);
+    refresh_tracks(glfwGetTime());
+  } catch (const InputError& e) {
+    spdlog::warn("viewer: tracks not loaded: {}", e.what());
   }
+}
 
-  // The store's tracks, re-read every tracks_refresh_s (a tracker may be writing them).
-  void open_tracks() {
-    if (!o_.database || !o_.tracks) return;
-    try {
-      scene::TrackLoadOptions to;
-      to.session_id = o_.track_session;
-      track_source_.emplace(*o_.database, world_, to);
-      refresh_tracks(glfwGetTime());
-    } catch (const InputError& e) {
-      spdlog::warn("viewer: tracks not loaded: {}", e.what());
-    }
+void WindowViewer::refresh_tracks(double now_s) {
+  if (!track_source_ || now_s < next_tracks_s_) return;
+  next_tracks_s_ = now_s + o_.tracks_refresh_s;
+  try {
+    scene::TrackOverlay fresh = track_source_->load();
+    if (fresh == tracks_) return;
+    const std::size_t before = tracks_.sighting_count();
+    shown_tracks_.clear();  // it points into the overlay being replaced
+    tracks_ = std::move(fresh);
+    track_controls_.update_classes(tracks_, o_.track_classes);
+    if (const auto t = tracks_.start_ns()) feed_->include_time(*t);
+    if (const auto t = tracks_.end_ns()) feed_->include_time(*t);
+    spdlog::debug("viewer: {}: {} tracks, {} sightings (was {})", track_source_->describe(), tracks_.tracks().size(),
+                  tracks_.sighting_count(), before);
+  } catch (const std::exception& e) {
+    // A store being written may be briefly busy; the next refresh tries again.
+    spdlog::warn("viewer: {}: {}", track_source_->describe(), e.what());
   }
+}
 
-  void refresh_tracks(double now_s) {
-    if (!track_source_ || now_s < next_tracks_s_) return;
-    next_tracks_s_ = now_s + o_.tracks_refresh_s;
-    try {
-      scene::TrackOverlay fresh = track_source_->load();
-      if (fresh == tracks_) return;
-      const std::size_t before = tracks_.sighting_count();
-      shown_tracks_.clear();  // it points into the overlay being replaced
-      tracks_ = std::move(fresh);
-      track_controls_.update_classes(tracks_, o_.track_classes);
-      if (const auto t = tracks_.start_ns()) feed_->include_time(*t);
-      if (const auto t = tracks_.end_ns()) feed_->include_time(*t);
-      spdlog::debug("viewer: {}: {} tracks, {} sightings (was {})", track_source_->describe(), tracks_.tracks().size(),
-                    tracks_.sighting_count(), before);
-    } catch (const std::exception& e) {
-      // A store being written may be briefly busy; the next refresh tries again.
-      spdlog::warn("viewer: {}: {}", track_source_->describe(), e.what());
-    }
+// Paints the projectors shown now (up to the timeline's time) into the surfaces and saves them.
+void WindowViewer::bake_and_save() {
+  try {
+    renderer_->bake_projectors(draw_.at_time_ns);
+    store::Store db = store::Store::open(*o_.database, {store::OpenMode::read_write});
+    const std::int64_t world_id = store::ensure_world_record(db, world_.anchor, o_.world_name);
+    const std::size_t saved = projection::save_baked_surfaces(db, world_id, *renderer_);
+    status_ = fmt::format("baked and saved {} surfaces", saved);
+    spdlog::info("viewer: {}", status_);
+  } catch (const std::exception& e) {
+    status_ = fmt::format("bake failed: {}", e.what());
+    spdlog::error("viewer: {}", status_);
   }
+}
 
-  // Paints the projectors shown now (up to the timeline's time) into the surfaces and saves them.
-  void bake_and_save() {
-    try {
-      renderer_->bake_projectors(draw_.at_time_ns);
-      store::Store db = store::Store::open(*o_.database, {store::OpenMode::read_write});
-      const std::int64_t world_id = store::ensure_world_record(db, world_.anchor, o_.world_name);
-      const std::size_t saved = projection::save_baked_surfaces(db, world_id, *renderer_);
-      status_ = fmt::format("baked and saved {} surfaces", saved);
-      spdlog::info("viewer: {}", status_);
-    } catch (const std::exception& e) {
-      status_ = fmt::format("bake failed: {}", e.what());
-      spdlog::error("viewer: {}", status_);
-    }
-  }
+WindowViewer::~WindowViewer() {
+  // GL objects go before the context (the window) does.
+  overlay_texture_ = GlTexture();
+  feed_.reset();
+  renderer_.reset();
+  imgui_.reset();
+  glfwSetWindowUserPointer(window_.get(), nullptr);
+}
 
-  ~WindowViewer() {
-    // GL objects go before the context (the window) does.
-    overlay_texture_ = GlTexture();
-    feed_.reset();
-    renderer_.reset();
-    imgui_.reset();
-    glfwSetWindowUserPointer(window_.get(), nullptr);
-  }
-  WindowViewer(const WindowViewer&) = delete;
-  WindowViewer& operator=(const WindowViewer&) = delete;
-
-  ViewerResult run();
-
-private:
-  void fit(int w, int h) {
-    if (w > 0 && h > 0 && !bounds_.isEmpty()) camera_.fit(bounds_, static_cast<double>(w) / h);
-    overlay_frame_.reset();
-  }
-  void jump_to(std::int64_t frame_id);
-  void step_camera(int direction);
-  void handle_keys(bool ui_wants_keyboard, int fb_w, int fb_h);
-  void handle_mouse_and_fly(double dt_s);
-  void update_tour(double now_s, int fb_w, int fb_h);
-  void draw_overlay(int fb_w, int fb_h);
-  void panels();
-  void panel_view();
-  void panel_timeline();
-  void panel_frames();
-  void panel_alignment();
-  void panel_tracks();
-  void update_track_overlay(std::optional<std::int64_t> at_time_ns);
-  void draw_time_labels(const render::ViewCamera& camera);
-  void apply_edit();
-
-  ViewerOptions o_;
-  const world::WorldModel& world_;
-  scene::FrameSource* source_;
-  InputState input_;
-  WindowPtr window_;
-  std::optional<ImGuiSession> imgui_;
-  std::optional<render::SceneRenderer> renderer_;
-  std::optional<ProjectorFeed> feed_;
-  Eigen::AlignedBox3d bounds_;
-  CameraController camera_;
-  Playback playback_;
-  render::DrawOptions draw_;
-  render::BlendOptions blend_;
-  bool show_ui_ = true;
-  bool quit_ = false;
-  double fly_speed_mps_ = 20.0;
-  double last_x_ = 0, last_y_ = 0;
-  bool have_last_cursor_ = false;
-  // Tour
-  bool tour_active_ = false;
-  double tour_start_s_ = 0;
-  std::optional<Tour> tour_;
-  std::size_t tour_frames_ = 0;
-  double tour_aspect_ = 0;
-  // Photo overlay
-  std::optional<std::int64_t> overlay_frame_;
-  std::optional<std::int64_t> overlay_texture_frame_;
-  GlTexture overlay_texture_;
-  float photo_alpha_ = 0.5f;
-  // Selection and manual alignment
-  std::optional<std::int64_t> selected_;
-  std::optional<ManualAlignment> alignment_;
-  std::string status_;
-  // Tracks
-  std::optional<scene::StoreTrackSource> track_source_;
-  scene::TrackOverlay tracks_;
-  TrackControls track_controls_;
-  TrackStyle track_style_;
-  std::vector<scene::ShownTrack> shown_tracks_;  // this frame's, into tracks_
-  double next_tracks_s_ = 0;
-};
-
+void WindowViewer::fit(int w, int h) {
+  if (w > 0 && h > 0 && !bounds_.isEmpty()) camera_.fit(bounds_, static_cast<double>(w) / h);
+  overlay_frame_.reset();
+}
 
 void WindowViewer::jump_to(std::int64_t frame_id) {
   const FeedEntry* e = feed_->find(frame_id);
@@ -807,7 +713,6 @@ ViewerResult WindowViewer::run() {
   return result;
 }
 
-} // namespace
 } // namespace window_detail
 
 ViewerResult run_window(const ViewerOptions& options, const world::WorldModel& world, scene::FrameSource* source) {
