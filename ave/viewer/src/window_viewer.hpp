@@ -1,10 +1,17 @@
 #pragma once
 // WindowViewer: the windowed viewer's state and its frame loop, declared here so that its member
-// functions can be defined in more than one file (window.cpp for now).
+// functions can live in one file per concern:
+//   window.cpp           window creation, the viewer's start and end (renderer, feed, baked
+//                        textures, tracks), the frame loop, run_window
+//   window_input.cpp     the GLFW key and scroll callbacks, keys, mouse and fly controls
+//   window_camera.cpp    fit, jump to a frame, step through the frames at the cursor, the tour
+//   window_overlays.cpp  the photo overlay, the track lines and markers, their time labels
+//   panels/*.cpp         the ImGui panels, one file each, and the window that holds them
 // Ownership: a WindowViewer owns its window, ImGui session, renderer, projector feed and every GL
 // object (the destructor releases the GL ones while the context still exists); it holds
-// references to the world and the frame source, which outlive it. Not thread-safe; every member
-// function (GLFW, ImGui and GL calls): the window's thread, the one calling run_window.
+// references to the world and the frame source (may be null), which outlive it. Not thread-safe;
+// every member function (GLFW, ImGui and GL calls): the window's thread, the one calling
+// run_window.
 #include "projector_feed.hpp"
 #include "window.hpp"
 #include "window_raii.hpp"
@@ -38,7 +45,7 @@ struct InputState {
   std::vector<KeyPress> presses;
 };
 
-// GLFW callbacks: they queue into the InputState the window user pointer names.
+// GLFW callbacks (window_input.cpp): they queue into the InputState the window user pointer names.
 void on_key(GLFWwindow* window, int key, int scancode, int action, int mods);
 void on_scroll(GLFWwindow* window, double x, double y);
 
@@ -57,19 +64,24 @@ public:
   ViewerResult run();
 
 private:
+  // window.cpp
   void load_baked();
   void open_tracks();
   void refresh_tracks(double now_s);
   void bake_and_save();
+  // window_camera.cpp
   void fit(int w, int h);
   void jump_to(std::int64_t frame_id);
   void step_camera(int direction);
   void update_tour(double now_s, int fb_w, int fb_h);
+  // window_input.cpp
   void handle_keys(bool ui_wants_keyboard, int fb_w, int fb_h);
   void handle_mouse_and_fly(double dt_s);
+  // window_overlays.cpp
   void draw_overlay(int fb_w, int fb_h);
   void update_track_overlay(std::optional<std::int64_t> at_time_ns);
   void draw_time_labels(const render::ViewCamera& camera);
+  // panels/
   void panels();
   void panel_view();
   void panel_timeline();
