@@ -126,9 +126,8 @@ def check(build_dir, layers_path):
         if tid not in placed or t["folder"].split("/")[0] in ("tests", "bench"):
             continue
         mine = placed[tid]
-        if mine is None:
-            if t["type"] != "UTILITY":
-                problems.append(f"unplaced  {t['name']} ({t['folder']}/) is in no folder of {layers_path}")
+        if mine is None:  # utility targets were left out of `placed` above
+            problems.append(f"unplaced  {t['name']} ({t['folder']}/) is in no folder of {layers_path}")
             continue
         for dep in t["deps"]:
             theirs = placed.get(dep)
