@@ -29,22 +29,22 @@ include(AveDependencies)
 # Libraries depend downward only: core (types, time, errors) and geo at the bottom,
 # the GL-free world model and photo metadata above them, ingest (store) above those,
 # the command-line program on top.
-add_subdirectory(ave/core)
-add_subdirectory(ave/geo)
+add_subdirectory(ave/base/core)
+add_subdirectory(ave/base/geo)
 add_subdirectory(ave/world)
-add_subdirectory(ave/photo)
-add_subdirectory(ave/detect)
+add_subdirectory(ave/perception/photo)
+add_subdirectory(ave/perception/detect)
 add_subdirectory(fusion)
 # Hardware backends (hidapi, libusb, V4L2, libcamera, gpsd) into device messages.
 add_subdirectory(devices)
 add_subdirectory(ingest)
 # What people look at: posed frames for the viewer (GL-free), the OpenGL renderer, the viewer.
-add_subdirectory(ave/scene)
-add_subdirectory(ave/render)
-add_subdirectory(ave/synthetic)
-add_subdirectory(ave/projection)
-add_subdirectory(ave/viewer)
-add_subdirectory(ave/cli)
+add_subdirectory(ave/app/scene)
+add_subdirectory(ave/app/render)
+add_subdirectory(ave/app/synthetic)
+add_subdirectory(ave/app/projection)
+add_subdirectory(ave/app/viewer)
+add_subdirectory(ave/app/cli)
 
 if(AVE_BUILD_TESTS)
   enable_testing()

@@ -2,9 +2,9 @@
 // Target (issue 2): the whole build (read, assemble, mesh, terrain, export) within 3x of reading.
 // Prints Google Benchmark's table, then per-stage seconds and the ratio to the baseline, both
 // measured in this run.
-#include "ave/core/shared_data.hpp"
-#include "ave/world/gltf_export.hpp"
-#include "ave/world/world_builder.hpp"
+#include "ave/base/core/shared_data.hpp"
+#include "ave/world/files/gltf_export.hpp"
+#include "ave/world/build/world_builder.hpp"
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wshadow"
@@ -35,7 +35,7 @@ struct Input {
 
 std::vector<Input> inputs() {
   std::vector<Input> out;
-  const auto shared = ave::find_shared_dir(AVE_SOURCE_DIR);
+  const auto shared = ave::base::core::find_shared_dir(AVE_SOURCE_DIR);
   if (!shared) return out;
   const fs::path geo = *shared / "data/geo";
   for (const auto& [name, file] : {std::pair{"monaco", "monaco-latest.osm.pbf"}, std::pair{"monaco_osrm_2016", "monaco-osrm-2016.osm.pbf"}})
@@ -58,12 +58,12 @@ void world_build(benchmark::State& state, const Input& in) {
   std::map<std::string, double> stage_s;
   std::size_t buildings = 0;
   for (auto _ : state) {
-    ave::world::WorldBuildOptions options;
+    ave::world::build::WorldBuildOptions options;
     options.osm_file = in.osm;
     options.dem_file = in.dem;
-    ave::world::WorldBuildResult built = ave::world::build_world(options);
+    ave::world::build::WorldBuildResult built = ave::world::build::build_world(options);
     const auto t0 = std::chrono::steady_clock::now();
-    (void)ave::world::write_glb(built.world, out);
+    (void)ave::world::files::write_glb(built.world, out);
     built.stats.add_stage("export", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     for (const auto& s : built.stats.stages) stage_s[s.stage] += s.seconds;
     buildings = built.stats.buildings;

@@ -12,7 +12,7 @@ find_package(EXPAT REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(BZip2 REQUIRED)
 find_package(CURL REQUIRED)
-# libcrypto: SHA-256 of stored images (ave_store), base64 of recorded frames (ave_recording).
+# libcrypto: SHA-256 of stored images (ave_ingest_store), base64 of recorded frames (ave_ingest_recording).
 find_package(OpenSSL REQUIRED)
 
 # GeographicLib ships only a find module on Debian.

@@ -9,5 +9,5 @@
 #   detection  posed frames -> detections, placements, world tracks (worker threads, never stalls ingest)
 add_subdirectory(store)
 add_subdirectory(synthetic)
-ave_add_optional_modules(recording config service publish pipeline detection)
+ave_add_optional_modules(recording config service publish pipeline detection_stage)
 add_subdirectory(track_export)

@@ -13,6 +13,14 @@ that holds its CMakeLists.txt. Two rules, each violation printed as one line:
   peek      a target's include path reaches into another module's folder without linking that
             module (directly or through its dependencies).
 
+and one name per room: a module is its folder. For a library in folder F (say fusion/orientation
+or ave/world/osm; M is F without a leading "ave/"):
+
+  name      the target is not ave_M with "/" as "_" (ave_fusion_orientation, ave_world_osm);
+  header    a public header is not under F/include/F/, so its include line would not say F/...;
+  namespace a public header opens an ave namespace other than ave::M with "/" as "::" (or one
+            nested in it), other than to forward-declare another module's types.
+
 Targets in no listed folder (tests, benchmarks, fuzzers) may use anything; a library or program
 in no listed folder is itself a violation ("unplaced"), so a new module has to take a layer.
 Exit status: 0 clean, 1 violations, 2 bad input (names the file).
@@ -21,6 +29,7 @@ import argparse
 import glob
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -150,6 +159,60 @@ def check(build_dir, layers_path):
                 continue
             names = ", ".join(sorted(targets[o]["name"] for o in module_folders[owner_folder]))
             problems.append(f"peek      {t['name']} ({t['folder']}/) includes {rel}/ of {names} without linking it")
+    return problems + check_names(source_root, targets, placed)
+
+
+def module_names(folder):
+    """(target, namespace) that the module in `folder` must have."""
+    module = folder[4:] if folder.startswith("ave/") else folder
+    return "ave_" + module.replace("/", "_"), "ave::" + module.replace("/", "::")
+
+
+def strip_comments(text):
+    return re.sub(r'//[^\n]*|/\*.*?\*/|"(?:\\.|[^"\\\n])*"', " ", text, flags=re.S)
+
+
+def namespace_blocks(text):
+    """(name, body) of each `namespace a::b {` opened at file level."""
+    blocks = []
+    for match in re.finditer(r'(?m)^\s*namespace\s+(ave(?:::\w+)*)\s*\{', text):
+        depth, i = 1, match.end()
+        while i < len(text) and depth:
+            depth += {"{": 1, "}": -1}.get(text[i], 0)
+            i += 1
+        blocks.append((match.group(1), text[match.end():i - 1]))
+    return blocks
+
+
+def only_forward_declarations(body):
+    return re.fullmatch(r'(\s*(?:template\s*<[^>]*>\s*)?(?:class|struct|enum\s+class|enum)\s+\w+(?:\s*:\s*[\w:]+)?\s*;)*\s*', body) is not None
+
+
+def check_names(source_root, targets, placed):
+    problems = []
+    for tid, t in sorted(targets.items(), key=lambda kv: kv[1]["name"]):
+        folder = t["folder"]
+        if not placed.get(tid) or folder == "." or not t["type"].endswith("_LIBRARY"):
+            continue
+        target, namespace = module_names(folder)
+        if t["name"] != target:
+            problems.append(f"name      {t['name']} ({folder}/) must be called {target}")
+        include_root = os.path.join(source_root, folder, "include")
+        for dirpath, _, files in os.walk(include_root):
+            for name in sorted(files):
+                path = os.path.join(dirpath, name)
+                rel = os.path.relpath(path, source_root)
+                if not os.path.relpath(path, include_root).startswith(folder + "/"):
+                    problems.append(f"header    {rel} of {t['name']} is not under {folder}/include/{folder}/")
+                try:
+                    with open(path, encoding="utf-8") as f:
+                        text = strip_comments(f.read())
+                except (OSError, UnicodeDecodeError) as e:
+                    fail_input(f"{rel}: {e}")
+                for ns, body in namespace_blocks(text):
+                    if ns == namespace or ns.startswith(namespace + "::") or only_forward_declarations(body):
+                        continue
+                    problems.append(f"namespace {rel} of {t['name']} opens {ns}, not {namespace}")
     return problems
 
 
@@ -179,7 +242,8 @@ def main():
     if problems:
         print(f"check_layers: {len(problems)} violation(s) of {args.layers}", file=sys.stderr)
         return 1
-    print(f"check_layers: every dependency and include path of {args.build_dir} runs downward")
+    print(f"check_layers: every dependency and include path of {args.build_dir} runs downward, "
+          "and every module's target, headers and namespace are named after its folder")
     return 0
 
 

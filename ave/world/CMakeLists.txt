@@ -4,7 +4,7 @@
 #   shape   Simple 3D Buildings tags -> BuildingShape (heights, roof, colours)
 #   mesh    polygon repair and triangulation (GEOS); walls and roofs as closed meshes
 #   terrain DEM (GDAL) -> terrain grid in the world frame, heights, terrain mesh
-#   export  binary glTF 2.0 and the viewer's compact cache
+#   files   binary glTF 2.0 and the viewer's compact cache
 #   synth   a synthetic town (OSM XML + GeoTIFF DEM) with known answers, for the demo and tests
 #   camera  pinhole intrinsics with radial distortion, poses T_W_C, people's yaw/pitch/roll
 #   build   the staged `world build` pipeline with its statistics
@@ -13,7 +13,7 @@ add_subdirectory(osm)
 add_subdirectory(shape)
 add_subdirectory(mesh)
 add_subdirectory(terrain)
-add_subdirectory(export)
+add_subdirectory(files)
 add_subdirectory(synth)
 add_subdirectory(camera)
 add_subdirectory(raycast)

@@ -7,8 +7,8 @@
 // root:
 //   build/release/bench/detect/bench_detect
 // Wall-clock time (UseRealTime): OpenCV runs its layers on its own threads.
-#include "ave/core/shared_data.hpp"
-#include "ave/detect/detector.hpp"
+#include "ave/base/core/shared_data.hpp"
+#include "ave/perception/detect/detector.hpp"
 
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
@@ -23,8 +23,8 @@
 namespace {
 
 namespace fs = std::filesystem;
-using ave::detect::Detector;
-using ave::detect::DetectorOptions;
+using ave::perception::detect::Detector;
+using ave::perception::detect::DetectorOptions;
 
 struct Model {
   std::string name;
@@ -69,7 +69,7 @@ void forward_only(benchmark::State& state, DetectorOptions options, cv::Mat imag
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
-  const auto shared = ave::find_shared_dir(fs::path(AVE_SOURCE_DIR));
+  const auto shared = ave::base::core::find_shared_dir(fs::path(AVE_SOURCE_DIR));
   const fs::path dog = shared ? *shared / "data/detect/dog.jpg" : fs::path();
   const fs::path pets = shared ? *shared / "data/tracking/pets09-s2l1/frames/View_001/000001.jpg" : fs::path();
   std::error_code ec;

@@ -1,10 +1,10 @@
-// Photos per second: ave::photo::read_photo_metadata over the whole shared photo corpus vs
+// Photos per second: ave::perception::photo::read_photo_metadata over the whole shared photo corpus vs
 // `exiftool -j -n` over the same files in one invocation (as a user would run it), in the same
 // run. Build the release preset and run from the project root:
 //   build/release/bench/exif/bench_exif
 // The ratio is printed as the "speedup_vs_exiftool" counter.
-#include "ave/core/error.hpp"
-#include "ave/photo/photo_metadata.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/perception/photo/photo_metadata.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -61,8 +61,8 @@ void BM_ReadCorpus(benchmark::State& state) {
     const auto t0 = std::chrono::steady_clock::now();
     for (const auto& f : files) {
       try {
-        benchmark::DoNotOptimize(ave::photo::read_photo_metadata(f));
-      } catch (const ave::InputError&) {
+        benchmark::DoNotOptimize(ave::perception::photo::read_photo_metadata(f));
+      } catch (const ave::base::core::InputError&) {
         ++errors;
       }
     }

@@ -1,8 +1,8 @@
-// Throughput of one 9D update (gyro + accel + mag) of ave::fusion::OrientationFilter, with
+// Throughput of one 9D update (gyro + accel + mag) of ave::fusion::orientation::OrientationFilter, with
 // Madgwick's MARG filter (written here, as the baseline) in the same run. Items/s = updates/s
 // on one core. The input is a synthetic 200 Hz sequence of smooth rotation, replayed with
 // increasing time stamps so every update does the full work (no rest, no rejected samples).
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -108,9 +108,9 @@ private:
 
 void BM_OrientationFilter9D(benchmark::State& state) {
   const auto& d = data();
-  ave::fusion::OrientationFilterOptions options;
+  ave::fusion::orientation::OrientationFilterOptions options;
   options.history_capacity = static_cast<std::size_t>(state.range(0));
-  ave::fusion::OrientationFilter filter(options);
+  ave::fusion::orientation::OrientationFilter filter(options);
   std::int64_t t_ns = 0;
   std::size_t i = 0;
   for (auto _ : state) {

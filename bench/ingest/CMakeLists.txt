@@ -2,9 +2,9 @@
 # store, recording), and replay speed. A bench command, not Google Benchmark: each run lasts
 # seconds of real time, since a sustained rate is the question.
 #   build/release/bench/ingest/bench_ingest [--seconds S] [--max-phones N] [--replay-seconds S]
-if(TARGET ave_pipeline)
+if(TARGET ave_ingest_pipeline)
   add_executable(bench_ingest ingest_bench.cpp)
-  target_link_libraries(bench_ingest PRIVATE ave_pipeline ave_devices_framing ave_ingest_synthetic ave_store ave_geo
+  target_link_libraries(bench_ingest PRIVATE ave_ingest_pipeline ave_devices_framing ave_ingest_synthetic ave_ingest_store ave_base_geo
                         CLI11::CLI11 fmt::fmt spdlog::spdlog Threads::Threads)
   ave_target_defaults(bench_ingest)
 endif()

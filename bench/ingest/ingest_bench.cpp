@@ -6,14 +6,14 @@
 // schedule (never more than 250 ms behind: backpressure would show here first) and the pipeline
 // drained within a second of the end. The largest sustained N is the figure.
 // Then: replay speed, a recorded log replayed --fast, as a multiple of real time.
-#include "ave/devices/framing_protocol.hpp"
-#include "ave/devices/tcp_device_client.hpp"
-#include "ave/devices/tcp_device_server.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/ingest/synthetic_phone.hpp"
-#include "ave/pipeline/live_pipeline.hpp"
-#include "ave/pipeline/recording_sink.hpp"
-#include "ave/pipeline/replay.hpp"
+#include "devices/framing/framing_protocol.hpp"
+#include "devices/framing/tcp_device_client.hpp"
+#include "devices/framing/tcp_device_server.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ingest/synthetic/synthetic_phone.hpp"
+#include "ingest/pipeline/live_pipeline.hpp"
+#include "ingest/pipeline/recording_sink.hpp"
+#include "ingest/pipeline/replay.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -46,7 +46,7 @@ struct PhoneResult {
 // 1/30 s; a fix every 100 ms. A static phone (the filters run in full whatever the motion).
 PhoneResult run_phone(std::uint16_t port, int index, double seconds, const std::vector<std::vector<std::uint8_t>>& jpegs) {
   PhoneResult r;
-  devices::TcpDeviceClient c("127.0.0.1", port);
+  devices::framing::TcpDeviceClient c("127.0.0.1", port);
   devices::framing::Hello hello;
   hello.serial = fmt::format("bench-phone-{}", index);
   hello.make = "AVE";
@@ -125,27 +125,27 @@ struct Trial {
 Trial run_trial(int phones, double seconds, const fs::path& dir, const std::vector<std::vector<std::uint8_t>>& jpegs) {
   fs::remove_all(dir);
   fs::create_directories(dir);
-  auto store = store::Store::open(dir / "bench.db");
-  pipeline::SessionDescription session;
+  auto store = ingest::store::Store::open(dir / "bench.db");
+  ingest::pipeline::SessionDescription session;
   session.world.name = "bench";
   session.world.anchor_lat_deg = 43.7384;
   session.world.anchor_lon_deg = 7.4246;
   session.world.utm_zone = 32;
   session.clock_anchor = {1'780'000'000'000'000'000, mono_ns()};
-  pipeline::PipelineOptions po;
-  po.world = pipeline::ensure_world(store, session.world, "bench");
+  ingest::pipeline::PipelineOptions po;
+  po.world = ingest::pipeline::ensure_world(store, session.world, "bench");
   po.clock_anchor = session.clock_anchor;
-  pipeline::PipelineCore core(po, store, std::make_shared<const geo::Egm96Geoid>());
-  recording::DeviceLogOptions lo;
+  ingest::pipeline::PipelineCore core(po, store, std::make_shared<const base::geo::Egm96Geoid>());
+  ingest::recording::DeviceLogOptions lo;
   lo.mcap.max_chunk_duration_ns = 1'000'000'000;
-  pipeline::LogRecorder recorder(dir / "bench.mcap", session, lo);
+  ingest::pipeline::LogRecorder recorder(dir / "bench.mcap", session, lo);
   core.set_recorder(&recorder);
-  pipeline::LivePipeline live(core, {});
-  pipeline::DeliverFn deliver = [&live](DeviceMessage&& m) { return live.deliver(std::move(m)); };
+  ingest::pipeline::LivePipeline live(core, {});
+  ingest::pipeline::DeliverFn deliver = [&live](base::core::DeviceMessage&& m) { return live.deliver(std::move(m)); };
   live.start();
-  devices::TcpDeviceServerOptions so;
+  devices::framing::TcpDeviceServerOptions so;
   so.max_connections = static_cast<std::size_t>(phones) + 4;
-  devices::TcpDeviceServer server(so, [&](DeviceMessage&& m) { deliver(std::move(m)); });
+  devices::framing::TcpDeviceServer server(so, [&](base::core::DeviceMessage&& m) { deliver(std::move(m)); });
 
   std::vector<PhoneResult> results(static_cast<std::size_t>(phones));
   std::vector<std::thread> threads;
@@ -201,11 +201,11 @@ int main(int argc, char** argv) {
 
   // Distinct real JPEGs (about 30 KB each), so the content-addressed store stores every frame.
   std::vector<std::vector<std::uint8_t>> jpegs;
-  const auto k = world::CameraIntrinsics::from_hfov(640, 480, 60);
+  const auto k = world::camera::CameraIntrinsics::from_hfov(640, 480, 60);
   for (int i = 0; i < 64; ++i) {
-    world::CameraPose p;
+    world::camera::CameraPose p;
     p.p_W_m = Eigen::Vector3d(i * 0.37, i * 1.3, i * 0.11);
-    jpegs.push_back(ingest::pattern_jpeg(p, k));
+    jpegs.push_back(ingest::synthetic::pattern_jpeg(p, k));
   }
   std::printf("phones | IMU sent | IMU processed | frames sent | frames stored | max sender lag s | drain s | producer waits | sustained\n");
   auto report = [&](const Trial& t) {
@@ -235,12 +235,12 @@ int main(int argc, char** argv) {
   std::printf("largest sustained N: %d phones (30 fps 640x480 JPEG, 400 Hz gyro+accel, 10 Hz GNSS each)\n", best);
 
   // Replay speed: the recorded log of a simulated phone (photos every 3 s), replayed --fast.
-  ingest::SyntheticPhoneOptions o;
+  ingest::synthetic::SyntheticPhoneOptions o;
   o.duration_s = replay_seconds;
   o.photo_width_px = 640;
   o.photo_height_px = 480;
-  const auto log = ingest::simulate_phone(o, ingest::pattern_jpeg);
-  pipeline::SessionDescription session;
+  const auto log = ingest::synthetic::simulate_phone(o, ingest::synthetic::pattern_jpeg);
+  ingest::pipeline::SessionDescription session;
   session.world.name = "bench";
   session.world.anchor_lat_deg = 43.7384;
   session.world.anchor_lon_deg = 7.4246;
@@ -250,13 +250,13 @@ int main(int argc, char** argv) {
   fs::remove_all(replay_dir);
   fs::create_directories(replay_dir);
   {
-    pipeline::LogRecorder rec(replay_dir / "phone.mcap", session);
+    ingest::pipeline::LogRecorder rec(replay_dir / "phone.mcap", session);
     for (const auto& m : log.messages) rec.record(m);
   }
-  auto store = store::Store::open(replay_dir / "replay.db");
-  pipeline::ReplayOptions ro;
+  auto store = ingest::store::Store::open(replay_dir / "replay.db");
+  ingest::pipeline::ReplayOptions ro;
   ro.fast = true;
-  const auto r = pipeline::replay_log(replay_dir / "phone.mcap", store, std::make_shared<const geo::Egm96Geoid>(), {}, ro);
+  const auto r = ingest::pipeline::replay_log(replay_dir / "phone.mcap", store, std::make_shared<const base::geo::Egm96Geoid>(), {}, ro);
   const double span_s = static_cast<double>(r.log_span_ns) / 1e9;
   std::printf("replay --fast: %llu messages, %.1f s of log in %.2f s: %.1fx real time\n", static_cast<unsigned long long>(r.messages),
               span_s, r.wall_s, span_s / r.wall_s);

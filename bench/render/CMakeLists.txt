@@ -4,6 +4,6 @@
 # and with RendererOptions::max_projectors_per_fragment = 4). Run from the project root:
 #   build/release/bench/render/bench_render --benchmark_counters_tabular=true
 add_executable(bench_render render_bench.cpp)
-target_link_libraries(bench_render PRIVATE ave_render ave_world_synth ave_world_build ave_core PkgConfig::EPOXY
+target_link_libraries(bench_render PRIVATE ave_app_render ave_world_synth ave_world_build ave_base_core PkgConfig::EPOXY
                       benchmark::benchmark)
 ave_target_defaults(bench_render)

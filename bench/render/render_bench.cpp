@@ -3,10 +3,10 @@
 // projector looks at the town centre from a ring around it, so none is culled: the worst case for
 // per-fragment projection. Each benchmark first times frames with no projectors in the same
 // process and reports `ratio_to_none` = its frame time / that.
-#include "ave/render/gl_context.hpp"
-#include "ave/render/scene_renderer.hpp"
-#include "ave/world/synth_town.hpp"
-#include "ave/world/world_builder.hpp"
+#include "ave/app/render/gl_context.hpp"
+#include "ave/app/render/scene_renderer.hpp"
+#include "ave/world/synth/synth_town.hpp"
+#include "ave/world/build/world_builder.hpp"
 
 #include <benchmark/benchmark.h>
 #include <epoxy/gl.h>
@@ -27,21 +27,21 @@ using namespace ave;
 constexpr int width = 1920, height = 1080;
 
 struct Fixture {
-  render::OffscreenContext context;
-  world::WorldModel world;
-  std::unique_ptr<render::SceneRenderer> renderer;
+  app::render::OffscreenContext context;
+  world::model::WorldModel world;
+  std::unique_ptr<app::render::SceneRenderer> renderer;
   GLuint fbo = 0, colour = 0, depth = 0;
-  render::ViewCamera view;
+  app::render::ViewCamera view;
 
-  Fixture(render::OffscreenContext c, const render::RendererOptions& renderer_options) : context(std::move(c)) {
+  Fixture(app::render::OffscreenContext c, const app::render::RendererOptions& renderer_options) : context(std::move(c)) {
     const auto dir = std::filesystem::temp_directory_path() / ("ave_bench_render_" + std::to_string(::getpid()));
-    const world::SynthTownManifest town = world::write_synth_town(dir);
-    world::WorldBuildOptions options;
+    const world::synth::SynthTownManifest town = world::synth::write_synth_town(dir);
+    world::build::WorldBuildOptions options;
     options.osm_file = town.osm_file;
     options.dem_file = town.dem_file;
-    world = world::build_world(options).world;
+    world = world::build::build_world(options).world;
     std::filesystem::remove_all(dir);
-    renderer = std::make_unique<render::SceneRenderer>(world, renderer_options);
+    renderer = std::make_unique<app::render::SceneRenderer>(world, renderer_options);
     glGenFramebuffers(1, &fbo);
     glGenRenderbuffers(1, &colour);
     glGenRenderbuffers(1, &depth);
@@ -56,7 +56,7 @@ struct Fixture {
     for (const auto& b : world.buildings)
       for (const auto& v : b.volumes)
         for (const auto& p : v.mesh.positions_m) town_box.extend(p);
-    view = render::fit_view(town_box, width, height, 60.0, -30.0, 20.0);
+    view = app::render::fit_view(town_box, width, height, 60.0, -30.0, 20.0);
   }
   Fixture(const Fixture&) = delete;
   Fixture& operator=(const Fixture&) = delete;
@@ -69,7 +69,7 @@ struct Fixture {
 
   // Overlapping: every projector looks at the town centre from a ring 110 m out (each sees the
   // whole town). Spread: projector k looks at building k from 35 m (each sees a part of the view).
-  render::Projector projector(std::int64_t id, int index, int count, bool spread = false) {
+  app::render::Projector projector(std::int64_t id, int index, int count, bool spread = false) {
     const double a = 2.0 * std::numbers::pi * index / std::max(count, 1);
     const Eigen::AlignedBox3d b = renderer->world_bounds_W();
     Eigen::Vector3d centre = b.center();
@@ -83,18 +83,18 @@ struct Fixture {
       centre = box.center();
       from = centre + Eigen::Vector3d(35 * std::cos(a * 3), 35 * std::sin(a * 3), 8);
     }
-    render::ViewCamera cam;
-    cam.intrinsics = world::CameraIntrinsics::from_hfov(1280, 960, 70);
+    app::render::ViewCamera cam;
+    cam.intrinsics = world::camera::CameraIntrinsics::from_hfov(1280, 960, 70);
     const Eigen::Vector3d f = (centre - from).normalized();
     const Eigen::Vector3d right = f.cross(Eigen::Vector3d::UnitZ()).normalized();
     Eigen::Matrix3d r;
     r.col(0) = right, r.col(1) = f.cross(right).normalized(), r.col(2) = f;
     cam.pose.q_W_C = Eigen::Quaterniond(r).normalized();
     cam.pose.p_W_m = from;
-    render::DrawOptions facades;
-    facades.style = render::SurfaceStyle::procedural_facades;
+    app::render::DrawOptions facades;
+    facades.style = app::render::SurfaceStyle::procedural_facades;
     facades.projectors = false;
-    render::Projector p;
+    app::render::Projector p;
     p.frame_id = id;
     p.time_ns = id * 1'000'000'000;
     p.intrinsics = cam.intrinsics;
@@ -105,8 +105,8 @@ struct Fixture {
 
   void frame() {
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-    render::DrawOptions opt;
-    opt.style = render::SurfaceStyle::plain;
+    app::render::DrawOptions opt;
+    opt.style = app::render::SurfaceStyle::plain;
     renderer->draw(view, opt, width, height);
     glFinish();
   }
@@ -119,16 +119,16 @@ struct Fixture {
   }
 };
 
-std::unique_ptr<Fixture> make_fixture(benchmark::State& state, const render::RendererOptions& options = {}) {
+std::unique_ptr<Fixture> make_fixture(benchmark::State& state, const app::render::RendererOptions& options = {}) {
   try {
-    return std::make_unique<Fixture>(render::OffscreenContext::create(), options);
+    return std::make_unique<Fixture>(app::render::OffscreenContext::create(), options);
   } catch (const std::exception& e) {
     state.SkipWithError(e.what());
     return nullptr;
   }
 }
 
-void frame_benchmark(benchmark::State& state, const render::RendererOptions& options, bool spread = false) {
+void frame_benchmark(benchmark::State& state, const app::render::RendererOptions& options, bool spread = false) {
   auto fx = make_fixture(state, options);
   if (!fx) return;
   const int n = static_cast<int>(state.range(0));
@@ -159,7 +159,7 @@ BENCHMARK(BM_Frame1080pSpread)->Arg(8)->Arg(32)->Unit(benchmark::kMillisecond)->
 
 // The same with at most 4 projectors (the newest) blended per fragment.
 void BM_Frame1080pAtMost4PerFragment(benchmark::State& state) {
-  render::RendererOptions options;
+  app::render::RendererOptions options;
   options.max_projectors_per_fragment = 4;
   frame_benchmark(state, options);
 }
@@ -172,12 +172,12 @@ void BM_NewProjectorToFirstFrame(benchmark::State& state) {
   if (!fx) return;
   for (int i = 0; i < 31; ++i) fx->renderer->set_projector(fx->projector(i + 1, i, 32));
   fx->frame();
-  std::vector<render::Projector> arrivals;
+  std::vector<app::render::Projector> arrivals;
   for (int i = 0; i < 4; ++i) arrivals.push_back(fx->projector(100 + i, 31, 32));
   std::size_t k = 0;
   std::int64_t next_id = 1000;
   for (auto _ : state) {
-    render::Projector p = arrivals[k++ % arrivals.size()];
+    app::render::Projector p = arrivals[k++ % arrivals.size()];
     p.frame_id = next_id++;
     p.time_ns = p.frame_id * 1'000'000'000;
     p.pose.p_W_m.z() += 0.01 * static_cast<double>(k);  // a new pose: a new depth map

@@ -7,10 +7,10 @@
 //       [--fixed N] [--phones N] [--radius M] [--duration S] [--half-size M]
 //
 // Not a Google Benchmark: its output is a table of scores (and the wall time of each stage).
-#include "ave/core/shared_data.hpp"
-#include "ave/crowd_sim/crowd_sim.hpp"
-#include "ave/crowd_sim/pipeline.hpp"
-#include "ave/world/world_builder.hpp"
+#include "ave/base/core/shared_data.hpp"
+#include "fusion/crowd_sim/crowd_sim.hpp"
+#include "fusion/crowd_sim/pipeline.hpp"
+#include "ave/world/build/world_builder.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -28,7 +28,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 } // namespace
 
 int main(int argc, char** argv) {
-  crowd_sim::ScenarioOptions so;
+  fusion::crowd_sim::ScenarioOptions so;
   so.seed = 2026;
   so.people = 60;
   so.cars = 15;
@@ -36,9 +36,9 @@ int main(int argc, char** argv) {
   so.phones = 1;
   so.area_radius_m = 160.0;
   so.fixed_rates_hz = {5.0, 2.0, 5.0, 2.0};
-  world::SquareAreaOptions area;
-  area.centre_lat_deg = crowd_sim::kMonacoCentreLatDeg;
-  area.centre_lon_deg = crowd_sim::kMonacoCentreLonDeg;
+  world::build::SquareAreaOptions area;
+  area.centre_lat_deg = fusion::crowd_sim::kMonacoCentreLatDeg;
+  area.centre_lon_deg = fusion::crowd_sim::kMonacoCentreLonDeg;
   area.half_size_m = 300.0;
   std::uint64_t detector_seed = 1;
   for (int i = 1; i < argc; ++i) {
@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const auto shared = find_shared_dir(std::filesystem::current_path());
+  const auto shared = base::core::find_shared_dir(std::filesystem::current_path());
   if (!shared) {
     std::fprintf(stderr, "bench_monaco_tracking: ../shared not found (set AVE_SHARED_DIR)\n");
     return 1;
@@ -77,32 +77,32 @@ int main(int argc, char** argv) {
   area.dem_file = *shared / "data/geo/N43E007.hgt";
   try {
     auto t0 = std::chrono::steady_clock::now();
-    const world::WorldModel world = world::build_square_area(area);
-    const world::WorldRaycaster rc(world);
+    const world::model::WorldModel world = world::build::build_square_area(area);
+    const world::raycast::WorldRaycaster rc(world);
     const double t_world = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
-    const crowd_sim::Scenario sc = crowd_sim::make_scenario(rc, so);
+    const fusion::crowd_sim::Scenario sc = fusion::crowd_sim::make_scenario(rc, so);
     const double t_scenario = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
-    const crowd_sim::DetectorErrorModel model;
-    const crowd_sim::Simulation sim = crowd_sim::simulate(sc, rc, model, detector_seed);
+    const fusion::crowd_sim::DetectorErrorModel model;
+    const fusion::crowd_sim::Simulation sim = fusion::crowd_sim::simulate(sc, rc, model, detector_seed);
     const double t_sim = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
-    const crowd_sim::PipelineOptions options;
-    const crowd_sim::PipelineResult r = crowd_sim::run_pipeline(sc, sim, rc, model, options);
+    const fusion::crowd_sim::PipelineOptions options;
+    const fusion::crowd_sim::PipelineResult r = fusion::crowd_sim::run_pipeline(sc, sim, rc, model, options);
     const double t_pipe = seconds_since(t0);
     std::printf("Monaco (%.4f N, %.4f E), %.0f m square: %zu buildings, %zu triangles; open ground within %.0f m: %zu "
                 "points (3 m grid), %zu seen by a fixed camera\n",
                 area.centre_lat_deg, area.centre_lon_deg, 2 * area.half_size_m, world.buildings.size(),
                 rc.stats().triangles, so.area_radius_m, sc.walkable_points, sc.covered_points);
-    for (const crowd_sim::SimCamera& c : sc.cameras) {
+    for (const fusion::crowd_sim::SimCamera& c : sc.cameras) {
       const auto p = c.true_pose_at(0.0);
-      const auto ax = world::optical_axis_direction(p);
+      const auto ax = world::camera::optical_axis_direction(p);
       std::printf("  %-7s %-5s %.0f Hz  at (%.1f, %.1f, %.1f) m, axis %.0f deg grid, %.1f deg elevation\n", c.name.c_str(),
-                  crowd_sim::to_string(c.kind), c.rate_hz, p.p_W_m.x(), p.p_W_m.y(), p.p_W_m.z(), ax.azimuth_grid_deg,
+                  fusion::crowd_sim::to_string(c.kind), c.rate_hz, p.p_W_m.x(), p.p_W_m.y(), p.p_W_m.z(), ax.azimuth_grid_deg,
                   ax.elevation_deg);
     }
-    std::printf("%s", crowd_sim::format_report(sc, sim, r).c_str());
+    std::printf("%s", fusion::crowd_sim::format_report(sc, sim, r).c_str());
     std::printf("time: world %.1f s, scenario %.1f s, simulation %.1f s, placement + tracking + scoring %.1f s\n", t_world,
                 t_scenario, t_sim, t_pipe);
   } catch (const std::exception& e) {

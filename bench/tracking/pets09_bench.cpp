@@ -7,10 +7,10 @@
 // runs), then score the image boxes (IoU >= 0.5) and the world positions (<= 1 m) against the
 // folder's ground truth over the frames that exist. --cache keeps each model's detections so that
 // a tracker change can be scored without detecting again.
-#include "ave/camera_tracking/camera_tracking.hpp"
-#include "ave/core/shared_data.hpp"
-#include "ave/mot/mot_metrics.hpp"
-#include "ave/world/tsai_camera.hpp"
+#include "fusion/camera_tracking/camera_tracking.hpp"
+#include "ave/base/core/shared_data.hpp"
+#include "fusion/mot/mot_metrics.hpp"
+#include "ave/world/camera/tsai_camera.hpp"
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -26,7 +26,7 @@ namespace {
 
 using namespace ave;
 
-nlohmann::json to_json(const std::vector<camera_tracking::FrameDetections>& frames) {
+nlohmann::json to_json(const std::vector<fusion::camera_tracking::FrameDetections>& frames) {
   nlohmann::json j = nlohmann::json::array();
   for (const auto& f : frames) {
     nlohmann::json dets = nlohmann::json::array();
@@ -40,14 +40,14 @@ nlohmann::json to_json(const std::vector<camera_tracking::FrameDetections>& fram
   return j;
 }
 
-std::vector<camera_tracking::FrameDetections> from_json(const nlohmann::json& j) {
-  std::vector<camera_tracking::FrameDetections> out;
+std::vector<fusion::camera_tracking::FrameDetections> from_json(const nlohmann::json& j) {
+  std::vector<fusion::camera_tracking::FrameDetections> out;
   for (const auto& jf : j) {
-    camera_tracking::FrameDetections f;
+    fusion::camera_tracking::FrameDetections f;
     f.frame = jf.at("frame").get<int>();
     f.detect_ns = jf.at("detect_ns").get<std::int64_t>();
     for (const auto& jd : jf.at("detections")) {
-      detect::Detection d;
+      perception::detect::Detection d;
       d.class_id = jd.at("class_id").get<int>();
       d.label = jd.at("label").get<std::string>();
       d.confidence = jd.at("confidence").get<double>();
@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const auto shared = find_shared_dir(std::filesystem::current_path());
+  const auto shared = base::core::find_shared_dir(std::filesystem::current_path());
   if (!shared) {
     std::puts("bench_pets09: ../shared is absent (set AVE_SHARED_DIR); nothing to score");
     return 0;
@@ -115,34 +115,34 @@ int main(int argc, char** argv) {
                    (*shared / "models/yolo-fastest-1.1/yolo-fastest-1.1.weights").string()};
   spdlog::set_level(std::getenv("AVE_BENCH_DEBUG") ? spdlog::level::debug : spdlog::level::warn);
 
-  const auto tsai = world::TsaiCamera::from_xml_file(pets / "calibration/View_001.xml");
-  const auto frames = camera_tracking::list_numbered_frames(pets / "frames/View_001");
-  const auto gt = mot::read_mot_file(pets / "gt/gt.txt");
+  const auto tsai = world::camera::TsaiCamera::from_xml_file(pets / "calibration/View_001.xml");
+  const auto frames = fusion::camera_tracking::list_numbered_frames(pets / "frames/View_001");
+  const auto gt = fusion::mot::read_mot_file(pets / "gt/gt.txt");
 
-  camera_tracking::CameraTrackingOptions options;
+  fusion::camera_tracking::CameraTrackingOptions options;
   options.max_interpolation_gap_frames = args.max_gap;
   options.drop_range_inconsistent = !args.keep_inconsistent;
   options.placement.range_tolerance_fraction = args.height_tolerance;
   options.smooth_box_half_window_frames = args.smooth;
   if (!args.tracker_config.empty()) {
     std::ifstream in(args.tracker_config);
-    options.tracker = tracking::TrackerOptions::from_json(nlohmann::json::parse(in), options.tracker);
+    options.tracker = fusion::tracking::TrackerOptions::from_json(nlohmann::json::parse(in), options.tracker);
   }
-  const placement::TsaiPixelCamera camera(tsai);
-  const auto ground = world::WorldRaycaster::ground_plane(0.0);
+  const fusion::placement::TsaiPixelCamera camera(tsai);
+  const auto ground = world::raycast::WorldRaycaster::ground_plane(0.0);
 
   std::printf("PETS09-S2L1 View_001, frames %d-%d (%zu frames), MOTChallenge rules\n\n", frames.front().frame,
               frames.back().frame, frames.size());
   std::printf("| tracker / detections | MOTA | MOTP | IDF1 | Rcll | Prcn | FP | FN | IDs | world MOTA | world MOTP m | world IDF1 | detect ms/frame |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (std::size_t m = 0; m < args.models.size(); ++m) {
-    detect::DetectorOptions detector;
+    perception::detect::DetectorOptions detector;
     detector.model_path = args.models[m];
     detector.input_size_px = m < args.input_sizes.size() ? args.input_sizes[m] : 0;
     detector.confidence_threshold = args.confidence;
     detector.class_agnostic_nms = true;
     detector.classes = {"person"};
-    std::vector<camera_tracking::FrameDetections> detections;
+    std::vector<fusion::camera_tracking::FrameDetections> detections;
     const std::string cache_name = std::filesystem::path(detector.model_path).stem().string() + "-" +
                                    std::to_string(detector.input_size_px) + "-" + std::to_string(args.confidence) + ".json";
     const auto cache = args.cache_dir.empty() ? std::filesystem::path() : std::filesystem::path(args.cache_dir) / cache_name;
@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
       std::ifstream in(cache);
       detections = from_json(nlohmann::json::parse(in));
     } else {
-      detections = camera_tracking::detect_frames(frames, detector, 2);
+      detections = fusion::camera_tracking::detect_frames(frames, detector, 2);
       if (!cache.empty()) {
         std::filesystem::create_directories(cache.parent_path());
         std::ofstream(cache) << to_json(detections).dump();
@@ -160,11 +160,11 @@ int main(int argc, char** argv) {
     for (const auto& f : detections) detect_ms += double(f.detect_ns) * 1e-6;
     detect_ms /= double(detections.size());
 
-    const auto output = camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(), ground,
+    const auto output = fusion::camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(), ground,
                                                              detections, options);
-    mot::MotSequence result{"ave", {}};
+    fusion::mot::MotSequence result{"ave", {}};
     for (const auto& b : output.boxes) {
-      mot::MotRow r;
+      fusion::mot::MotRow r;
       r.frame = b.frame;
       r.id = int(b.track_id);
       r.left_px = b.box.x_px;
@@ -179,15 +179,15 @@ int main(int argc, char** argv) {
       result.rows.push_back(r);
     }
     if (!args.out_dir.empty())
-      mot::write_mot_file(std::filesystem::path(args.out_dir) /
+      fusion::mot::write_mot_file(std::filesystem::path(args.out_dir) /
                               (std::filesystem::path(detector.model_path).stem().string() + ".txt"),
                           result.rows);
-    mot::EvalOptions eval;
+    fusion::mot::EvalOptions eval;
     eval.first_frame = frames.front().frame;
     eval.last_frame = frames.back().frame;
-    const auto image = mot::evaluate_mot(gt, result, eval);
-    eval.mode = mot::MatchMode::world;
-    const auto world = mot::evaluate_mot(gt, result, eval);
+    const auto image = fusion::mot::evaluate_mot(gt, result, eval);
+    eval.mode = fusion::mot::MatchMode::world;
+    const auto world = fusion::mot::evaluate_mot(gt, result, eval);
     const std::string input = detector.input_size_px > 0 ? std::to_string(detector.input_size_px) : "model's own input";
     std::printf("| AVE, %s (%s) | %.1f | %.3f | %.1f | %.1f | %.1f | %d | %d | %d | %.1f | %.3f | %.1f | %.1f |\n",
                 std::filesystem::path(detector.model_path).filename().c_str(), input.c_str(), 100 * image.mota, 1 - image.motp,

@@ -2,10 +2,10 @@
 // of a random ray and per occluded() of a random segment, the same rays as the raycaster tests'
 // former timing check. Run from the project root:
 //   build/release/bench/world/bench_world_raycast
-#include "ave/core/temp_dir.hpp"
-#include "ave/world/raycaster.hpp"
-#include "ave/world/synth_town.hpp"
-#include "ave/world/world_builder.hpp"
+#include "ave/base/core/temp_dir.hpp"
+#include "ave/world/raycast/raycaster.hpp"
+#include "ave/world/synth/synth_town.hpp"
+#include "ave/world/build/world_builder.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -24,13 +24,13 @@ using Ray = std::pair<Eigen::Vector3d, Eigen::Vector3d>;
 
 // Built once for all benchmarks: building the town takes seconds, a cast microseconds.
 struct Town {
-  ave::world::WorldBuildResult built;
-  std::unique_ptr<ave::world::WorldRaycaster> raycaster;
+  ave::world::build::WorldBuildResult built;
+  std::unique_ptr<ave::world::raycast::WorldRaycaster> raycaster;
   std::vector<Ray> rays;
 };
 
 // Random rays from around and inside the town's bounds, in all directions.
-std::vector<Ray> random_rays(const ave::world::WorldRaycaster& rc, std::size_t n, std::uint32_t seed) {
+std::vector<Ray> random_rays(const ave::world::raycast::WorldRaycaster& rc, std::size_t n, std::uint32_t seed) {
   std::mt19937 rng(seed);
   const Eigen::Vector3d lo = rc.bounds_min_m(), hi = rc.bounds_max_m();
   std::uniform_real_distribution<double> ux(lo.x(), hi.x()), uy(lo.y(), hi.y()), uz(lo.z(), hi.z() + 30.0);
@@ -49,15 +49,15 @@ const Town& town() {
   // In place (the raycaster is built from the world it indexes), once.
   static const std::unique_ptr<Town> t = [] {
     auto out = std::make_unique<Town>();
-    const std::filesystem::path dir = ave::make_temporary_directory("ave-raycast-bench-");
-    const auto manifest = ave::world::write_synth_town(dir);
-    ave::world::WorldBuildOptions options;
+    const std::filesystem::path dir = ave::base::core::make_temporary_directory("ave-raycast-bench-");
+    const auto manifest = ave::world::synth::write_synth_town(dir);
+    ave::world::build::WorldBuildOptions options;
     options.osm_file = manifest.osm_file;
     options.dem_file = manifest.dem_file;
     options.terrain_spacing_m = 2.0;
-    out->built = ave::world::build_world(options);
+    out->built = ave::world::build::build_world(options);
     std::filesystem::remove_all(dir);
-    out->raycaster = std::make_unique<ave::world::WorldRaycaster>(out->built.world);
+    out->raycaster = std::make_unique<ave::world::raycast::WorldRaycaster>(out->built.world);
     out->rays = random_rays(*out->raycaster, 100000, 5);
     return out;
   }();

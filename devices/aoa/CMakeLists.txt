@@ -2,5 +2,5 @@
 # Frames are decoded elsewhere (devices/framing); this library moves bytes.
 ave_library(ave_devices_aoa
   SOURCES src/aoa_usb.cpp src/aoa_manager.cpp
-  PUBLIC_DEPS ave_core PkgConfig::LIBUSB
+  PUBLIC_DEPS ave_base_core PkgConfig::LIBUSB
   PRIVATE_DEPS spdlog::spdlog fmt::fmt Threads::Threads)

@@ -4,5 +4,5 @@
 ave_library(ave_devices_rig
   SOURCES src/rig_common.cpp src/v4l2_io_linux.cpp src/v4l2_camera.cpp src/libcamera_camera.cpp
           src/gnss_convert.cpp src/gpsd_client.cpp
-  PUBLIC_DEPS ave_core Threads::Threads
+  PUBLIC_DEPS ave_base_core Threads::Threads
   PRIVATE_DEPS ave_dep_opencv PkgConfig::LIBCAMERA PkgConfig::LIBGPS spdlog::spdlog fmt::fmt)

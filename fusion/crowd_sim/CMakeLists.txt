@@ -1,7 +1,7 @@
-# ave_crowd_sim: a seeded crowd of people and cars on a built world (Monaco: OSM + SRTM), seen by
+# ave_fusion_crowd_sim: a seeded crowd of people and cars on a built world (Monaco: OSM + SRTM), seen by
 # fixed and moving cameras through a stated detector error model, and the placement → world
 # tracking → world-coordinate MOT scores run on it (tests, bench_monaco_tracking).
-ave_library(ave_crowd_sim
+ave_library(ave_fusion_crowd_sim
   SOURCES src/scenario.cpp src/detector_model.cpp src/pipeline.cpp
-  PUBLIC_DEPS ave_world_camera ave_world_raycast ave_world_model ave_placement ave_tracking ave_mot Eigen3::Eigen
-  PRIVATE_DEPS ave_core fmt::fmt)
+  PUBLIC_DEPS ave_world_camera ave_world_raycast ave_world_model ave_fusion_placement ave_fusion_tracking ave_fusion_mot Eigen3::Eigen
+  PRIVATE_DEPS ave_base_core fmt::fmt)

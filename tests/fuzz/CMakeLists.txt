@@ -26,7 +26,7 @@ if(AVE_BUILD_FUZZERS)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "AVE_BUILD_FUZZERS needs clang (libFuzzer); got ${CMAKE_CXX_COMPILER_ID}")
   endif()
-  ave_add_fuzzer(exif_fuzz SOURCES exif_fuzz.cpp LIBS ave_photo)
+  ave_add_fuzzer(exif_fuzz SOURCES exif_fuzz.cpp LIBS ave_perception_photo)
   # One fragment per parser of device data (hid.cmake, framing.cmake, mcap.cmake), each calling
   # ave_add_fuzzer for its targets.
   file(GLOB fuzz_fragments CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)

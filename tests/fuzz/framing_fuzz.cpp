@@ -2,8 +2,8 @@
 // pushes at points the input chooses. Nothing may crash, throw, hang or leak; the buffer stays
 // within its bound; every packet decoded re-encodes (the decoder only accepts what the encoder
 // can write) and decodes back to itself.
-#include "ave/devices/framing_decoder.hpp"
-#include "ave/devices/framing_protocol.hpp"
+#include "devices/framing/framing_decoder.hpp"
+#include "devices/framing/framing_protocol.hpp"
 
 #include <cstddef>
 #include <cstdint>
@@ -74,7 +74,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       check.push(again, 0);
       const auto back = check.pop_packet();
       if (!back || !(back->packet == p->packet) || check.counters().rejected_packets() != 0) std::abort();
-      std::vector<ave::DeviceMessage> out;
+      std::vector<ave::base::core::DeviceMessage> out;
       append_device_messages(std::move(p->packet), p->device, p->host_ns, out);
     }
   }

@@ -1,11 +1,11 @@
 // libFuzzer target: arbitrary bytes as a HID report descriptor, then as input and feature
 // reports of what it declares. Input layout: the first byte N (0..255) splits the data: bytes
 // 1..N are report bytes, the rest the descriptor (so seeds are a 1-byte prefix plus a real
-// descriptor). The only acceptable outcomes are results or ave::InputError /
+// descriptor). The only acceptable outcomes are results or ave::base::core::InputError /
 // std::invalid_argument (a property the descriptor does not have); anything else (crash,
 // sanitizer report, hang, other exception) is a bug.
-#include "ave/core/error.hpp"
-#include "ave/devices/hid_sensors.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/hid/hid_sensors.hpp"
 
 #include <algorithm>
 #include <cstddef>
@@ -27,7 +27,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     // The given report bytes, then a report of every declared input ID filled from them.
     try {
       (void)hub.decode(report_bytes, 1);
-    } catch (const ave::InputError&) {
+    } catch (const ave::base::core::InputError&) {
     }
     for (const auto& r : hub.descriptor().reports) {
       std::vector<std::uint8_t> buf(hub.descriptor().wire_bytes(r), 0);
@@ -35,7 +35,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (hub.descriptor().uses_report_ids && !buf.empty()) buf[0] = r.id;
       try {
         if (r.type == ReportType::input) (void)hub.decode(buf, 2);
-      } catch (const ave::InputError&) {
+      } catch (const ave::base::core::InputError&) {
       }
       for (const auto& f : r.fields) {
         for (std::uint32_t e = 0; e < std::min<std::uint32_t>(f.count, 8); ++e) {
@@ -58,12 +58,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
           want.power_state = power_state::d0_full_power;
           (void)got;
           (void)hub.write_properties(p, buf, want);
-        } catch (const ave::InputError&) {
+        } catch (const ave::base::core::InputError&) {
         } catch (const std::invalid_argument&) {
         }
       }
     }
-  } catch (const ave::InputError&) {
+  } catch (const ave::base::core::InputError&) {
   }
   return 0;
 }

@@ -1,10 +1,10 @@
 // libFuzzer target: arbitrary bytes as an MCAP file (and as device message JSON). Anything but
-// ave::InputError escaping, a crash, a leak or a sanitizer report is a bug.
+// ave::base::core::InputError escaping, a crash, a leak or a sanitizer report is a bug.
 //   build/fuzz/tests/fuzz/mcap_fuzz CORPUS -max_total_time=60 -rss_limit_mb=2048
-#include "ave/core/error.hpp"
-#include "ave/recording/device_log.hpp"
-#include "ave/recording/mcap_reader.hpp"
-#include "ave/recording/recover.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/recording/device_log.hpp"
+#include "ingest/recording/mcap_reader.hpp"
+#include "ingest/recording/recover.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -31,19 +31,19 @@ struct Scratch {
   }
 };
 
-void read_everything(const std::filesystem::path& p, ave::recording::McapReaderOptions o) {
+void read_everything(const std::filesystem::path& p, ave::ingest::recording::McapReaderOptions o) {
   try {
-    ave::recording::McapReader r(p, o);
+    ave::ingest::recording::McapReader r(p, o);
     (void)r.summary();
     while (r.next()) {
     }
     (void)r.metadata();
-  } catch (const ave::InputError&) {
+  } catch (const ave::base::core::InputError&) {
   }
   try {
-    ave::recording::McapReader r(p, o);
+    ave::ingest::recording::McapReader r(p, o);
     (void)r.scan();
-  } catch (const ave::InputError&) {
+  } catch (const ave::base::core::InputError&) {
   }
 }
 
@@ -62,9 +62,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } else {
     return 0;
   }
-  using ave::recording::McapReaderOptions;
-  using ave::recording::ReadOrder;
-  using ave::recording::ReadPath;
+  using ave::ingest::recording::McapReaderOptions;
+  using ave::ingest::recording::ReadOrder;
+  using ave::ingest::recording::ReadPath;
   McapReaderOptions o;
   // Small limits: every input is at most max_len bytes, and a declared size the limit allows is
   // allocated, so large limits only make each run slow, not the search better.
@@ -78,32 +78,32 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   o.order = ReadOrder::log_time;
   read_everything(scratch.in, o);
   try {
-    ave::recording::DeviceLogReader r;
+    ave::ingest::recording::DeviceLogReader r;
     McapReaderOptions lo;
     lo.limits = o.limits;
     r.open(scratch.in, lo);
     while (r.next()) {
     }
-  } catch (const ave::InputError&) {
+  } catch (const ave::base::core::InputError&) {
   }
   bool recovered = false;
   try {
-    ave::recording::recover(scratch.in, scratch.out);
+    ave::ingest::recording::recover(scratch.in, scratch.out);
     recovered = true;
-  } catch (const ave::InputError&) {
+  } catch (const ave::base::core::InputError&) {
   }
   if (recovered) {
     // Recovery must always produce a valid file: an InputError here escapes and is reported.
-    ave::recording::McapReader fixed(scratch.out);
+    ave::ingest::recording::McapReader fixed(scratch.out);
     while (fixed.next()) {
     }
     (void)fixed.scan();
   }
   const std::string_view text(reinterpret_cast<const char*>(data), size);
-  for (int s = 0; s < ave::recording::device_stream_count; ++s) {
+  for (int s = 0; s < ave::ingest::recording::device_stream_count; ++s) {
     try {
-      (void)ave::recording::decode_payload_json(static_cast<ave::recording::DeviceStream>(s), text, "fuzz");
-    } catch (const ave::InputError&) {
+      (void)ave::ingest::recording::decode_payload_json(static_cast<ave::ingest::recording::DeviceStream>(s), text, "fuzz");
+    } catch (const ave::base::core::InputError&) {
     }
   }
   return 0;

@@ -49,7 +49,7 @@ seed() {  # seed TARGET CORPUS_DIR
       # Small complete logs fuzz fast: a 2 s simulated phone from a built `ave`, when there is
       # one; else the first 256 KiB of the bundled replay logs.
       ave_bin=""
-      for b in "$root/build/ci-release/ave/cli/ave" "$root/build/release/ave/cli/ave"; do
+      for b in "$root/build/ci-release/ave/app/cli/ave" "$root/build/release/ave/app/cli/ave"; do
         [ -x "$b" ] && { ave_bin="$b"; break; }
       done
       if ! { [ -n "$ave_bin" ] && "$ave_bin" --log-level warn log synth --duration-s 2 --convergence-s 0.2 \

@@ -1,2 +1,3 @@
-ave_add_optional_modules(recording config service publish pipeline detection)
+ave_add_optional_modules(recording config service publish pipeline detection_stage)
 add_subdirectory(track_export)
+add_subdirectory(store)

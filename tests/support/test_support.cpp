@@ -1,6 +1,6 @@
 #include "test_support.hpp"
 
-#include "ave/core/shared_data.hpp"
+#include "ave/base/core/shared_data.hpp"
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -26,7 +26,7 @@ fs::path binary_dir() {
   return fs::current_path();
 }
 
-std::optional<fs::path> shared_dir() { return ave::find_shared_dir(source_dir()); }
+std::optional<fs::path> shared_dir() { return ave::base::core::find_shared_dir(source_dir()); }
 
 std::optional<fs::path> shared_file(const std::string& relative) {
   auto dir = shared_dir();

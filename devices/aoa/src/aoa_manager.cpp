@@ -1,6 +1,6 @@
-#include "ave/core/error.hpp"
-#include "ave/devices/aoa.hpp"
-#include "ave/devices/aoa_usb.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/aoa/aoa.hpp"
+#include "devices/aoa/aoa_usb.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -19,7 +19,7 @@
 #include <thread>
 #include <time.h>
 
-namespace ave::devices {
+namespace ave::devices::aoa {
 
 namespace {
 
@@ -52,7 +52,7 @@ struct DeviceRef {
 };
 
 void check_option(bool ok, const std::string& what) {
-  if (!ok) throw ave::InputError("aoa options", what);
+  if (!ok) throw ave::base::core::InputError("aoa options", what);
 }
 
 void validate(const AoaManagerOptions& o) {
@@ -764,4 +764,4 @@ std::vector<AoaDeviceIdentity> AoaManager::attached() const {
   return out;
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::aoa

@@ -1,11 +1,11 @@
-#include "ave/devices/aoa_usb.hpp"
+#include "devices/aoa/aoa_usb.hpp"
 
 #include <fmt/format.h>
 
 #include <array>
 #include <string_view>
 
-namespace ave::devices {
+namespace ave::devices::aoa {
 
 namespace {
 
@@ -235,4 +235,4 @@ AoaHandshakeResult aoa_handshake(libusb_device_handle* handle, const AoaIdentifi
   return result;
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::aoa

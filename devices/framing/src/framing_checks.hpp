@@ -1,7 +1,7 @@
 #pragma once
 // The value rules of PROTOCOL.md, shared by the decoder (which counts a violation) and by
 // packet_problem() (which names it). Structure (lengths, counts) is the codec's business.
-#include "ave/devices/framing_protocol.hpp"
+#include "devices/framing/framing_protocol.hpp"
 
 #include <cstdint>
 #include <string>

@@ -1,4 +1,4 @@
-#include "ave/devices/framing_decoder.hpp"
+#include "devices/framing/framing_decoder.hpp"
 
 #include "framing_checks.hpp"
 #include "framing_wire.hpp"
@@ -15,14 +15,14 @@ using detail::Reader;
 
 // The largest payload each type can have; a header announcing more is rejected at once, so a
 // corrupt or hostile length never makes the decoder wait for (or buffer) bytes it will discard.
-constexpr std::size_t hello_max_payload = 2 + 8 + 5 * 2 + 4 * max_message_text_bytes + max_device_id_bytes + 4 +
-                                          max_device_config_bytes + 2 + max_token_bytes;
+constexpr std::size_t hello_max_payload = 2 + 8 + 5 * 2 + 4 * max_message_text_bytes + base::core::max_device_id_bytes + 4 +
+                                          base::core::max_device_config_bytes + 2 + max_token_bytes;
 constexpr std::size_t imu_sample_bytes_f32 = 1 + 8 + 3 * 4;
 constexpr std::size_t imu_sample_bytes_f64 = 1 + 8 + 3 * 8;
 constexpr std::size_t imu_max_payload = 2 + max_imu_batch_samples * imu_sample_bytes_f64;
 constexpr std::size_t gnss_payload = 92;
 constexpr std::size_t heartbeat_payload = 8;
-constexpr std::size_t hello_ack_max_payload = 2 + 1 + 1 + 8 + 2 + max_device_id_bytes + 2 + max_message_text_bytes;
+constexpr std::size_t hello_ack_max_payload = 2 + 1 + 1 + 8 + 2 + base::core::max_device_id_bytes + 2 + max_message_text_bytes;
 constexpr std::size_t stream_request_payload = 32;
 
 std::size_t max_payload_for(std::uint8_t type) {
@@ -85,13 +85,13 @@ Reject decode(Reader& r, Hello& h) {
   h.protocol_version = r.u16();
   h.device_time_ns = r.i64();
   for (auto [field, limit] : {std::pair{&h.kind, max_message_text_bytes}, std::pair{&h.make, max_message_text_bytes},
-                              std::pair{&h.model, max_message_text_bytes}, std::pair{&h.serial, max_device_id_bytes},
+                              std::pair{&h.model, max_message_text_bytes}, std::pair{&h.serial, base::core::max_device_id_bytes},
                               std::pair{&h.platform, max_message_text_bytes}}) {
     if (const auto e = read_text(r, limit, *field); e != Reject::none) return e;
   }
   const std::size_t config_len = r.u32();
   if (!r.ok()) return Reject::truncated;
-  if (config_len > max_device_config_bytes) return Reject::bad_text;
+  if (config_len > base::core::max_device_config_bytes) return Reject::bad_text;
   h.config_json = r.text(config_len);
   if (const auto e = read_text(r, max_token_bytes, h.auth_token); e != Reject::none) return e;
   return finish(r);
@@ -166,15 +166,15 @@ Reject decode(Reader& r, CameraFrameRecord& f) {
   if (!r.ok()) return Reject::truncated;
   if ((fields & ~1U) != 0 || reserved != 0) return Reject::bad_flags;
   if (encoding != 1 && encoding != 2) return Reject::bad_image;
-  if (image_len == 0 || image_len > max_frame_bytes) return Reject::bad_dimensions;
+  if (image_len == 0 || image_len > base::core::max_frame_bytes) return Reject::bad_dimensions;
   if (r.remaining() < image_len) return Reject::truncated;
   if (r.remaining() > image_len) return Reject::trailing;
   f.encoding = static_cast<ImageEncoding>(encoding);
   f.has_intrinsics = (fields & 1U) != 0;
   if (!f.has_intrinsics) f.fx_px = f.fy_px = f.cx_px = f.cy_px = 0;
   // Checked before the copy so an absurd frame costs no allocation.
-  if (f.width_px < 1 || f.height_px < 1 || f.width_px > static_cast<std::uint32_t>(max_frame_dimension_px) ||
-      f.height_px > static_cast<std::uint32_t>(max_frame_dimension_px)) {
+  if (f.width_px < 1 || f.height_px < 1 || f.width_px > static_cast<std::uint32_t>(base::core::max_frame_dimension_px) ||
+      f.height_px > static_cast<std::uint32_t>(base::core::max_frame_dimension_px)) {
     return Reject::bad_dimensions;
   }
   const auto img = r.span(image_len);
@@ -195,7 +195,7 @@ Reject decode(Reader& r, HelloAck& a) {
   if (!r.ok()) return Reject::truncated;
   if (reserved != 0) return Reject::bad_flags;
   a.status = static_cast<HelloStatus>(status);  // range-checked by check_packet
-  if (const auto e = read_text(r, max_device_id_bytes, a.device_id); e != Reject::none) return e;
+  if (const auto e = read_text(r, base::core::max_device_id_bytes, a.device_id); e != Reject::none) return e;
   if (const auto e = read_text(r, max_message_text_bytes, a.message); e != Reject::none) return e;
   return finish(r);
 }
@@ -233,8 +233,8 @@ void count(Reject e, DecoderCounters& c) {
 
 StreamDecoder::StreamDecoder(std::string fallback_device_id, std::size_t push_chunk_bytes)
     : fallback_(std::move(fallback_device_id)), device_id_(fallback_), chunk_(std::max<std::size_t>(push_chunk_bytes, 4096)) {
-  if (fallback_.empty() || fallback_.size() > max_device_id_bytes) {
-    throw std::invalid_argument("framing: the fallback device id must be 1.." + std::to_string(max_device_id_bytes) +
+  if (fallback_.empty() || fallback_.size() > base::core::max_device_id_bytes) {
+    throw std::invalid_argument("framing: the fallback device id must be 1.." + std::to_string(base::core::max_device_id_bytes) +
                                 " bytes");
   }
 }
@@ -391,14 +391,14 @@ std::optional<DecodedPacket> StreamDecoder::pop_packet() {
   return p;
 }
 
-std::optional<DeviceMessage> StreamDecoder::pop() {
+std::optional<base::core::DeviceMessage> StreamDecoder::pop() {
   while (pending_.empty()) {
     auto p = pop_packet();
     if (!p) return std::nullopt;
     append_device_messages(std::move(p->packet), p->device, p->host_ns, pending_);
     std::reverse(pending_.begin(), pending_.end());
   }
-  DeviceMessage m = std::move(pending_.back());
+  base::core::DeviceMessage m = std::move(pending_.back());
   pending_.pop_back();
   ++counters_.messages_out;
   return m;

@@ -1,4 +1,4 @@
-#include "ave/devices/framing_protocol.hpp"
+#include "devices/framing/framing_protocol.hpp"
 
 #include "framing_checks.hpp"
 #include "framing_wire.hpp"
@@ -120,7 +120,7 @@ bool plain_utf8(const std::string& s) {
 }
 
 bool valid_serial(const std::string& s) {
-  if (s.size() > max_device_id_bytes) return false;
+  if (s.size() > base::core::max_device_id_bytes) return false;
   return std::all_of(s.begin(), s.end(), [](char ch) {
     return (ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '.' ||
            ch == '_' || ch == ':' || ch == '-';
@@ -157,7 +157,7 @@ Finding check(const Hello& h) {
   if (!plain_utf8(h.model) || h.model.size() > max_message_text_bytes) return fail(Problem::bad_text, "hello.model");
   if (!valid_serial(h.serial)) return fail(Problem::bad_text, "hello.serial");
   if (!one_of(h.platform, {"android", "ios", "rig"})) return fail(Problem::bad_text, "hello.platform");
-  if (h.config_json.size() > max_device_config_bytes || !json_object(h.config_json)) {
+  if (h.config_json.size() > base::core::max_device_config_bytes || !json_object(h.config_json)) {
     return fail(Problem::bad_text, "hello.config_json");
   }
   if (h.auth_token.size() > max_token_bytes) return fail(Problem::bad_text, "hello.auth_token");
@@ -197,11 +197,11 @@ Finding check(const GnssFixRecord& g) {
 }
 
 Finding check(const CameraFrameRecord& f) {
-  if (f.width_px < 1 || f.height_px < 1 || f.width_px > static_cast<std::uint32_t>(max_frame_dimension_px) ||
-      f.height_px > static_cast<std::uint32_t>(max_frame_dimension_px)) {
+  if (f.width_px < 1 || f.height_px < 1 || f.width_px > static_cast<std::uint32_t>(base::core::max_frame_dimension_px) ||
+      f.height_px > static_cast<std::uint32_t>(base::core::max_frame_dimension_px)) {
     return fail(Problem::bad_dimensions, "camera_frame.width_px/height_px");
   }
-  if (f.image.empty() || f.image.size() > max_frame_bytes) return fail(Problem::bad_dimensions, "camera_frame.image");
+  if (f.image.empty() || f.image.size() > base::core::max_frame_bytes) return fail(Problem::bad_dimensions, "camera_frame.image");
   if (f.exposure_start_device_ns < 0) return fail(Problem::out_of_range, "camera_frame.exposure_start_device_ns");
   if (f.exposure_ns < 0 || f.exposure_ns > 60'000'000'000LL) return fail(Problem::out_of_range, "camera_frame.exposure_ns");
   if (f.has_intrinsics) {
@@ -224,7 +224,7 @@ Finding check(const HelloAck& a) {
   if (static_cast<std::uint8_t>(a.status) > static_cast<std::uint8_t>(HelloStatus::malformed_hello)) {
     return fail(Problem::out_of_range, "hello_ack.status");
   }
-  if (a.device_id.size() > max_device_id_bytes || !plain_utf8(a.device_id)) return fail(Problem::bad_text, "hello_ack.device_id");
+  if (a.device_id.size() > base::core::max_device_id_bytes || !plain_utf8(a.device_id)) return fail(Problem::bad_text, "hello_ack.device_id");
   if (a.message.size() > max_message_text_bytes || !plain_utf8(a.message)) return fail(Problem::bad_text, "hello_ack.message");
   return {};
 }
@@ -234,8 +234,8 @@ Finding check(const StreamRequest& r) {
     if (!std::isfinite(hz)) return fail(Problem::non_finite, "stream_request rate");
     if (hz < 0 || hz > 10000) return fail(Problem::out_of_range, "stream_request rate");
   }
-  if (r.camera_max_width_px > static_cast<std::uint32_t>(max_frame_dimension_px) ||
-      r.camera_max_height_px > static_cast<std::uint32_t>(max_frame_dimension_px)) {
+  if (r.camera_max_width_px > static_cast<std::uint32_t>(base::core::max_frame_dimension_px) ||
+      r.camera_max_height_px > static_cast<std::uint32_t>(base::core::max_frame_dimension_px)) {
     return fail(Problem::bad_dimensions, "stream_request.camera_max_width_px/height_px");
   }
   if (r.jpeg_quality > 100) return fail(Problem::out_of_range, "stream_request.jpeg_quality");
@@ -293,9 +293,9 @@ std::uint16_t write_payload(Writer& w, const Hello& h) {
   put_text(w, h.kind, max_message_text_bytes, "hello.kind");
   put_text(w, h.make, max_message_text_bytes, "hello.make");
   put_text(w, h.model, max_message_text_bytes, "hello.model");
-  put_text(w, h.serial, max_device_id_bytes, "hello.serial");
+  put_text(w, h.serial, base::core::max_device_id_bytes, "hello.serial");
   put_text(w, h.platform, max_message_text_bytes, "hello.platform");
-  if (h.config_json.size() > max_device_config_bytes) throw std::invalid_argument("framing: hello.config_json over 64 KiB");
+  if (h.config_json.size() > base::core::max_device_config_bytes) throw std::invalid_argument("framing: hello.config_json over 64 KiB");
   w.u32(static_cast<std::uint32_t>(h.config_json.size()));
   w.bytes(reinterpret_cast<const std::uint8_t*>(h.config_json.data()), h.config_json.size());
   put_text(w, h.auth_token, max_token_bytes, "hello.auth_token");
@@ -334,8 +334,8 @@ std::uint16_t write_payload(Writer& w, const GnssFixRecord& g) {
 }
 
 std::uint16_t write_payload(Writer& w, const CameraFrameRecord& f) {
-  if (f.image.empty() || f.image.size() > max_frame_bytes) {
-    throw std::invalid_argument("framing: a camera image holds 1.." + std::to_string(max_frame_bytes) + " bytes, not " +
+  if (f.image.empty() || f.image.size() > base::core::max_frame_bytes) {
+    throw std::invalid_argument("framing: a camera image holds 1.." + std::to_string(base::core::max_frame_bytes) + " bytes, not " +
                                 std::to_string(f.image.size()));
   }
   w.i64(f.exposure_start_device_ns);
@@ -365,7 +365,7 @@ std::uint16_t write_payload(Writer& w, const HelloAck& a) {
   w.u8(static_cast<std::uint8_t>(a.status));
   w.u8(0);
   w.i64(a.host_time_ns);
-  put_text(w, a.device_id, max_device_id_bytes, "hello_ack.device_id");
+  put_text(w, a.device_id, base::core::max_device_id_bytes, "hello_ack.device_id");
   put_text(w, a.message, max_message_text_bytes, "hello_ack.message");
   return 0;
 }
@@ -416,11 +416,11 @@ std::vector<std::uint8_t> encode_packet(const Packet& packet, std::uint32_t sequ
   return out;
 }
 
-Packet to_packet(const DevicePayload& payload) {
+Packet to_packet(const base::core::DevicePayload& payload) {
   return std::visit(
       [](const auto& p) -> Packet {
         using T = std::decay_t<decltype(p)>;
-        if constexpr (std::is_same_v<T, DeviceHello>) {
+        if constexpr (std::is_same_v<T, base::core::DeviceHello>) {
           Hello h;
           h.device_time_ns = p.t.device_ns;
           h.kind = p.kind;
@@ -430,7 +430,7 @@ Packet to_packet(const DevicePayload& payload) {
           h.platform = p.platform;
           h.config_json = p.config_json;
           return h;
-        } else if constexpr (std::is_same_v<T, GnssFix>) {
+        } else if constexpr (std::is_same_v<T, base::core::GnssFix>) {
           GnssFixRecord g;
           g.device_time_ns = p.t.device_ns;
           g.lat_deg = p.lat_deg;
@@ -444,7 +444,7 @@ Packet to_packet(const DevicePayload& payload) {
             g.speed_accuracy_m_s = p.speed_accuracy_m_s;
           }
           return g;
-        } else if constexpr (std::is_same_v<T, CameraFrame>) {
+        } else if constexpr (std::is_same_v<T, base::core::CameraFrame>) {
           CameraFrameRecord f;
           f.exposure_start_device_ns = p.timing.exposure_start.device_ns;
           f.exposure_ns = p.timing.exposure_ns;
@@ -467,10 +467,10 @@ Packet to_packet(const DevicePayload& payload) {
           b.f64 = true;
           ImuSampleRecord s;
           s.device_time_ns = p.t.device_ns;
-          if constexpr (std::is_same_v<T, GyroSample>) {
+          if constexpr (std::is_same_v<T, base::core::GyroSample>) {
             s.sensor = ImuSensor::gyro;
             s.value = {p.omega_B_rad_s.x(), p.omega_B_rad_s.y(), p.omega_B_rad_s.z()};
-          } else if constexpr (std::is_same_v<T, AccelSample>) {
+          } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
             s.sensor = ImuSensor::accel;
             s.value = {p.f_B_m_s2.x(), p.f_B_m_s2.y(), p.f_B_m_s2.z()};
           } else {
@@ -485,12 +485,12 @@ Packet to_packet(const DevicePayload& payload) {
 }
 
 void append_device_messages(Packet&& packet, const std::string& device, std::int64_t host_ns,
-                            std::vector<DeviceMessage>& out) {
+                            std::vector<base::core::DeviceMessage>& out) {
   std::visit(
       [&](auto& p) {
         using T = std::decay_t<decltype(p)>;
         if constexpr (std::is_same_v<T, Hello>) {
-          DeviceHello h;
+          base::core::DeviceHello h;
           h.t = {p.device_time_ns, host_ns};
           h.kind = std::move(p.kind);
           h.make = std::move(p.make);
@@ -498,19 +498,19 @@ void append_device_messages(Packet&& packet, const std::string& device, std::int
           h.serial = std::move(p.serial);
           h.platform = std::move(p.platform);
           h.config_json = p.config_json.empty() ? std::string("{}") : std::move(p.config_json);
-          out.push_back(DeviceMessage{device, std::move(h)});
+          out.push_back(base::core::DeviceMessage{device, std::move(h)});
         } else if constexpr (std::is_same_v<T, ImuBatch>) {
           for (const auto& s : p.samples) {
-            const SampleTime t{s.device_time_ns, host_ns};
+            const base::core::SampleTime t{s.device_time_ns, host_ns};
             const Eigen::Vector3d v(s.value[0], s.value[1], s.value[2]);
             switch (s.sensor) {
-            case ImuSensor::gyro: out.push_back(DeviceMessage{device, GyroSample{t, v}}); break;
-            case ImuSensor::accel: out.push_back(DeviceMessage{device, AccelSample{t, v}}); break;
-            case ImuSensor::mag: out.push_back(DeviceMessage{device, MagSample{t, v}}); break;
+            case ImuSensor::gyro: out.push_back(base::core::DeviceMessage{device, base::core::GyroSample{t, v}}); break;
+            case ImuSensor::accel: out.push_back(base::core::DeviceMessage{device, base::core::AccelSample{t, v}}); break;
+            case ImuSensor::mag: out.push_back(base::core::DeviceMessage{device, base::core::MagSample{t, v}}); break;
             }
           }
         } else if constexpr (std::is_same_v<T, GnssFixRecord>) {
-          GnssFix g;
+          base::core::GnssFix g;
           g.t = {p.device_time_ns, host_ns};
           g.lat_deg = p.lat_deg;
           g.lon_deg = p.lon_deg;
@@ -521,9 +521,9 @@ void append_device_messages(Packet&& packet, const std::string& device, std::int
             g.velocity_enu_m_s = Eigen::Vector3d(p.velocity_enu_m_s[0], p.velocity_enu_m_s[1], p.velocity_enu_m_s[2]);
             g.speed_accuracy_m_s = p.speed_accuracy_m_s;
           }
-          out.push_back(DeviceMessage{device, std::move(g)});
+          out.push_back(base::core::DeviceMessage{device, std::move(g)});
         } else if constexpr (std::is_same_v<T, CameraFrameRecord>) {
-          CameraFrame f;
+          base::core::CameraFrame f;
           f.timing.frame_id = p.frame_number;
           f.timing.exposure_start = {p.exposure_start_device_ns, host_ns};
           f.timing.exposure_ns = p.exposure_ns;
@@ -537,7 +537,7 @@ void append_device_messages(Packet&& packet, const std::string& device, std::int
             f.cy_px = p.cy_px;
           }
           f.data = std::move(p.image);
-          out.push_back(DeviceMessage{device, std::move(f)});
+          out.push_back(base::core::DeviceMessage{device, std::move(f)});
         }
       },
       packet);

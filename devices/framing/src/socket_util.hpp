@@ -5,7 +5,7 @@
 
 #include <utility>
 
-namespace ave::devices::detail {
+namespace ave::devices::framing::detail {
 
 class Fd {
 public:
@@ -36,4 +36,4 @@ private:
 // sockaddr_in is layout-compatible with sockaddr by the socket API's own contract.
 template <class T> sockaddr* as_sockaddr(T* p) { return reinterpret_cast<sockaddr*>(p); }
 
-} // namespace ave::devices::detail
+} // namespace ave::devices::framing::detail

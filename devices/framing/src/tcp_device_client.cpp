@@ -1,6 +1,6 @@
-#include "ave/devices/tcp_device_client.hpp"
+#include "devices/framing/tcp_device_client.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "socket_util.hpp"
 
 #include <arpa/inet.h>
@@ -14,7 +14,7 @@
 
 #include <array>
 
-namespace ave::devices {
+namespace ave::devices::framing {
 
 struct TcpDeviceClient::Impl {
   std::string name;
@@ -29,22 +29,22 @@ struct TcpDeviceClient::Impl {
 TcpDeviceClient::TcpDeviceClient(const std::string& host, std::uint16_t port, std::chrono::milliseconds timeout)
     : impl_(std::make_unique<Impl>("tcp:" + host + ":" + std::to_string(port))) {
   in_addr addr{};
-  if (inet_pton(AF_INET, host.c_str(), &addr) != 1) throw InputError(impl_->name, "not an IPv4 address");
+  if (inet_pton(AF_INET, host.c_str(), &addr) != 1) throw base::core::InputError(impl_->name, "not an IPv4 address");
   impl_->fd = detail::Fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
-  if (!impl_->fd) throw InputError(impl_->name, std::string("socket: ") + std::strerror(errno));
+  if (!impl_->fd) throw base::core::InputError(impl_->name, std::string("socket: ") + std::strerror(errno));
   sockaddr_in sa{};
   sa.sin_family = AF_INET;
   sa.sin_port = htons(port);
   sa.sin_addr = addr;
   if (::connect(impl_->fd.get(), detail::as_sockaddr(&sa), sizeof sa) != 0) {
-    if (errno != EINPROGRESS) throw InputError(impl_->name, std::string("connect: ") + std::strerror(errno));
+    if (errno != EINPROGRESS) throw base::core::InputError(impl_->name, std::string("connect: ") + std::strerror(errno));
     pollfd p{impl_->fd.get(), POLLOUT, 0};
     const int r = ::poll(&p, 1, static_cast<int>(timeout.count()));
-    if (r <= 0) throw InputError(impl_->name, "connect: timed out");
+    if (r <= 0) throw base::core::InputError(impl_->name, "connect: timed out");
     int err = 0;
     socklen_t len = sizeof err;
     ::getsockopt(impl_->fd.get(), SOL_SOCKET, SO_ERROR, &err, &len);
-    if (err != 0) throw InputError(impl_->name, std::string("connect: ") + std::strerror(err));
+    if (err != 0) throw base::core::InputError(impl_->name, std::string("connect: ") + std::strerror(err));
   }
   const int one = 1;
   ::setsockopt(impl_->fd.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
@@ -73,7 +73,7 @@ void TcpDeviceClient::send_raw(std::span<const std::uint8_t> bytes) {
       ::poll(&p, 1, 1000);
       continue;
     }
-    throw OutputError(impl_->name, std::string("send: ") + (n < 0 ? std::strerror(errno) : "connection closed"));
+    throw base::core::OutputError(impl_->name, std::string("send: ") + (n < 0 ? std::strerror(errno) : "connection closed"));
   }
 }
 
@@ -107,4 +107,4 @@ void TcpDeviceClient::shutdown_send() {
 
 void TcpDeviceClient::close() { impl_->fd.reset(); }
 
-} // namespace ave::devices
+} // namespace ave::devices::framing

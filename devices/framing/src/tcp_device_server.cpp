@@ -1,6 +1,6 @@
-#include "ave/devices/tcp_device_server.hpp"
+#include "devices/framing/tcp_device_server.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "socket_util.hpp"
 
 #include <spdlog/spdlog.h>
@@ -18,7 +18,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-namespace ave::devices {
+namespace ave::devices::framing {
 
 using framing::DecodedPacket;
 using framing::HelloAck;
@@ -94,7 +94,7 @@ struct TcpDeviceServer::Impl {
   std::atomic<bool> stopping{false};
   std::vector<std::unique_ptr<Connection>> conns;  // I/O thread only
   std::vector<std::uint8_t> read_buf;
-  std::vector<DeviceMessage> batch;
+  std::vector<base::core::DeviceMessage> batch;
 
   mutable std::mutex mu;  // guards everything below
   std::vector<ConnectionStats> snapshot;
@@ -140,7 +140,7 @@ TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback
 
   const std::string where = "tcp:" + m.opt.bind_address + ":" + std::to_string(m.opt.port);
   m.listen_fd = detail::Fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
-  if (!m.listen_fd) throw OutputError(where, std::string("socket: ") + std::strerror(errno));
+  if (!m.listen_fd) throw base::core::OutputError(where, std::string("socket: ") + std::strerror(errno));
   const int one = 1;
   ::setsockopt(m.listen_fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   sockaddr_in sa{};
@@ -148,14 +148,14 @@ TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback
   sa.sin_port = htons(m.opt.port);
   sa.sin_addr = addr;
   if (::bind(m.listen_fd.get(), detail::as_sockaddr(&sa), sizeof sa) != 0) {
-    throw OutputError(where, std::string("bind: ") + std::strerror(errno));
+    throw base::core::OutputError(where, std::string("bind: ") + std::strerror(errno));
   }
-  if (::listen(m.listen_fd.get(), 16) != 0) throw OutputError(where, std::string("listen: ") + std::strerror(errno));
+  if (::listen(m.listen_fd.get(), 16) != 0) throw base::core::OutputError(where, std::string("listen: ") + std::strerror(errno));
   socklen_t len = sizeof sa;
   ::getsockname(m.listen_fd.get(), detail::as_sockaddr(&sa), &len);
   port_ = ntohs(sa.sin_port);
   m.wake_fd = detail::Fd(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
-  if (!m.wake_fd) throw OutputError(where, std::string("eventfd: ") + std::strerror(errno));
+  if (!m.wake_fd) throw base::core::OutputError(where, std::string("eventfd: ") + std::strerror(errno));
   spdlog::info("devices: framed-protocol server listening on {}:{}{}", m.opt.bind_address, port_,
                m.opt.required_token.empty() ? "" : " (token required)");
   thread_ = std::thread([this] { impl_->run(); });
@@ -446,4 +446,4 @@ void TcpDeviceServer::Impl::run() {
   publish();
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::framing

@@ -1,6 +1,6 @@
-#include "ave/devices/hid_descriptor.hpp"
+#include "devices/hid/hid_descriptor.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
@@ -157,7 +157,7 @@ public:
 
 private:
   [[noreturn]] void fail(std::size_t pos, const std::string& what) const {
-    throw InputError(out_.source, fmt::format("HID report descriptor, byte {}: {}", pos, what));
+    throw base::core::InputError(out_.source, fmt::format("HID report descriptor, byte {}: {}", pos, what));
   }
 
   void main_item(unsigned tag, std::uint32_t data) {

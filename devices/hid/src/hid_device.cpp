@@ -1,6 +1,6 @@
-#include "ave/devices/hid_device.hpp"
+#include "devices/hid/hid_device.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 #include <hidapi/hidapi.h>
@@ -34,7 +34,7 @@ namespace {
 std::string to_utf8(const wchar_t* w) {
   std::string out;
   if (!w) return out;
-  for (; *w && out.size() < max_device_text_bytes; ++w) {
+  for (; *w && out.size() < base::core::max_device_text_bytes; ++w) {
     auto c = static_cast<std::uint32_t>(*w);
     if (c > 0x10FFFF || (c >= 0xD800 && c <= 0xDFFF)) c = 0xFFFD;
     if (c < 0x80) {
@@ -80,7 +80,7 @@ HidDeviceInfo info_from(const hid_device_info& d) {
 }
 
 void ensure_hidapi() {
-  if (hid_init() != 0) throw InputError("hidapi", "hid_init failed");
+  if (hid_init() != 0) throw base::core::InputError("hidapi", "hid_init failed");
 }
 
 std::string hid_error_text(hid_device* dev) {
@@ -169,7 +169,7 @@ std::vector<std::uint8_t> read_report_descriptor(const std::string& hidraw_path)
   if (auto s = descriptor_from_sysfs(hidraw_path)) return std::move(*s);
   std::string why;
   if (auto s = descriptor_from_ioctl(hidraw_path, why)) return std::move(*s);
-  throw InputError(hidraw_path, "cannot read the HID report descriptor (sysfs report_descriptor absent; " + why + ")");
+  throw base::core::InputError(hidraw_path, "cannot read the HID report descriptor (sysfs report_descriptor absent; " + why + ")");
 }
 
 std::vector<SensorHubEntry> enumerate_sensor_hubs() {
@@ -185,7 +185,7 @@ std::vector<SensorHubEntry> enumerate_sensor_hubs() {
       if (!hub.has_sensors()) continue;
       for (const auto& w : hub.warnings()) spdlog::warn("hid: {}", w);
       out.push_back(SensorHubEntry{std::move(info), std::move(hub)});
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       spdlog::warn("hid: skipping {}: {}", info.path, e.what());
     }
   }
@@ -218,13 +218,13 @@ HidSensorDevice HidSensorDevice::open(const std::string& path) {
   ensure_hidapi();
   auto bytes = read_report_descriptor(path);
   SensorHub hub = SensorHub::from_descriptor(bytes, path);
-  if (!hub.has_sensors()) throw InputError(path, "the HID report descriptor declares no HID sensors");
+  if (!hub.has_sensors()) throw base::core::InputError(path, "the HID report descriptor declares no HID sensors");
   for (const auto& w : hub.warnings()) spdlog::warn("hid: {}", w);
   std::string why;
-  if (!answers_hidraw_ioctl(path, why)) throw InputError(path, "not a hidraw device node (" + why + ")");
+  if (!answers_hidraw_ioctl(path, why)) throw base::core::InputError(path, "not a hidraw device node (" + why + ")");
   auto handle = std::make_unique<Handle>();
   handle->dev = hid_open_path(path.c_str());
-  if (!handle->dev) throw InputError(path, "hid_open_path failed: " + hid_error_text(nullptr));
+  if (!handle->dev) throw base::core::InputError(path, "hid_open_path failed: " + hid_error_text(nullptr));
   HidDeviceInfo info;
   if (const hid_device_info* d = hid_get_device_info(handle->dev)) {
     info = info_from(*d);
@@ -239,7 +239,7 @@ HidSensorDevice HidSensorDevice::open(const std::string& path) {
 std::optional<std::vector<std::uint8_t>> HidSensorDevice::read_report(std::chrono::milliseconds timeout) {
   const int ms = static_cast<int>(std::clamp<std::chrono::milliseconds::rep>(timeout.count(), 0, 60'000));
   const int n = hid_read_timeout(handle_->dev, buffer_.data(), buffer_.size(), ms);
-  if (n < 0) throw InputError(info_.path, "read failed: " + hid_error_text(handle_->dev));
+  if (n < 0) throw base::core::InputError(info_.path, "read failed: " + hid_error_text(handle_->dev));
   if (n == 0) return std::nullopt;
   return std::vector<std::uint8_t>(buffer_.begin(), buffer_.begin() + n);
 }
@@ -247,14 +247,14 @@ std::optional<std::vector<std::uint8_t>> HidSensorDevice::read_report(std::chron
 std::vector<std::uint8_t> HidSensorDevice::get_feature_report(std::uint8_t report_id) {
   const auto& d = hub_.descriptor();
   const Report* r = d.find(ReportType::feature, report_id);
-  if (!r) throw InputError(info_.path, fmt::format("no feature report {} in the descriptor", report_id));
+  if (!r) throw base::core::InputError(info_.path, fmt::format("no feature report {} in the descriptor", report_id));
   // hidapi always puts the report ID (0 without IDs) in byte 0.
   std::vector<std::uint8_t> buf(r->payload_bytes() + 1, 0);
   buf[0] = report_id;
   const int n = hid_get_feature_report(handle_->dev, buf.data(), buf.size());
-  if (n < 0) throw InputError(info_.path, fmt::format("get feature report {}: {}", report_id, hid_error_text(handle_->dev)));
+  if (n < 0) throw base::core::InputError(info_.path, fmt::format("get feature report {}: {}", report_id, hid_error_text(handle_->dev)));
   buf.resize(static_cast<std::size_t>(n));
-  if (n == 0) throw InputError(info_.path, fmt::format("get feature report {}: empty reply", report_id));
+  if (n == 0) throw base::core::InputError(info_.path, fmt::format("get feature report {}: empty reply", report_id));
   // Without report IDs, byte 0 is hidapi's placeholder 0 (the kernel offsets the payload by one).
   if (!d.uses_report_ids) buf.erase(buf.begin());
   return buf;
@@ -265,7 +265,7 @@ void HidSensorDevice::send_feature_report(std::span<const std::uint8_t> report) 
   if (!hub_.descriptor().uses_report_ids) buf.push_back(0);
   buf.insert(buf.end(), report.begin(), report.end());
   if (hid_send_feature_report(handle_->dev, buf.data(), buf.size()) < 0) {
-    throw InputError(info_.path, "send feature report: " + hid_error_text(handle_->dev));
+    throw base::core::InputError(info_.path, "send feature report: " + hid_error_text(handle_->dev));
   }
 }
 
@@ -292,8 +292,8 @@ PropertySettings HidSensorDevice::get_properties(const SensorProperties& sensor)
   return out;
 }
 
-DeviceHello HidSensorDevice::hello(std::int64_t host_ns) const {
-  DeviceHello h;
+base::core::DeviceHello HidSensorDevice::hello(std::int64_t host_ns) const {
+  base::core::DeviceHello h;
   h.t.host_ns = host_ns;
   h.kind = "imu";
   h.make = info_.manufacturer;
@@ -305,17 +305,17 @@ DeviceHello HidSensorDevice::hello(std::int64_t host_ns) const {
   return h;
 }
 
-HidRunStats HidSensorDevice::run(const std::function<void(DeviceMessage)>& on_message, std::stop_token stop,
+HidRunStats HidSensorDevice::run(const std::function<void(base::core::DeviceMessage)>& on_message, std::stop_token stop,
                                  const std::function<void(const SensorReading&)>& on_reading,
                                  std::chrono::milliseconds poll) {
   HidRunStats stats;
-  const std::string id = info_.identity().substr(0, max_device_id_bytes);
-  on_message(DeviceMessage{id, hello(monotonic_now_ns())});
+  const std::string id = info_.identity().substr(0, base::core::max_device_id_bytes);
+  on_message(base::core::DeviceMessage{id, hello(monotonic_now_ns())});
   while (!stop.stop_requested()) {
     std::optional<std::vector<std::uint8_t>> report;
     try {
       report = read_report(poll);
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       ++stats.read_errors;
       spdlog::error("hid: {} ({}): {}; stopping this device", id, info_.path, e.what());
       break;
@@ -326,7 +326,7 @@ HidRunStats HidSensorDevice::run(const std::function<void(DeviceMessage)>& on_me
     std::vector<SensorReading> readings;
     try {
       readings = hub_.decode(*report, host_ns);
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       ++stats.decode_errors;
       // Rate-limited: the 1st, 10th, 100th ... bad report are logged.
       const auto n = stats.decode_errors;
@@ -343,7 +343,7 @@ HidRunStats HidSensorDevice::run(const std::function<void(DeviceMessage)>& on_me
                 ++stats.other_readings;
               }
             } else {
-              on_message(DeviceMessage{id, DevicePayload{sample}});
+              on_message(base::core::DeviceMessage{id, base::core::DevicePayload{sample}});
               ++stats.samples;
             }
           },

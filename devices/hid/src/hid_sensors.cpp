@@ -1,6 +1,6 @@
-#include "ave/devices/hid_sensors.hpp"
+#include "devices/hid/hid_sensors.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
@@ -382,11 +382,11 @@ SensorHub::SensorHub(ReportDescriptor descriptor) : descriptor_(std::move(descri
 std::vector<SensorReading> SensorHub::decode(std::span<const std::uint8_t> report, std::int64_t host_ns) const {
   std::vector<SensorReading> out;
   const auto split = split_report(descriptor_, report);
-  if (!split) throw InputError(descriptor_.source, "empty input report");
+  if (!split) throw base::core::InputError(descriptor_.source, "empty input report");
   auto need = [&](const ScaledField& s) -> std::int64_t {
     auto raw = read_scaled_raw(s, split->payload);
     if (!raw) {
-      throw InputError(descriptor_.source,
+      throw base::core::InputError(descriptor_.source,
                        fmt::format("input report {} is {} bytes, too short for usage 0x{:06X} at bits {}..{}", split->id,
                                    report.size(), s.usage, s.bit_offset, s.bit_offset + s.bit_size - 1));
     }
@@ -399,7 +399,7 @@ std::vector<SensorReading> SensorHub::decode(std::span<const std::uint8_t> repor
   };
   for (const auto& in : inputs_) {
     if (in.report_id != split->id) continue;
-    SampleTime t;
+    base::core::SampleTime t;
     t.host_ns = host_ns;
     bool valid = true;
     if (in.timestamp_ns) {
@@ -412,9 +412,9 @@ std::vector<SensorReading> SensorHub::decode(std::span<const std::uint8_t> repor
       case SensorKind::inclinometer_3d: {
         const Eigen::Vector3d v(value(*in.axis[0], valid), value(*in.axis[1], valid), value(*in.axis[2], valid));
         if (!valid) break;
-        if (in.kind == SensorKind::accelerometer_3d) out.emplace_back(AccelSample{t, v});
-        if (in.kind == SensorKind::gyrometer_3d) out.emplace_back(GyroSample{t, v});
-        if (in.kind == SensorKind::compass_3d) out.emplace_back(MagSample{t, v});
+        if (in.kind == SensorKind::accelerometer_3d) out.emplace_back(base::core::AccelSample{t, v});
+        if (in.kind == SensorKind::gyrometer_3d) out.emplace_back(base::core::GyroSample{t, v});
+        if (in.kind == SensorKind::compass_3d) out.emplace_back(base::core::MagSample{t, v});
         if (in.kind == SensorKind::inclinometer_3d) out.emplace_back(InclinationSample{t, v});
         break;
       }
@@ -430,7 +430,7 @@ std::vector<SensorReading> SensorHub::decode(std::span<const std::uint8_t> repor
         break;
       }
       case SensorKind::location: {
-        GnssFix fix;
+        base::core::GnssFix fix;
         fix.t = t;
         fix.lat_deg = value(*in.latitude_deg, valid);
         fix.lon_deg = value(*in.longitude_deg, valid);
@@ -462,7 +462,7 @@ namespace {
 std::int64_t read_property_raw(const ReportDescriptor& d, const PropertyField& p, std::span<const std::uint8_t> payload) {
   auto raw = read_scaled_raw(p.value, payload);
   if (!raw) {
-    throw InputError(d.source, fmt::format("feature report {} is too short for property 0x{:06X} at bits {}..{}", p.report_id,
+    throw base::core::InputError(d.source, fmt::format("feature report {} is too short for property 0x{:06X} at bits {}..{}", p.report_id,
                                            p.value.usage, p.value.bit_offset, p.value.bit_offset + p.value.bit_size - 1));
   }
   return *raw;
@@ -487,7 +487,7 @@ std::vector<std::uint8_t> SensorHub::property_report_ids(const SensorProperties&
 PropertySettings SensorHub::read_properties(const SensorProperties& sensor, std::span<const std::uint8_t> feature_report) const {
   PropertySettings out;
   const auto split = split_report(descriptor_, feature_report);
-  if (!split) throw InputError(descriptor_.source, "empty feature report");
+  if (!split) throw base::core::InputError(descriptor_.source, "empty feature report");
   if (sensor.report_interval && sensor.report_interval->report_id == split->id) {
     out.report_interval_ms = static_cast<double>(read_property_raw(descriptor_, *sensor.report_interval, split->payload)) *
                              sensor.report_interval->value.scale;
@@ -504,12 +504,12 @@ PropertySettings SensorHub::read_properties(const SensorProperties& sensor, std:
 std::vector<std::uint8_t> SensorHub::write_properties(const SensorProperties& sensor, std::span<const std::uint8_t> current,
                                                       const PropertySettings& wanted) const {
   const auto split = split_report(descriptor_, current);
-  if (!split) throw InputError(descriptor_.source, "empty feature report");
+  if (!split) throw base::core::InputError(descriptor_.source, "empty feature report");
   const std::uint8_t id = split->id;
   const Report* report = descriptor_.find(ReportType::feature, id);
-  if (!report) throw InputError(descriptor_.source, fmt::format("feature report {} is not in the descriptor", id));
+  if (!report) throw base::core::InputError(descriptor_.source, fmt::format("feature report {} is not in the descriptor", id));
   if (split->payload.size() < report->payload_bytes()) {
-    throw InputError(descriptor_.source, fmt::format("feature report {} is {} bytes, the descriptor says {}", id,
+    throw base::core::InputError(descriptor_.source, fmt::format("feature report {} is {} bytes, the descriptor says {}", id,
                                                      current.size(), descriptor_.wire_bytes(*report)));
   }
   std::vector<std::uint8_t> out(current.begin(), current.end());

@@ -1,10 +1,10 @@
-#include "ave/devices/gnss_convert.hpp"
+#include "devices/rig/gnss_convert.hpp"
 
 #include <cmath>
 #include <limits>
 #include <numbers>
 
-namespace ave::devices {
+namespace ave::devices::rig {
 namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
@@ -18,7 +18,7 @@ bool positive(double v) { return std::isfinite(v) && v > 0.0; }
 
 } // namespace
 
-std::optional<GnssFix> gpsd_to_fix(const GpsdTpv& tpv, const std::optional<GpsdGst>& gst, std::int64_t host_ns,
+std::optional<base::core::GnssFix> gpsd_to_fix(const GpsdTpv& tpv, const std::optional<GpsdGst>& gst, std::int64_t host_ns,
                                    const GnssConvertOptions& options, GnssConvertStats& stats) {
   if (tpv.mode < 2 || !std::isfinite(tpv.lat_deg) || !std::isfinite(tpv.lon_deg)) {
     ++stats.no_fix;
@@ -39,7 +39,7 @@ std::optional<GnssFix> gpsd_to_fix(const GpsdTpv& tpv, const std::optional<GpsdG
   const bool gst_h = gst_fresh && positive(gst->lat_sigma_m) && positive(gst->lon_sigma_m);
   const bool gst_v = gst_fresh && positive(gst->alt_sigma_m);
 
-  GnssFix fix;
+  base::core::GnssFix fix;
   fix.t.device_ns = tpv.time_utc_ns;
   fix.t.host_ns = host_ns;
   fix.lat_deg = tpv.lat_deg;
@@ -102,4 +102,4 @@ std::optional<GnssFix> gpsd_to_fix(const GpsdTpv& tpv, const std::optional<GpsdG
   return fix;
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::rig

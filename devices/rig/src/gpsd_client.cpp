@@ -1,4 +1,4 @@
-#include "ave/devices/gpsd_client.hpp"
+#include "devices/rig/gpsd_client.hpp"
 
 #include <gps.h>
 
@@ -15,7 +15,7 @@
 #include <string_view>
 #include <utility>
 
-namespace ave::devices {
+namespace ave::devices::rig {
 namespace {
 
 std::int64_t to_ns(const timespec_t& t) {
@@ -179,7 +179,7 @@ GpsdStopReason GpsdClient::run(std::stop_token stop, const MessageSink& sink) {
         continue;
       }
       if (!starts_with_class(line, "TPV")) continue;
-      std::optional<GnssFix> fix;
+      std::optional<base::core::GnssFix> fix;
       {
         std::lock_guard lock(stats_mutex_);
         fix = gpsd_to_fix(tpv_of(data.fix), last_gst, host_ns, config_.convert, stats_.convert);
@@ -188,17 +188,17 @@ GpsdStopReason GpsdClient::run(std::stop_token stop, const MessageSink& sink) {
       const std::string id = bounded_device_id(path.empty() ? where : path);
       if (std::find(greeted.begin(), greeted.end(), id) == greeted.end()) {
         greeted.push_back(id);
-        DeviceHello hello;
+        base::core::DeviceHello hello;
         hello.t.host_ns = host_ns;
         hello.t.device_ns = fix->t.device_ns;
         hello.kind = "gnss";
         hello.make = "gpsd";
         hello.serial = id;
         hello.platform = "rig";
-        sink(DeviceMessage{id, std::move(hello)});
+        sink(base::core::DeviceMessage{id, std::move(hello)});
       }
       delivered = true;
-      sink(DeviceMessage{id, std::move(*fix)});
+      sink(base::core::DeviceMessage{id, std::move(*fix)});
     }
     gps_close(&data);
     connected_ = false;
@@ -213,4 +213,4 @@ GpsdStopReason GpsdClient::run(std::stop_token stop, const MessageSink& sink) {
   return reason_;
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::rig

@@ -1,7 +1,7 @@
-#include "ave/devices/libcamera_camera.hpp"
+#include "devices/rig/libcamera_camera.hpp"
 #include "map_failed.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <libcamera/camera.h>
 #include <libcamera/camera_manager.h>
@@ -30,7 +30,7 @@
 #include <thread>
 #include <utility>
 
-namespace ave::devices {
+namespace ave::devices::rig {
 namespace {
 
 std::atomic<bool>& manager_alive() {
@@ -167,7 +167,7 @@ void LibcameraCamera::Impl::on_request_complete(libcamera::Request* request) {
                            : raw_image_bytes(format == libcamera::formats::YUYV ? RawPixelFormat::yuyv
                                                                                 : RawPixelFormat::nv12,
                                              width, height, stride);
-  if (ok && (total < need || total > max_frame_bytes * 4 || (is_jpeg() && total > max_frame_bytes))) ok = false;
+  if (ok && (total < need || total > base::core::max_frame_bytes * 4 || (is_jpeg() && total > base::core::max_frame_bytes))) ok = false;
   if (ok) {
     p.bytes.reserve(total);
     for (std::size_t i = 0; i < views.size(); ++i) {
@@ -197,9 +197,9 @@ void LibcameraCamera::Impl::on_request_complete(libcamera::Request* request) {
 }
 
 void LibcameraCamera::Impl::deliver(Pending&& p) {
-  CameraFrame frame;
+  base::core::CameraFrame frame;
   frame.timing.frame_id = p.sequence;
-  frame.timing.exposure_start = SampleTime{p.t_ns, p.t_ns};
+  frame.timing.exposure_start = base::core::SampleTime{p.t_ns, p.t_ns};
   frame.timing.exposure_ns = p.exposure_ns;
   frame.width_px = width;
   frame.height_px = height;
@@ -220,7 +220,7 @@ void LibcameraCamera::Impl::deliver(Pending&& p) {
       ++stats.encode_failures;
       return;
     }
-    if (frame.data.empty() || frame.data.size() > max_frame_bytes) {
+    if (frame.data.empty() || frame.data.size() > base::core::max_frame_bytes) {
       std::lock_guard lock(mutex);
       ++stats.encode_failures;
       return;
@@ -230,7 +230,7 @@ void LibcameraCamera::Impl::deliver(Pending&& p) {
     std::lock_guard lock(mutex);
     ++stats.frames_delivered;
   }
-  sink(DeviceMessage{id, std::move(frame)});
+  sink(base::core::DeviceMessage{id, std::move(frame)});
 }
 
 void LibcameraCamera::Impl::release_all() {
@@ -250,7 +250,7 @@ LibcameraCamera::LibcameraCamera(const LibcameraManager& manager, LibcameraCamer
   Impl& d = *impl_;
   d.config = std::move(config);
   const auto& c = d.config;
-  if (c.width_px <= 0 || c.height_px <= 0 || c.width_px > max_frame_dimension_px || c.height_px > max_frame_dimension_px ||
+  if (c.width_px <= 0 || c.height_px <= 0 || c.width_px > base::core::max_frame_dimension_px || c.height_px > base::core::max_frame_dimension_px ||
       !(c.fps >= 0.0 && c.fps <= 1000.0) || c.buffer_count < 2 || c.buffer_count > 16 || c.queue_depth < 1 ||
       c.queue_depth > 16) {
     throw std::invalid_argument(fmt::format("LibcameraCamera {}: size {}x{}, fps {}, {} buffers or queue depth {} "
@@ -264,18 +264,18 @@ LibcameraCamera::LibcameraCamera(const LibcameraManager& manager, LibcameraCamer
     if (!d.camera) {
       std::string known;
       for (const auto& cam : manager.cameras()) known += (known.empty() ? "" : ", ") + cam.id;
-      throw InputError(c.camera_id, fmt::format("no such libcamera camera ({} camera(s) present{}{})",
+      throw base::core::InputError(c.camera_id, fmt::format("no such libcamera camera ({} camera(s) present{}{})",
                                                 manager.cameras().size(), known.empty() ? "" : ": ", known));
     }
     if (const int err = d.camera->acquire(); err != 0) {
-      throw InputError(c.camera_id, fmt::format("cannot acquire the camera: {}", std::strerror(-err)));
+      throw base::core::InputError(c.camera_id, fmt::format("cannot acquire the camera: {}", std::strerror(-err)));
     }
     d.acquired = true;
     const libcamera::StreamRole role = c.role == LibcameraRole::viewfinder ? libcamera::StreamRole::Viewfinder
                                                                           : libcamera::StreamRole::VideoRecording;
     d.cam_config = d.camera->generateConfiguration({role});
     if (!d.cam_config || d.cam_config->empty()) {
-      throw InputError(c.camera_id, "the camera offers no stream for the requested role");
+      throw base::core::InputError(c.camera_id, "the camera offers no stream for the requested role");
     }
     libcamera::StreamConfiguration& sc = d.cam_config->at(0);
     const auto offered = sc.formats().pixelformats();
@@ -292,7 +292,7 @@ LibcameraCamera::LibcameraCamera(const LibcameraManager& manager, LibcameraCamer
     if (!chosen) {
       std::string list;
       for (const auto& f : offered) list += (list.empty() ? "" : ", ") + f.toString();
-      throw InputError(c.camera_id, fmt::format("offers {} for this role, not MJPEG, YUYV or NV12",
+      throw base::core::InputError(c.camera_id, fmt::format("offers {} for this role, not MJPEG, YUYV or NV12",
                                                 list.empty() ? "no format" : list));
     }
     sc.pixelFormat = *chosen;
@@ -300,18 +300,18 @@ LibcameraCamera::LibcameraCamera(const LibcameraManager& manager, LibcameraCamer
     sc.bufferCount = static_cast<unsigned>(c.buffer_count);
     const auto status = d.cam_config->validate();
     if (status == libcamera::CameraConfiguration::Invalid) {
-      throw InputError(c.camera_id, fmt::format("libcamera rejects {} {}x{}", chosen->toString(), c.width_px, c.height_px));
+      throw base::core::InputError(c.camera_id, fmt::format("libcamera rejects {} {}x{}", chosen->toString(), c.width_px, c.height_px));
     }
     if (sc.pixelFormat != libcamera::formats::MJPEG && sc.pixelFormat != libcamera::formats::YUYV &&
         sc.pixelFormat != libcamera::formats::NV12) {
-      throw InputError(c.camera_id, fmt::format("libcamera changed the format to {}", sc.pixelFormat.toString()));
+      throw base::core::InputError(c.camera_id, fmt::format("libcamera changed the format to {}", sc.pixelFormat.toString()));
     }
     if (status == libcamera::CameraConfiguration::Adjusted) {
       spdlog::warn("{}: asked for {} {}x{}, libcamera gives {}", c.camera_id, chosen->toString(), c.width_px,
                    c.height_px, sc.toString());
     }
     if (const int err = d.camera->configure(d.cam_config.get()); err != 0) {
-      throw InputError(c.camera_id, fmt::format("configure {} failed: {}", sc.toString(), std::strerror(-err)));
+      throw base::core::InputError(c.camera_id, fmt::format("configure {} failed: {}", sc.toString(), std::strerror(-err)));
     }
     d.stream = sc.stream();
     d.format = sc.pixelFormat;
@@ -320,10 +320,10 @@ LibcameraCamera::LibcameraCamera(const LibcameraManager& manager, LibcameraCamer
     d.stride = sc.stride;
     if (!d.is_jpeg() && raw_image_bytes(d.format == libcamera::formats::YUYV ? RawPixelFormat::yuyv : RawPixelFormat::nv12,
                                         d.width, d.height, d.stride) == 0) {
-      throw InputError(c.camera_id, fmt::format("unusable geometry {}", sc.toString()));
+      throw base::core::InputError(c.camera_id, fmt::format("unusable geometry {}", sc.toString()));
     }
     d.allocator = std::make_unique<libcamera::FrameBufferAllocator>(d.camera);
-    if (d.allocator->allocate(d.stream) < 0) throw InputError(c.camera_id, "cannot allocate frame buffers");
+    if (d.allocator->allocate(d.stream) < 0) throw base::core::InputError(c.camera_id, "cannot allocate frame buffers");
     const auto& buffers = d.allocator->buffers(d.stream);
     for (std::size_t i = 0; i < buffers.size(); ++i) {
       libcamera::FrameBuffer* fb = buffers[i].get();
@@ -331,18 +331,18 @@ LibcameraCamera::LibcameraCamera(const LibcameraManager& manager, LibcameraCamer
       std::vector<Impl::PlaneView> views;
       for (const auto& plane : fb->planes()) {
         const std::size_t len = static_cast<std::size_t>(plane.offset) + plane.length;
-        if (plane.offset == libcamera::FrameBuffer::Plane::kInvalidOffset || len > max_frame_bytes * 4) {
-          throw InputError(c.camera_id, fmt::format("buffer {} has an unusable plane layout", i));
+        if (plane.offset == libcamera::FrameBuffer::Plane::kInvalidOffset || len > base::core::max_frame_bytes * 4) {
+          throw base::core::InputError(c.camera_id, fmt::format("buffer {} has an unusable plane layout", i));
         }
         void* addr = mmap(nullptr, len, PROT_READ, MAP_SHARED, plane.fd.get(), 0);
-        if (addr == map_failed) throw InputError(c.camera_id, fmt::format("mmap of buffer {} failed: {}", i, std::strerror(errno)));
+        if (addr == map_failed) throw base::core::InputError(c.camera_id, fmt::format("mmap of buffer {} failed: {}", i, std::strerror(errno)));
         d.mappings.push_back({addr, len});
         views.push_back({static_cast<const std::uint8_t*>(addr) + plane.offset, plane.length});
       }
       d.planes.push_back(std::move(views));
       auto request = d.camera->createRequest(i);
       if (!request || request->addBuffer(d.stream, fb) != 0) {
-        throw InputError(c.camera_id, fmt::format("cannot create a request for buffer {}", i));
+        throw base::core::InputError(c.camera_id, fmt::format("cannot create a request for buffer {}", i));
       }
       d.requests.push_back(std::move(request));
     }
@@ -373,14 +373,14 @@ void LibcameraCamera::start(MessageSink sink) {
   if (d.running || d.worker.joinable()) throw std::logic_error(fmt::format("LibcameraCamera {}: already started", d.id));
   d.sink = std::move(sink);
   {
-    DeviceHello hello;
+    base::core::DeviceHello hello;
     hello.t.host_ns = hello.t.device_ns = host_monotonic_ns();
     hello.kind = "camera";
     hello.make = "libcamera";
     hello.model = d.camera->properties().get(libcamera::properties::Model).value_or("");
     hello.serial = d.id;
     hello.platform = "rig";
-    d.sink(DeviceMessage{d.id, std::move(hello)});
+    d.sink(base::core::DeviceMessage{d.id, std::move(hello)});
   }
   d.worker = std::jthread([&d](std::stop_token st) {
     for (;;) {
@@ -410,12 +410,12 @@ void LibcameraCamera::start(MessageSink sink) {
   d.running = true;
   try {
     if (const int err = d.camera->start(&controls); err != 0) {
-      throw InputError(d.id, fmt::format("cannot start capture: {}", std::strerror(-err)));
+      throw base::core::InputError(d.id, fmt::format("cannot start capture: {}", std::strerror(-err)));
     }
     for (auto& r : d.requests) {
       if (const int err = d.camera->queueRequest(r.get()); err != 0) {
         d.camera->stop();
-        throw InputError(d.id, fmt::format("cannot queue a request: {}", std::strerror(-err)));
+        throw base::core::InputError(d.id, fmt::format("cannot queue a request: {}", std::strerror(-err)));
       }
     }
   } catch (...) {
@@ -441,4 +441,4 @@ void LibcameraCamera::stop() {
   d.queue.clear();
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::rig

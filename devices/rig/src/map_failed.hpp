@@ -3,11 +3,11 @@
 // rejects at every comparison; it is silenced here once.
 #include <sys/mman.h>
 
-namespace ave::devices {
+namespace ave::devices::rig {
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wold-style-cast"
 inline void* const map_failed = MAP_FAILED;
 #pragma GCC diagnostic pop
 
-} // namespace ave::devices
+} // namespace ave::devices::rig

@@ -1,6 +1,6 @@
-#include "ave/devices/rig_common.hpp"
+#include "devices/rig/rig_common.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -10,10 +10,10 @@
 #include <ctime>
 #include <stdexcept>
 
-namespace ave::devices {
+namespace ave::devices::rig {
 
 std::size_t raw_image_bytes(RawPixelFormat format, int width_px, int height_px, std::size_t stride_bytes) {
-  if (width_px <= 0 || height_px <= 0 || width_px > max_frame_dimension_px || height_px > max_frame_dimension_px) {
+  if (width_px <= 0 || height_px <= 0 || width_px > base::core::max_frame_dimension_px || height_px > base::core::max_frame_dimension_px) {
     return 0;
   }
   const auto w = static_cast<std::size_t>(width_px);
@@ -29,18 +29,18 @@ std::size_t raw_image_bytes(RawPixelFormat format, int width_px, int height_px, 
       bytes = stride_bytes * h * 3 / 2;
       break;
   }
-  return bytes > max_frame_bytes * 4 ? 0 : bytes;
+  return bytes > base::core::max_frame_bytes * 4 ? 0 : bytes;
 }
 
 std::vector<std::uint8_t> encode_raw_to_jpeg(const RawImage& image, int quality) {
   if (quality < 1 || quality > 100) throw std::invalid_argument(fmt::format("JPEG quality {} is outside 1..100", quality));
   const std::size_t need = raw_image_bytes(image.format, image.width_px, image.height_px, image.stride_bytes);
   if (need == 0) {
-    throw InputError("raw image", fmt::format("invalid geometry {}x{} stride {}", image.width_px, image.height_px,
+    throw base::core::InputError("raw image", fmt::format("invalid geometry {}x{} stride {}", image.width_px, image.height_px,
                                               image.stride_bytes));
   }
   if (image.data.size() < need) {
-    throw InputError("raw image", fmt::format("{} bytes for a {}x{} image that needs {}", image.data.size(),
+    throw base::core::InputError("raw image", fmt::format("{} bytes for a {}x{} image that needs {}", image.data.size(),
                                               image.width_px, image.height_px, need));
   }
   // OpenCV only reads through these headers (cvtColor's source); the const_cast never writes.
@@ -79,12 +79,12 @@ std::int64_t host_monotonic_ns() {
 }
 
 std::string bounded_device_id(std::string id) {
-  if (id.size() <= max_device_id_bytes) return id;
-  std::size_t cut = max_device_id_bytes;
+  if (id.size() <= base::core::max_device_id_bytes) return id;
+  std::size_t cut = base::core::max_device_id_bytes;
   // Step back over UTF-8 continuation bytes so the id stays valid text.
   while (cut > 0 && (static_cast<unsigned char>(id[cut]) & 0xC0) == 0x80) --cut;
   id.resize(cut);
   return id;
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::rig

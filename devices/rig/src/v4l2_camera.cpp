@@ -1,6 +1,6 @@
-#include "ave/devices/v4l2_camera.hpp"
+#include "devices/rig/v4l2_camera.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -14,13 +14,13 @@
 #include <system_error>
 #include <utility>
 
-namespace ave::devices {
+namespace ave::devices::rig {
 namespace {
 
 constexpr std::uint32_t capture_type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
 constexpr int max_formats_enumerated = 64;   // a driver looping on ENUM_FMT cannot hang us
 constexpr int max_consecutive_dq_errors = 100;
-constexpr std::size_t max_buffer_length = max_frame_bytes * 4;  // a raw 16k x 16k frame is rejected earlier
+constexpr std::size_t max_buffer_length = base::core::max_frame_bytes * 4;  // a raw 16k x 16k frame is rejected earlier
 
 std::string errno_text(int err) { return std::error_code(err, std::generic_category()).message(); }
 
@@ -67,11 +67,11 @@ V4l2Camera::V4l2Camera(V4l2CameraConfig config, std::unique_ptr<V4l2Io> io)
     : config_(std::move(config)), io_(std::move(io)) {
   if (!io_) throw std::invalid_argument("V4l2Camera: io is null");
   if (config_.path.empty()) throw std::invalid_argument("V4l2Camera: empty device path");
-  if (config_.width_px <= 0 || config_.height_px <= 0 || config_.width_px > max_frame_dimension_px ||
-      config_.height_px > max_frame_dimension_px) {
+  if (config_.width_px <= 0 || config_.height_px <= 0 || config_.width_px > base::core::max_frame_dimension_px ||
+      config_.height_px > base::core::max_frame_dimension_px) {
     throw std::invalid_argument(
         fmt::format("V4l2Camera {}: size {}x{} outside 1..{}", config_.path, config_.width_px, config_.height_px,
-                    max_frame_dimension_px));
+                    base::core::max_frame_dimension_px));
   }
   if (!(config_.fps >= 0.0 && config_.fps <= 1000.0)) {
     throw std::invalid_argument(fmt::format("V4l2Camera {}: fps {} outside 0..1000", config_.path, config_.fps));
@@ -106,20 +106,20 @@ V4l2Camera::~V4l2Camera() {
 void V4l2Camera::open_and_check() {
   const std::string& path = config_.path;
   if (const int err = io_->open(path); err != 0) {
-    throw InputError(path, fmt::format("cannot open the video device: {}", errno_text(err)));
+    throw base::core::InputError(path, fmt::format("cannot open the video device: {}", errno_text(err)));
   }
   if (const int err = io_->query_capability(cap_); err != 0) {
-    throw InputError(path, fmt::format("not a V4L2 device (VIDIOC_QUERYCAP failed: {})", errno_text(err)));
+    throw base::core::InputError(path, fmt::format("not a V4L2 device (VIDIOC_QUERYCAP failed: {})", errno_text(err)));
   }
   const std::uint32_t caps = effective_caps(cap_);
   const std::string card = field_text(cap_.card);
   const std::string bus = field_text(cap_.bus_info);
   if ((caps & V4L2_CAP_VIDEO_CAPTURE) == 0) {
-    throw InputError(path, fmt::format("V4L2 device '{}' ({}) has no video capture (a metadata or output node?)",
+    throw base::core::InputError(path, fmt::format("V4L2 device '{}' ({}) has no video capture (a metadata or output node?)",
                                        card, bus));
   }
   if ((caps & V4L2_CAP_STREAMING) == 0) {
-    throw InputError(path, fmt::format("V4L2 device '{}' ({}) does not support streaming I/O", card, bus));
+    throw base::core::InputError(path, fmt::format("V4L2 device '{}' ({}) does not support streaming I/O", card, bus));
   }
   device_id_ = bounded_device_id(bus.empty() ? fmt::format("{} @ {}", card, path) : fmt::format("{} @ {}", card, bus));
 }
@@ -141,7 +141,7 @@ void V4l2Camera::negotiate_format() {
     const char* wanted = config_.format == V4l2FormatPreference::mjpeg  ? "MJPEG"
                          : config_.format == V4l2FormatPreference::yuyv ? "YUYV"
                                                                         : "MJPEG or YUYV";
-    throw InputError(path, fmt::format("'{}' offers {} for capture, not {}", field_text(cap_.card),
+    throw base::core::InputError(path, fmt::format("'{}' offers {} for capture, not {}", field_text(cap_.card),
                                        join_fourccs(offered), wanted));
   }
   v4l2_format fmt{};
@@ -151,17 +151,17 @@ void V4l2Camera::negotiate_format() {
   fmt.fmt.pix.pixelformat = chosen;
   fmt.fmt.pix.field = V4L2_FIELD_NONE;
   if (const int err = io_->set_format(fmt); err != 0) {
-    throw InputError(path, fmt::format("VIDIOC_S_FMT {} {}x{} failed: {}", fourcc_to_string(chosen), config_.width_px,
+    throw base::core::InputError(path, fmt::format("VIDIOC_S_FMT {} {}x{} failed: {}", fourcc_to_string(chosen), config_.width_px,
                                        config_.height_px, errno_text(err)));
   }
   const auto& pix = fmt.fmt.pix;
   if (pix.pixelformat != chosen) {
-    throw InputError(path, fmt::format("asked for {}, the driver set {}", fourcc_to_string(chosen),
+    throw base::core::InputError(path, fmt::format("asked for {}, the driver set {}", fourcc_to_string(chosen),
                                        fourcc_to_string(pix.pixelformat)));
   }
-  if (pix.width == 0 || pix.height == 0 || pix.width > static_cast<std::uint32_t>(max_frame_dimension_px) ||
-      pix.height > static_cast<std::uint32_t>(max_frame_dimension_px)) {
-    throw InputError(path, fmt::format("the driver set an invalid size {}x{}", pix.width, pix.height));
+  if (pix.width == 0 || pix.height == 0 || pix.width > static_cast<std::uint32_t>(base::core::max_frame_dimension_px) ||
+      pix.height > static_cast<std::uint32_t>(base::core::max_frame_dimension_px)) {
+    throw base::core::InputError(path, fmt::format("the driver set an invalid size {}x{}", pix.width, pix.height));
   }
   negotiated_.fourcc = chosen;
   negotiated_.width_px = static_cast<int>(pix.width);
@@ -172,7 +172,7 @@ void V4l2Camera::negotiate_format() {
     if (negotiated_.bytes_per_line == 0) negotiated_.bytes_per_line = pix.width * 2;
     if (raw_image_bytes(RawPixelFormat::yuyv, negotiated_.width_px, negotiated_.height_px,
                         negotiated_.bytes_per_line) == 0) {
-      throw InputError(path, fmt::format("the driver set YUYV {}x{} with {} bytes per line", pix.width, pix.height,
+      throw base::core::InputError(path, fmt::format("the driver set YUYV {}x{} with {} bytes per line", pix.width, pix.height,
                                          pix.bytesperline));
     }
   }
@@ -228,11 +228,11 @@ void V4l2Camera::map_buffers() {
   req.type = capture_type;
   req.memory = V4L2_MEMORY_MMAP;
   if (const int err = io_->request_buffers(req); err != 0) {
-    throw InputError(path, fmt::format("VIDIOC_REQBUFS ({} mmap buffers) failed: {}", config_.buffer_count,
+    throw base::core::InputError(path, fmt::format("VIDIOC_REQBUFS ({} mmap buffers) failed: {}", config_.buffer_count,
                                        errno_text(err)));
   }
   if (req.count < 2 || req.count > 32) {
-    throw InputError(path, fmt::format("the driver gives {} buffers (2..32 needed)", req.count));
+    throw base::core::InputError(path, fmt::format("the driver gives {} buffers (2..32 needed)", req.count));
   }
   mappings_.reserve(req.count);
   for (std::uint32_t i = 0; i < req.count; ++i) {
@@ -241,14 +241,14 @@ void V4l2Camera::map_buffers() {
     buf.type = capture_type;
     buf.memory = V4L2_MEMORY_MMAP;
     if (const int err = io_->query_buffer(buf); err != 0) {
-      throw InputError(path, fmt::format("VIDIOC_QUERYBUF {} failed: {}", i, errno_text(err)));
+      throw base::core::InputError(path, fmt::format("VIDIOC_QUERYBUF {} failed: {}", i, errno_text(err)));
     }
     if (buf.length == 0 || buf.length > max_buffer_length) {
-      throw InputError(path, fmt::format("buffer {} has length {} (1..{} accepted)", i, buf.length, max_buffer_length));
+      throw base::core::InputError(path, fmt::format("buffer {} has length {} (1..{} accepted)", i, buf.length, max_buffer_length));
     }
     void* addr = nullptr;
     if (const int err = io_->map(buf.length, buf.m.offset, &addr); err != 0) {
-      throw InputError(path, fmt::format("mmap of buffer {} ({} bytes) failed: {}", i, buf.length, errno_text(err)));
+      throw base::core::InputError(path, fmt::format("mmap of buffer {} ({} bytes) failed: {}", i, buf.length, errno_text(err)));
     }
     mappings_.push_back({addr, buf.length});
   }
@@ -320,14 +320,14 @@ V4l2StopReason V4l2Camera::run(std::stop_token stop, const MessageSink& sink) {
     return finish(err == ENODEV ? V4l2StopReason::device_gone : V4l2StopReason::io_error);
   }
   {
-    DeviceHello hello;
+    base::core::DeviceHello hello;
     hello.t.host_ns = hello.t.device_ns = host_monotonic_ns();
     hello.kind = "camera";
     hello.make = field_text(cap_.driver);
     hello.model = field_text(cap_.card);
     hello.serial = field_text(cap_.bus_info);
     hello.platform = "rig";
-    sink(DeviceMessage{device_id_, std::move(hello)});
+    sink(base::core::DeviceMessage{device_id_, std::move(hello)});
   }
   last_sequence_.reset();
   int timeouts = 0;
@@ -410,7 +410,7 @@ void V4l2Camera::handle_buffer(const v4l2_buffer& buf, const MessageSink& sink) 
     spdlog::debug("{}: buffer {} flagged ERROR; skipped", path, buf.index);
     ok = false;
   } else if (buf.bytesused == 0 || buf.bytesused > m.length ||
-             (is_jpeg && buf.bytesused > max_frame_bytes) ||
+             (is_jpeg && buf.bytesused > base::core::max_frame_bytes) ||
              (!is_jpeg && buf.bytesused < static_cast<std::size_t>(negotiated_.bytes_per_line) *
                                              static_cast<std::size_t>(negotiated_.height_px))) {
     bump([](V4l2Stats& s) { ++s.frames_truncated; });
@@ -435,20 +435,20 @@ void V4l2Camera::handle_buffer(const v4l2_buffer& buf, const MessageSink& sink) 
   }
   if (!ok) return;
 
-  CameraFrame frame;
+  base::core::CameraFrame frame;
   frame.timing.frame_id = buf.sequence;
   if ((buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC &&
       (buf.timestamp.tv_sec > 0 || buf.timestamp.tv_usec > 0)) {
     const std::int64_t t = static_cast<std::int64_t>(buf.timestamp.tv_sec) * 1'000'000'000 +
                            static_cast<std::int64_t>(buf.timestamp.tv_usec) * 1'000;
-    frame.timing.exposure_start = SampleTime{t, t};
+    frame.timing.exposure_start = base::core::SampleTime{t, t};
   } else {
     bump([](V4l2Stats& s) { ++s.timestamps_replaced; });
     if (!warned_timestamp_) {
       spdlog::warn("{}: buffers carry no monotonic timestamp (flags {:#x}); using the dequeue time", path, buf.flags);
       warned_timestamp_ = true;
     }
-    frame.timing.exposure_start = SampleTime{dequeued_ns, dequeued_ns};
+    frame.timing.exposure_start = base::core::SampleTime{dequeued_ns, dequeued_ns};
   }
   frame.width_px = negotiated_.width_px;
   frame.height_px = negotiated_.height_px;
@@ -468,14 +468,14 @@ void V4l2Camera::handle_buffer(const v4l2_buffer& buf, const MessageSink& sink) 
       spdlog::warn("{}: frame {} could not be encoded: {}", path, buf.sequence, e.what());
       return;
     }
-    if (frame.data.empty() || frame.data.size() > max_frame_bytes) {
+    if (frame.data.empty() || frame.data.size() > base::core::max_frame_bytes) {
       bump([](V4l2Stats& s) { ++s.encode_failures; });
       spdlog::warn("{}: frame {} encoded to {} bytes; skipped", path, buf.sequence, frame.data.size());
       return;
     }
   }
   bump([](V4l2Stats& s) { ++s.frames_delivered; });
-  sink(DeviceMessage{device_id_, std::move(frame)});
+  sink(base::core::DeviceMessage{device_id_, std::move(frame)});
 }
 
 std::vector<V4l2DeviceInfo> list_v4l2_devices() {
@@ -514,4 +514,4 @@ std::vector<V4l2DeviceInfo> list_v4l2_devices() {
   return out;
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::rig

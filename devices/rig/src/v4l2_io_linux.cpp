@@ -1,6 +1,6 @@
 // The real V4l2Io. The VIDIOC_* request macros expand to C casts (_IOWR), so they are turned into
 // constants here, once, with -Wold-style-cast silenced only around them.
-#include "ave/devices/v4l2_io.hpp"
+#include "devices/rig/v4l2_io.hpp"
 #include "map_failed.hpp"
 
 #include <fcntl.h>
@@ -11,7 +11,7 @@
 
 #include <cerrno>
 
-namespace ave::devices {
+namespace ave::devices::rig {
 namespace {
 
 #pragma GCC diagnostic push
@@ -112,4 +112,4 @@ std::string fourcc_to_string(std::uint32_t fourcc) {
   return s;
 }
 
-} // namespace ave::devices
+} // namespace ave::devices::rig

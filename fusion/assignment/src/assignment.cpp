@@ -1,10 +1,10 @@
-#include "ave/assignment/assignment.hpp"
+#include "fusion/assignment/assignment.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 
-namespace ave::assignment {
+namespace ave::fusion::assignment {
 namespace {
 
 // A cost in the ordered group Z x R, compared lexicographically: `forbidden` counts forbidden pairs
@@ -114,4 +114,4 @@ double assignment_cost(const Eigen::MatrixXd& cost, const std::vector<int>& assi
   return total;
 }
 
-} // namespace ave::assignment
+} // namespace ave::fusion::assignment

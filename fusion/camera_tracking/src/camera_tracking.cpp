@@ -1,7 +1,7 @@
-#include "ave/camera_tracking/camera_tracking.hpp"
+#include "fusion/camera_tracking/camera_tracking.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/detect/appearance.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/perception/detect/appearance.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
@@ -15,7 +15,7 @@
 #include <mutex>
 #include <thread>
 
-namespace ave::camera_tracking {
+namespace ave::fusion::camera_tracking {
 
 namespace {
 
@@ -38,23 +38,23 @@ bool is_image_extension(std::string ext) {
 std::vector<NumberedFrame> list_numbered_frames(const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::directory_iterator it(dir, ec);
-  if (ec) throw InputError(dir.string(), "cannot read the frames directory: " + ec.message());
+  if (ec) throw base::core::InputError(dir.string(), "cannot read the frames directory: " + ec.message());
   std::vector<NumberedFrame> frames;
   for (const auto& entry : it) {
     if (!entry.is_regular_file() || !is_image_extension(entry.path().extension().string())) continue;
     if (const auto n = frame_number(entry.path())) frames.push_back({*n, entry.path()});
   }
-  if (frames.empty()) throw InputError(dir.string(), "no numbered image files (e.g. 000001.jpg) in the frames directory");
+  if (frames.empty()) throw base::core::InputError(dir.string(), "no numbered image files (e.g. 000001.jpg) in the frames directory");
   std::sort(frames.begin(), frames.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
   for (std::size_t i = 1; i < frames.size(); ++i)
     if (frames[i].frame == frames[i - 1].frame)
-      throw InputError(dir.string(), "two files have frame number " + std::to_string(frames[i].frame) + ": " +
+      throw base::core::InputError(dir.string(), "two files have frame number " + std::to_string(frames[i].frame) + ": " +
                                          frames[i - 1].path.filename().string() + ", " + frames[i].path.filename().string());
   return frames;
 }
 
 std::vector<FrameDetections> detect_frames(const std::vector<NumberedFrame>& frames,
-                                           const detect::DetectorOptions& options, int workers,
+                                           const perception::detect::DetectorOptions& options, int workers,
                                            const std::function<void(std::size_t, std::size_t)>& progress) {
   std::vector<FrameDetections> out(frames.size());
   workers = std::clamp(workers, 1, 64);
@@ -66,16 +66,16 @@ std::vector<FrameDetections> detect_frames(const std::vector<NumberedFrame>& fra
 
   auto work = [&] {
     try {
-      detect::Detector detector(options);
+      perception::detect::Detector detector(options);
       for (std::size_t i = next++; i < frames.size(); i = next++) {
         const cv::Mat image = cv::imread(frames[i].path.string(), cv::IMREAD_COLOR);
-        if (image.empty()) throw InputError(frames[i].path.string(), "cannot read the image");
+        if (image.empty()) throw base::core::InputError(frames[i].path.string(), "cannot read the image");
         const auto t0 = std::chrono::steady_clock::now();
         FrameDetections fd;
         fd.frame = frames[i].frame;
         fd.detections = detector.detect(image);
         fd.detect_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
-        for (const auto& d : fd.detections) fd.appearance.push_back(detect::appearance_descriptor(image, d.box));
+        for (const auto& d : fd.detections) fd.appearance.push_back(perception::detect::appearance_descriptor(image, d.box));
         std::lock_guard lock(mutex);
         out[i] = std::move(fd);
         ++done;
@@ -108,8 +108,8 @@ std::vector<FrameDetections> detect_frames(const std::vector<NumberedFrame>& fra
   return out;
 }
 
-tracking::TrackerOptions video_tracker_options() {
-  tracking::TrackerOptions o;
+fusion::tracking::TrackerOptions video_tracker_options() {
+  fusion::tracking::TrackerOptions o;
   o.confirm_hits = 5;
   return o;
 }
@@ -135,35 +135,35 @@ nlohmann::json TrackingStats::to_json() const {
           {"interpolated", interpolated},   {"truncated", truncated}, {"tracks", tracks}};
 }
 
-TrackingOutput track_camera_frames(const placement::PixelCamera& camera,
+TrackingOutput track_camera_frames(const fusion::placement::PixelCamera& camera,
                                    const Eigen::Matrix<double, 6, 6>& pose_covariance,
-                                   const world::WorldRaycaster& world, const std::vector<FrameDetections>& frames,
+                                   const world::raycast::WorldRaycaster& world, const std::vector<FrameDetections>& frames,
                                    const CameraTrackingOptions& options) {
   TrackingOutput out;
-  tracking::WorldTracker tracker(options.tracker);
+  fusion::tracking::WorldTracker tracker(options.tracker);
   if (!(options.fps > 0)) throw std::invalid_argument("camera tracking: fps must be > 0");
 
   for (std::size_t fi = 0; fi < frames.size(); ++fi) {
     const FrameDetections& fd = frames[fi];
     ++out.stats.frames;
-    std::vector<tracking::Sighting> sightings;
+    std::vector<fusion::tracking::Sighting> sightings;
     for (std::size_t di = 0; di < fd.detections.size(); ++di) {
-      const detect::Detection& d = fd.detections[di];
+      const perception::detect::Detection& d = fd.detections[di];
       ++out.stats.detections;
-      const placement::Placement p = placement::place(camera, pose_covariance, d, world, options.placement);
-      if (p.status != placement::PlacementStatus::placed) {
-        ++out.stats.not_placed[std::string(placement::to_string(p.status))];
+      const fusion::placement::Placement p = fusion::placement::place(camera, pose_covariance, d, world, options.placement);
+      if (p.status != fusion::placement::PlacementStatus::placed) {
+        ++out.stats.not_placed[std::string(fusion::placement::to_string(p.status))];
         continue;
       }
       ++out.stats.placed;
       spdlog::debug("frame {} {} box {:.0f},{:.0f},{:.0f},{:.0f} conf {:.2f}: at ({:.2f}, {:.2f}) m, range {:.1f} m, implied height {:.2f} m, {}",
                     fd.frame, d.label, d.box.x_px, d.box.y_px, d.box.w_px, d.box.h_px, d.confidence, p.p_W_m->x(),
-                    p.p_W_m->y(), p.range_m, p.implied_height_m, placement::to_string(p.range_consistent));
-      if (options.drop_range_inconsistent && p.range_consistent == placement::RangeConsistency::inconsistent) {
+                    p.p_W_m->y(), p.range_m, p.implied_height_m, fusion::placement::to_string(p.range_consistent));
+      if (options.drop_range_inconsistent && p.range_consistent == fusion::placement::RangeConsistency::inconsistent) {
         ++out.stats.dropped_range;
         continue;
       }
-      tracking::Sighting s;
+      fusion::tracking::Sighting s;
       s.label = d.label;
       s.p_W_m = *p.p_W_m;
       s.cov_W_m2 = p.covariance_valid ? p.covariance_m2 : Eigen::Matrix3d::Identity();
@@ -176,13 +176,13 @@ TrackingOutput track_camera_frames(const placement::PixelCamera& camera,
     tracker.update(time_ns, sightings);
   }
 
-  for (const tracking::Track* track : tracker.confirmed_tracks()) {
+  for (const fusion::tracking::Track* track : tracker.confirmed_tracks()) {
     ++out.stats.tracks;
     std::vector<TrackedBox> boxes;
-    for (const tracking::TrackPoint& point : track->points) {
+    for (const fusion::tracking::TrackPoint& point : track->points) {
       const auto fi = static_cast<std::size_t>(point.handle / kHandleStride);
       const auto di = static_cast<std::size_t>(point.handle % kHandleStride);
-      const detect::Detection& d = frames[fi].detections[di];
+      const perception::detect::Detection& d = frames[fi].detections[di];
       const double m = options.truncation_margin_px;
       const bool truncated = d.box.x_px <= m || d.box.y_px <= m || d.box.right_px() >= camera.width_px() - m ||
                              d.box.bottom_px() >= camera.height_px() - m;
@@ -246,4 +246,4 @@ TrackingOutput track_camera_frames(const placement::PixelCamera& camera,
   return out;
 }
 
-} // namespace ave::camera_tracking
+} // namespace ave::fusion::camera_tracking

@@ -1,7 +1,7 @@
-#include "ave/fusion/clock_model.hpp"
+#include "fusion/clock/clock_model.hpp"
+#include "fusion/clock/key_value_text.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/fusion/key_value_text.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
@@ -10,7 +10,7 @@
 #include <limits>
 #include <stdexcept>
 
-namespace ave::fusion {
+namespace ave::fusion::clock {
 namespace {
 
 // Candidates kept for re-seeding after a jump: enough for a delay streak of several seconds at
@@ -77,7 +77,7 @@ ClockModelOptions ClockModelOptions::parse(const std::string& text, const std::s
     else if (kv.key == "persistent_delay_ns") o.persistent_delay_ns = parse_int64(kv, source);
     else if (kv.key == "jump_confirm_points") {
       const std::int64_t v = parse_int64(kv, source);
-      if (v < 1 || v > 1'000'000) throw InputError(source, fmt::format("line {}: jump_confirm_points out of range", kv.line));
+      if (v < 1 || v > 1'000'000) throw base::core::InputError(source, fmt::format("line {}: jump_confirm_points out of range", kv.line));
       o.jump_confirm_points = static_cast<int>(v);
     } else if (kv.key == "max_drift_ppm") o.max_drift_ppm = parse_double(kv, source);
     else if (kv.key == "min_drift_span_ns") o.min_drift_span_ns = parse_int64(kv, source);
@@ -86,7 +86,7 @@ ClockModelOptions ClockModelOptions::parse(const std::string& text, const std::s
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {
-    throw InputError(source, e.what());
+    throw base::core::InputError(source, e.what());
   }
   return o;
 }
@@ -96,7 +96,7 @@ ClockModelOptions ClockModelOptions::parse(const std::string& text, const std::s
 
 ClockModel::ClockModel(ClockModelOptions options) : options_(options) { options_.validate(); }
 
-ClockModel::Observation ClockModel::observe(const SampleTime& t) {
+ClockModel::Observation ClockModel::observe(const base::core::SampleTime& t) {
   ++counters_.observed;
   if (t.host_ns <= 0) {
     ++counters_.rejected_no_host_time;
@@ -137,7 +137,7 @@ ClockModel::Observation ClockModel::observe(const SampleTime& t) {
     if (candidates_.size() < kMaxCandidates) candidates_.push_back(t);
     if (delay_streak_ >= options_.jump_confirm_points &&
         t.host_ns - delay_streak_start_host_ns_ >= options_.persistent_delay_ns) {
-      const std::vector<SampleTime> seed = candidates_;
+      const std::vector<base::core::SampleTime> seed = candidates_;
       reset_to(seed);
       ++counters_.jumps_detected;
       ++counters_.accepted;
@@ -153,7 +153,7 @@ ClockModel::Observation ClockModel::observe(const SampleTime& t) {
   return Observation::accepted;
 }
 
-ClockModel::Observation ClockModel::candidate(const SampleTime& t, int& streak, Observation rejection) {
+ClockModel::Observation ClockModel::candidate(const base::core::SampleTime& t, int& streak, Observation rejection) {
   if (streak == 0) candidates_.clear();
   ++streak;
   if (candidates_.size() < kMaxCandidates) candidates_.push_back(t);
@@ -162,27 +162,27 @@ ClockModel::Observation ClockModel::candidate(const SampleTime& t, int& streak, 
     else ++counters_.rejected_undercut;
     return rejection;
   }
-  const std::vector<SampleTime> seed = candidates_;
+  const std::vector<base::core::SampleTime> seed = candidates_;
   reset_to(seed);
   ++counters_.jumps_detected;
   ++counters_.accepted;
   return Observation::jump_reset;
 }
 
-void ClockModel::reset_to(const std::vector<SampleTime>& seed) {
+void ClockModel::reset_to(const std::vector<base::core::SampleTime>& seed) {
   // The drift is a property of the oscillators and survives a reboot or a suspend, so it stays as
   // the prior until the new window is long enough to estimate it again.
   buckets_.clear();
   backward_streak_ = undercut_streak_ = delay_streak_ = 0;
   candidates_.clear();
-  const SampleTime& first = seed.front();
+  const base::core::SampleTime& first = seed.front();
   device_ref_ = first.device_ns;
   host_ref_ = first.host_ns;
   base_ = host_ref_ - device_ref_;
   newest_device_ns_ = first.device_ns;
   have_fit_ = true;
   offset_ = 0.0;
-  for (const SampleTime& s : seed) {
+  for (const base::core::SampleTime& s : seed) {
     // Seed points are mutually consistent by construction only roughly; keep those that
     // continue forward in device time.
     if (s.device_ns < newest_device_ns_ && newest_device_ns_ - s.device_ns > options_.reorder_tolerance_ns) continue;
@@ -190,7 +190,7 @@ void ClockModel::reset_to(const std::vector<SampleTime>& seed) {
   }
 }
 
-void ClockModel::add_point(const SampleTime& t) {
+void ClockModel::add_point(const base::core::SampleTime& t) {
   const std::int64_t rel = t.device_ns - device_ref_;
   const std::int64_t index = floor_div(rel, options_.bucket_ns);
   const double x = static_cast<double>(rel);
@@ -275,4 +275,4 @@ std::optional<std::int64_t> ClockModel::to_device_ns(std::int64_t host_ns) const
   return device_ref_ + static_cast<std::int64_t>(std::llround(x));
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::clock

@@ -1,7 +1,7 @@
-#include "ave/fusion/key_value_text.hpp"
+#include "fusion/clock/key_value_text.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/core/text.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/core/text.hpp"
 
 #include <fmt/format.h>
 
@@ -9,14 +9,14 @@
 #include <cmath>
 #include <sstream>
 
-namespace ave::fusion {
+namespace ave::fusion::clock {
 namespace {
 
 // Blanks around keys and values (lines come from getline(), so they hold no LF).
 constexpr std::string_view kLineBlanks = " \t\r";
 
 [[noreturn]] void bad_value(const KeyValue& kv, const std::string& source, const char* expected) {
-  throw InputError(source, fmt::format("line {}: {} = '{}' is not {}", kv.line, kv.key, kv.value, expected));
+  throw base::core::InputError(source, fmt::format("line {}: {} = '{}' is not {}", kv.line, kv.key, kv.value, expected));
 }
 
 } // namespace
@@ -29,13 +29,13 @@ std::vector<KeyValue> parse_key_values(const std::string& text, const std::strin
   while (std::getline(in, raw)) {
     ++line;
     const auto hash = raw.find('#');
-    const std::string content(trim(hash == std::string::npos ? raw : raw.substr(0, hash), kLineBlanks));
+    const std::string content(base::core::trim(hash == std::string::npos ? raw : raw.substr(0, hash), kLineBlanks));
     if (content.empty()) continue;
     const auto eq = content.find('=');
-    if (eq == std::string::npos) throw InputError(source, fmt::format("line {}: expected key=value", line));
-    KeyValue kv{std::string(trim(std::string_view(content).substr(0, eq), kLineBlanks)),
-                std::string(trim(std::string_view(content).substr(eq + 1), kLineBlanks)), line};
-    if (kv.key.empty()) throw InputError(source, fmt::format("line {}: empty key", line));
+    if (eq == std::string::npos) throw base::core::InputError(source, fmt::format("line {}: expected key=value", line));
+    KeyValue kv{std::string(base::core::trim(std::string_view(content).substr(0, eq), kLineBlanks)),
+                std::string(base::core::trim(std::string_view(content).substr(eq + 1), kLineBlanks)), line};
+    if (kv.key.empty()) throw base::core::InputError(source, fmt::format("line {}: empty key", line));
     out.push_back(std::move(kv));
   }
   return out;
@@ -67,9 +67,9 @@ bool parse_bool(const KeyValue& kv, const std::string& source) {
 }
 
 void throw_unknown_key(const KeyValue& kv, const std::string& source) {
-  throw InputError(source, fmt::format("line {}: unknown key '{}'", kv.line, kv.key));
+  throw base::core::InputError(source, fmt::format("line {}: unknown key '{}'", kv.line, kv.key));
 }
 
 std::string format_double(double v) { return fmt::format("{:.17g}", v); }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::clock

@@ -1,7 +1,7 @@
-#include "ave/crowd_sim/crowd_sim.hpp"
+#include "fusion/crowd_sim/crowd_sim.hpp"
 #include "random_draws.hpp"
 
-#include "ave/core/so3.hpp"
+#include "ave/base/core/so3.hpp"
 
 #include <Eigen/Geometry>
 
@@ -9,7 +9,7 @@
 #include <cmath>
 #include <random>
 
-namespace ave::crowd_sim {
+namespace ave::fusion::crowd_sim {
 namespace {
 
 
@@ -44,12 +44,12 @@ std::vector<float> fresh_appearance(std::size_t dims, std::mt19937_64& rng) {
   return v;
 }
 
-detect::BoxPx clip(const detect::BoxPx& b, int w, int h) {
+perception::detect::BoxPx clip(const perception::detect::BoxPx& b, int w, int h) {
   const double x0 = std::clamp(b.x_px, 0.0, static_cast<double>(w));
   const double y0 = std::clamp(b.y_px, 0.0, static_cast<double>(h));
   const double x1 = std::clamp(b.right_px(), 0.0, static_cast<double>(w));
   const double y1 = std::clamp(b.bottom_px(), 0.0, static_cast<double>(h));
-  return detect::BoxPx{x0, y0, std::max(0.0, x1 - x0), std::max(0.0, y1 - y0)};
+  return perception::detect::BoxPx{x0, y0, std::max(0.0, x1 - x0), std::max(0.0, y1 - y0)};
 }
 
 // Per camera: its own random stream (so one camera's draws never shift another's) and its pose
@@ -85,7 +85,7 @@ void advance_pose_error(const SimCamera& cam, CameraState& st, double t_s, doubl
 
 } // namespace
 
-Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world, const DetectorErrorModel& model,
+Simulation simulate(const Scenario& scenario, const world::raycast::WorldRaycaster& world, const DetectorErrorModel& model,
                     std::uint64_t seed) {
   struct Slot {
     std::int64_t time_ns;
@@ -126,7 +126,7 @@ Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world
     advance_pose_error(cam, st, t_s, scenario.options.phone_pose_error_tau_s);
     // R_true = R_est · Exp(δθ), p_true = p_est + δp.
     f.estimated_pose_W_C.q_W_C =
-        (f.true_pose_W_C.q_W_C * so3_exp_quaternion(st.xi.head<3>()).conjugate()).normalized();
+        (f.true_pose_W_C.q_W_C * base::core::so3_exp_quaternion(st.xi.head<3>()).conjugate()).normalized();
     f.estimated_pose_W_C.p_W_m = f.true_pose_W_C.p_W_m - st.xi.tail<3>();
     f.pose_covariance = cam.reported_covariance();
 
@@ -151,7 +151,7 @@ Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world
       d.detection.label = label_of(ob.cls);
       d.detection.class_id = ob.cls == ObjectClass::car ? 2 : 0;  // COCO
       d.detection.confidence = uniform(rng, 0.5, 1.0);
-      d.detection.box = clip(detect::BoxPx{x0, y0, std::max(1.0, x1 - x0), std::max(1.0, y1 - y0)}, w, h);
+      d.detection.box = clip(perception::detect::BoxPx{x0, y0, std::max(1.0, x1 - x0), std::max(1.0, y1 - y0)}, w, h);
       d.appearance = noisy(ob.appearance, model.appearance_noise_sigma, rng);
       d.truth_object = ob.id;
       d.truth_box = v.box;
@@ -171,7 +171,7 @@ Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world
         const double aspect = person ? 0.4 : uniform(rng, 1.5, 3.0);
         const Eigen::Vector3d dir = f.true_pose_W_C.q_W_C * cam.intrinsics.unproject(px);
         const auto hit = world.cast(f.true_pose_W_C.p_W_m, dir, model.false_alarm_max_range_m);
-        if (!hit || hit->kind != world::SurfaceKind::terrain) continue;
+        if (!hit || hit->kind != world::raycast::SurfaceKind::terrain) continue;
         const auto head = cam.intrinsics.project(f.true_pose_W_C.to_camera(hit->point_W_m + Eigen::Vector3d(0, 0, height_m)));
         if (!head) continue;
         const double box_h = px.y() - head->y();
@@ -181,7 +181,7 @@ Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world
         d.detection.label = person ? "person" : "car";
         d.detection.class_id = person ? 0 : 2;
         d.detection.confidence = uniform(rng, 0.3, 0.8);
-        d.detection.box = clip(detect::BoxPx{px.x() - box_w / 2, px.y() - box_h, box_w, box_h}, w, h);
+        d.detection.box = clip(perception::detect::BoxPx{px.x() - box_w / 2, px.y() - box_h, box_w, box_h}, w, h);
         d.appearance = fresh_appearance(dims, rng);
         d.truth_object = -1;
         f.detections.push_back(std::move(d));
@@ -194,4 +194,4 @@ Simulation simulate(const Scenario& scenario, const world::WorldRaycaster& world
   return sim;
 }
 
-} // namespace ave::crowd_sim
+} // namespace ave::fusion::crowd_sim

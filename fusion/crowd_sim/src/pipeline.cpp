@@ -1,4 +1,4 @@
-#include "ave/crowd_sim/pipeline.hpp"
+#include "fusion/crowd_sim/pipeline.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace ave::crowd_sim {
+namespace ave::fusion::crowd_sim {
 namespace {
 
 // Nearest-rank quantile of sorted values.
@@ -28,15 +28,15 @@ ErrorStats summarise(const std::vector<const PlacementRecord*>& recs) {
       sighting_errors.push_back(r->sighting_error_m);
     }
     switch (r->status) {
-      case placement::PlacementStatus::placed:
+      case fusion::placement::PlacementStatus::placed:
         ++s.placed;
         errors.push_back(r->error_m);
-        if (r->range == placement::RangeConsistency::inconsistent) ++inconsistent;
+        if (r->range == fusion::placement::RangeConsistency::inconsistent) ++inconsistent;
         break;
-      case placement::PlacementStatus::no_hit: ++no_hit; break;
-      case placement::PlacementStatus::wall_hit: ++wall; break;
-      case placement::PlacementStatus::out_of_range: ++range; break;
-      case placement::PlacementStatus::invalid_input: ++invalid; break;
+      case fusion::placement::PlacementStatus::no_hit: ++no_hit; break;
+      case fusion::placement::PlacementStatus::wall_hit: ++wall; break;
+      case fusion::placement::PlacementStatus::out_of_range: ++range; break;
+      case fusion::placement::PlacementStatus::invalid_input: ++invalid; break;
     }
   }
   std::sort(errors.begin(), errors.end());
@@ -57,8 +57,8 @@ ErrorStats summarise(const std::vector<const PlacementRecord*>& recs) {
   return s;
 }
 
-mot::MotRow world_row(int frame, int id, const Eigen::Vector3d& p) {
-  mot::MotRow r;
+fusion::mot::MotRow world_row(int frame, int id, const Eigen::Vector3d& p) {
+  fusion::mot::MotRow r;
   r.frame = frame;
   r.id = id;
   r.conf = 1.0;
@@ -71,8 +71,8 @@ mot::MotRow world_row(int frame, int id, const Eigen::Vector3d& p) {
 
 } // namespace
 
-tracking::TrackerOptions default_tracker_options() {
-  tracking::TrackerOptions o;
+fusion::tracking::TrackerOptions default_tracker_options() {
+  fusion::tracking::TrackerOptions o;
   o.confirm_hits = 3;
   o.max_tentative_gap_s = 1.0;
   o.max_coast_s = 3.0;
@@ -80,17 +80,17 @@ tracking::TrackerOptions default_tracker_options() {
   return o;
 }
 
-PipelineResult run_pipeline(const Scenario& scenario, const Simulation& simulation, const world::WorldRaycaster& world,
+PipelineResult run_pipeline(const Scenario& scenario, const Simulation& simulation, const world::raycast::WorldRaycaster& world,
                             const DetectorErrorModel& model, const PipelineOptions& options) {
   PipelineResult out;
-  tracking::WorldTracker tracker(options.tracker);
+  fusion::tracking::WorldTracker tracker(options.tracker);
   std::int64_t handle = 0;
   for (const SimFrame& f : simulation.frames) {
     const SimCamera& cam = scenario.cameras[static_cast<std::size_t>(f.camera)];
     const double t_s = static_cast<double>(f.time_ns) * 1e-9;
-    std::vector<tracking::Sighting> sightings;
+    std::vector<fusion::tracking::Sighting> sightings;
     for (const SimDetection& d : f.detections) {
-      const placement::Placement pl = placement::place(cam.intrinsics, f.estimated_pose_W_C, f.pose_covariance,
+      const fusion::placement::Placement pl = fusion::placement::place(cam.intrinsics, f.estimated_pose_W_C, f.pose_covariance,
                                                        d.detection.box, d.detection.label, world, options.placement);
       PlacementRecord rec;
       rec.camera = f.camera;
@@ -101,26 +101,26 @@ PipelineResult run_pipeline(const Scenario& scenario, const Simulation& simulati
       if (d.truth_object >= 0) {
         const SimObject& ob = scenario.objects[static_cast<std::size_t>(d.truth_object)];
         rec.truth_class = ob.cls;
-        if (pl.status == placement::PlacementStatus::placed && pl.p_W_m)
+        if (pl.status == fusion::placement::PlacementStatus::placed && pl.p_W_m)
           rec.error_m = (pl.p_W_m->head<2>() - ob.state_at(t_s).foot_W_m.head<2>()).norm();
       } else {
         rec.truth_class = d.detection.label == "car" ? ObjectClass::car : ObjectClass::person;
       }
-      bool usable = pl.status == placement::PlacementStatus::placed && pl.p_W_m && pl.covariance_valid &&
+      bool usable = pl.status == fusion::placement::PlacementStatus::placed && pl.p_W_m && pl.covariance_valid &&
                           pl.covariance_m2.allFinite() &&
-                          !(options.drop_range_inconsistent && pl.range_consistent == placement::RangeConsistency::inconsistent);
+                          !(options.drop_range_inconsistent && pl.range_consistent == fusion::placement::RangeConsistency::inconsistent);
       if (usable && options.max_sighting_sigma_m > 0) {
         const Eigen::Matrix2d h = pl.covariance_m2.topLeftCorner<2, 2>();
         const double largest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(h).eigenvalues().maxCoeff();
         if (!(std::sqrt(std::max(largest, 0.0)) <= options.max_sighting_sigma_m)) usable = false;
       }
       if (usable) {
-        tracking::Sighting s;
+        fusion::tracking::Sighting s;
         s.label = d.detection.label;
         s.p_W_m = *pl.p_W_m;
         s.cov_W_m2 = pl.covariance_m2;
         // Placement already moved a vehicle from its nearest edge to its centre (HeightPrior).
-        if (!tracking::is_vehicle_label(s.label)) {
+        if (!fusion::tracking::is_vehicle_label(s.label)) {
           s.cov_W_m2(0, 0) += options.person_extent_sigma_m * options.person_extent_sigma_m;
           s.cov_W_m2(1, 1) += options.person_extent_sigma_m * options.person_extent_sigma_m;
         }
@@ -164,7 +164,7 @@ PipelineResult run_pipeline(const Scenario& scenario, const Simulation& simulati
   std::vector<bool> gt_is_car;
   for (int k = 0; k < frames; ++k) {
     const double t_s = k / options.grid_rate_hz;
-    std::vector<world::CameraPose> poses;
+    std::vector<world::camera::CameraPose> poses;
     for (const SimCamera& cam : scenario.cameras) poses.push_back(cam.true_pose_at(t_s));
     for (const SimObject& ob : scenario.objects) {
       const ObjectState st = ob.state_at(t_s);
@@ -182,15 +182,15 @@ PipelineResult run_pipeline(const Scenario& scenario, const Simulation& simulati
   const auto confirmed = tracker.confirmed_tracks();
   out.confirmed_tracks = confirmed.size();
   const auto hold_ns = static_cast<std::int64_t>(std::llround(options.hold_s * 1e9));
-  for (const tracking::Track* t : confirmed) {
+  for (const fusion::tracking::Track* t : confirmed) {
     if (t->points.empty()) continue;
-    const bool car = tracking::is_vehicle_label(t->label);
+    const bool car = fusion::tracking::is_vehicle_label(t->label);
     for (int k = 0; k < frames; ++k) {
       const auto t_ns = static_cast<std::int64_t>(std::llround(k / options.grid_rate_hz * 1e9));
       auto it = std::upper_bound(t->points.begin(), t->points.end(), t_ns,
-                                 [](std::int64_t v, const tracking::TrackPoint& p) { return v < p.time_ns; });
+                                 [](std::int64_t v, const fusion::tracking::TrackPoint& p) { return v < p.time_ns; });
       if (it == t->points.begin()) continue;
-      const tracking::TrackPoint& p = *std::prev(it);
+      const fusion::tracking::TrackPoint& p = *std::prev(it);
       if (t_ns - p.time_ns > hold_ns) continue;
       const double dt = static_cast<double>(t_ns - p.time_ns) * 1e-9;
       out.result.rows.push_back(world_row(k + 1, static_cast<int>(t->id), p.filtered_W_m + dt * p.velocity_W_mps));
@@ -198,21 +198,21 @@ PipelineResult run_pipeline(const Scenario& scenario, const Simulation& simulati
     }
   }
 
-  mot::EvalOptions eo;
-  eo.mode = mot::MatchMode::world;
+  fusion::mot::EvalOptions eo;
+  eo.mode = fusion::mot::MatchMode::world;
   eo.threshold = options.match_threshold_m;
   eo.first_frame = 1;
   eo.last_frame = std::max(frames, 1);
-  auto subset = [](const mot::MotSequence& s, const std::vector<bool>& is_car, int want) {
-    mot::MotSequence o;
+  auto subset = [](const fusion::mot::MotSequence& s, const std::vector<bool>& is_car, int want) {
+    fusion::mot::MotSequence o;
     o.source = s.source;
     for (std::size_t i = 0; i < s.rows.size(); ++i)
       if (want < 0 || static_cast<int>(is_car[i]) == want) o.rows.push_back(s.rows[i]);
     return o;
   };
-  out.scores.all = mot::evaluate_mot(out.gt, out.result, eo);
-  out.scores.people = mot::evaluate_mot(subset(out.gt, gt_is_car, 0), subset(out.result, res_is_car, 0), eo);
-  out.scores.vehicles = mot::evaluate_mot(subset(out.gt, gt_is_car, 1), subset(out.result, res_is_car, 1), eo);
+  out.scores.all = fusion::mot::evaluate_mot(out.gt, out.result, eo);
+  out.scores.people = fusion::mot::evaluate_mot(subset(out.gt, gt_is_car, 0), subset(out.result, res_is_car, 0), eo);
+  out.scores.vehicles = fusion::mot::evaluate_mot(subset(out.gt, gt_is_car, 1), subset(out.result, res_is_car, 1), eo);
   return out;
 }
 
@@ -243,7 +243,7 @@ std::string format_report(const Scenario& scenario, const Simulation& simulation
                      e.sighting_p95_m);
   s += fmt::format("{:<10} {:>7} {:>7} {:>7} {:>7} {:>6} {:>6} {:>5} {:>7} {:>7}\n", "world 1 m", "MOTA", "MOTP_m", "IDF1",
                    "recall", "FP", "FN", "IDSW", "GT", "GT ids");
-  auto row = [&](const char* name, const mot::MotMetrics& m) {
+  auto row = [&](const char* name, const fusion::mot::MotMetrics& m) {
     s += fmt::format("{:<10} {:>6.1f}% {:>7.3f} {:>6.1f}% {:>6.1f}% {:>6} {:>6} {:>5} {:>7} {:>7}\n", name, 100 * m.mota,
                      m.motp, 100 * m.idf1, 100 * m.recall, m.false_positives, m.false_negatives, m.id_switches, m.gt_boxes,
                      m.gt_ids);
@@ -254,4 +254,4 @@ std::string format_report(const Scenario& scenario, const Simulation& simulation
   return s;
 }
 
-} // namespace ave::crowd_sim
+} // namespace ave::fusion::crowd_sim

@@ -1,7 +1,7 @@
-#include "ave/crowd_sim/crowd_sim.hpp"
+#include "fusion/crowd_sim/crowd_sim.hpp"
 #include "random_draws.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <Eigen/Geometry>
 
@@ -12,7 +12,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
-namespace ave::crowd_sim {
+namespace ave::fusion::crowd_sim {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -39,7 +39,7 @@ std::vector<float> random_appearance(std::mt19937_64& rng, int dims) {
 }
 
 // Open ground under the point and around it (clearance_m in the four axis directions).
-bool open_ground(const world::WorldRaycaster& world, const Eigen::Vector2d& p, double clearance_m) {
+bool open_ground(const world::raycast::WorldRaycaster& world, const Eigen::Vector2d& p, double clearance_m) {
   if (!ground_height_m(world, p.x(), p.y())) return false;
   const double c = clearance_m;
   for (const Eigen::Vector2d& d : {Eigen::Vector2d(c, 0), Eigen::Vector2d(-c, 0), Eigen::Vector2d(0, c), Eigen::Vector2d(0, -c)})
@@ -49,7 +49,7 @@ bool open_ground(const world::WorldRaycaster& world, const Eigen::Vector2d& p, d
 
 // Samples a straight segment every ~1 m on open ground; empty when any sample is not (or the
 // slope is too steep for the class).
-std::vector<Eigen::Vector3d> walk_segment(const world::WorldRaycaster& world, const Eigen::Vector2d& a,
+std::vector<Eigen::Vector3d> walk_segment(const world::raycast::WorldRaycaster& world, const Eigen::Vector2d& a,
                                           const Eigen::Vector2d& b, double clearance_m, double max_slope) {
   const double len = (b - a).norm();
   const int n = std::max(1, static_cast<int>(std::ceil(len / 1.0)));
@@ -91,7 +91,7 @@ struct Grid {
   }
 };
 
-Grid walkable_grid(const world::WorldRaycaster& world, double radius_m, double car_clearance_m) {
+Grid walkable_grid(const world::raycast::WorldRaycaster& world, double radius_m, double car_clearance_m) {
   Grid g;
   g.radius_m = radius_m;
   const int n = static_cast<int>(std::floor(radius_m / kGridStepM));
@@ -109,9 +109,9 @@ Grid walkable_grid(const world::WorldRaycaster& world, double radius_m, double c
   return g;
 }
 
-world::CameraPose pose_from_bearing(const Eigen::Vector3d& centre, double bearing_grid_deg, double pitch_deg) {
-  world::CameraPose pose;
-  pose.q_W_C = world::rotation_from_people_angles(world::PeopleAngles{bearing_grid_deg, pitch_deg, 0.0}, 0.0);
+world::camera::CameraPose pose_from_bearing(const Eigen::Vector3d& centre, double bearing_grid_deg, double pitch_deg) {
+  world::camera::CameraPose pose;
+  pose.q_W_C = world::camera::rotation_from_people_angles(world::camera::PeopleAngles{bearing_grid_deg, pitch_deg, 0.0}, 0.0);
   pose.p_W_m = centre;
   return pose;
 }
@@ -126,7 +126,7 @@ SimObject nominal_person() {
 
 // Random walk along open ground from a start point, waypoint to waypoint, long enough for the
 // object to walk it for the whole scenario.
-std::vector<PathPoint> random_walk(const world::WorldRaycaster& world, const Grid& grid, std::mt19937_64& rng,
+std::vector<PathPoint> random_walk(const world::raycast::WorldRaycaster& world, const Grid& grid, std::mt19937_64& rng,
                                    ObjectClass cls, double length_m, double prefer_covered) {
   const bool car = cls == ObjectClass::car;
   const double clearance = car ? 1.5 : 0.4;
@@ -140,7 +140,7 @@ std::vector<PathPoint> random_walk(const world::WorldRaycaster& world, const Gri
     starts.push_back(i);
     if (grid.points[i].covered > 0) covered_starts.push_back(i);
   }
-  if (starts.empty()) throw InputError("crowd_sim scenario", std::string("no open ground for a ") + label_of(cls));
+  if (starts.empty()) throw base::core::InputError("crowd_sim scenario", std::string("no open ground for a ") + label_of(cls));
 
   for (int attempt = 0; attempt < 50; ++attempt) {
     const bool use_covered = !covered_starts.empty() && uniform(rng, 0, 1) < prefer_covered;
@@ -206,16 +206,16 @@ std::vector<PathPoint> random_walk(const world::WorldRaycaster& world, const Gri
     }
     return path;
   }
-  throw InputError("crowd_sim scenario", std::string("no open path long enough for a ") + label_of(cls));
+  throw base::core::InputError("crowd_sim scenario", std::string("no open path long enough for a ") + label_of(cls));
 }
 
 } // namespace
 
-std::optional<double> ground_height_m(const world::WorldRaycaster& world, double x_m, double y_m) {
+std::optional<double> ground_height_m(const world::raycast::WorldRaycaster& world, double x_m, double y_m) {
   if (world.stats().triangles == 0 || !std::isfinite(x_m) || !std::isfinite(y_m)) return std::nullopt;
   const double top = world.bounds_max_m().z() + 50.0;
   const auto hit = world.cast(Eigen::Vector3d(x_m, y_m, top), Eigen::Vector3d(0, 0, -1));
-  if (!hit || hit->kind != world::SurfaceKind::terrain) return std::nullopt;
+  if (!hit || hit->kind != world::raycast::SurfaceKind::terrain) return std::nullopt;
   return hit->point_W_m.z();
 }
 
@@ -243,7 +243,7 @@ ObjectState SimObject::state_at(double t_s) const {
   return st;
 }
 
-world::CameraPose SimCamera::true_pose_at(double t_s) const {
+world::camera::CameraPose SimCamera::true_pose_at(double t_s) const {
   if (kind == CameraKind::fixed || !carrier) return fixed_pose_W_C;
   const ObjectState st = carrier->state_at(t_s);
   const double sway = sway_amplitude_rad * std::sin(2.0 * std::numbers::pi * t_s / sway_period_s);
@@ -260,7 +260,7 @@ Eigen::Matrix<double, 6, 6> SimCamera::reported_covariance() const {
   return c;
 }
 
-Scenario make_scenario(const world::WorldRaycaster& world, const ScenarioOptions& o) {
+Scenario make_scenario(const world::raycast::WorldRaycaster& world, const ScenarioOptions& o) {
   if (o.people < 0 || o.cars < 0 || o.fixed_cameras < 0 || o.phones < 0 || !(o.duration_s > 0) ||
       !(o.area_radius_m > 10) || o.fixed_rates_hz.empty() || !(o.phone_rate_hz > 0) || o.width_px <= 0 ||
       o.height_px <= 0)
@@ -274,10 +274,10 @@ Scenario make_scenario(const world::WorldRaycaster& world, const ScenarioOptions
   Grid grid = walkable_grid(world, o.area_radius_m, 1.5);
   sc.walkable_points = grid.points.size();
   if (grid.points.size() < 20)
-    throw InputError("crowd_sim scenario", "only " + std::to_string(grid.points.size()) +
+    throw base::core::InputError("crowd_sim scenario", "only " + std::to_string(grid.points.size()) +
                                                 " open-ground points within " + std::to_string(o.area_radius_m) + " m");
 
-  const world::CameraIntrinsics K = world::CameraIntrinsics::from_hfov(o.width_px, o.height_px, o.hfov_deg);
+  const world::camera::CameraIntrinsics K = world::camera::CameraIntrinsics::from_hfov(o.width_px, o.height_px, o.hfov_deg);
   const DetectorErrorModel geometry_model;  // visibility rules only
   const SimObject probe = nominal_person();
   constexpr double kCoverMinBoxPx = 20.0;   // a person seen this tall counts as covered
@@ -290,7 +290,7 @@ Scenario make_scenario(const world::WorldRaycaster& world, const ScenarioOptions
     const double pole = uniform(rng, o.pole_min_m, o.pole_max_m);
     const double tilt = uniform(rng, o.tilt_min_deg, o.tilt_max_deg);
     double best_score = -1;
-    world::CameraPose best_pose;
+    world::camera::CameraPose best_pose;
     for (int cand = 0; cand < 40; ++cand) {
       const std::size_t gi = std::uniform_int_distribution<std::size_t>(0, grid.points.size() - 1)(rng);
       const Eigen::Vector3d centre = grid.points[gi].p_W_m + Eigen::Vector3d(0, 0, pole);
@@ -308,7 +308,7 @@ Scenario make_scenario(const world::WorldRaycaster& world, const ScenarioOptions
         seen.push_back(i);
       }
       for (int yaw_i = 0; yaw_i < 24; ++yaw_i) {
-        const world::CameraPose pose = pose_from_bearing(centre, 15.0 * yaw_i, -tilt);
+        const world::camera::CameraPose pose = pose_from_bearing(centre, 15.0 * yaw_i, -tilt);
         double score = 0;
         for (std::size_t i : seen) {
           const Eigen::Vector3d foot = grid.points[i].p_W_m;
@@ -326,7 +326,7 @@ Scenario make_scenario(const world::WorldRaycaster& world, const ScenarioOptions
         }
       }
     }
-    if (best_score <= 0) throw InputError("crowd_sim scenario", "no pole position sees open ground");
+    if (best_score <= 0) throw base::core::InputError("crowd_sim scenario", "no pole position sees open ground");
     SimCamera cam;
     cam.id = next_id++;
     cam.name = "fixed" + std::to_string(c + 1);
@@ -396,10 +396,10 @@ Scenario make_scenario(const world::WorldRaycaster& world, const ScenarioOptions
 }
 
 Visibility object_visibility(const SimObject& object, const ObjectState& state, const SimCamera& camera,
-                             const world::CameraPose& pose, const world::WorldRaycaster& world,
+                             const world::camera::CameraPose& pose, const world::raycast::WorldRaycaster& world,
                              const DetectorErrorModel& model) {
   Visibility v;
-  const world::CameraIntrinsics& K = camera.intrinsics;
+  const world::camera::CameraIntrinsics& K = camera.intrinsics;
   const Eigen::Vector3d foot = state.foot_W_m;
   const Eigen::Vector3d up(0, 0, object.height_m);
   auto inside = [&](const Eigen::Vector2d& px) {
@@ -453,10 +453,10 @@ Visibility object_visibility(const SimObject& object, const ObjectState& state, 
   y0 = std::clamp(y0, 0.0, static_cast<double>(K.height_px));
   y1 = std::clamp(y1, 0.0, static_cast<double>(K.height_px));
   v.in_view = true;
-  v.box = detect::BoxPx{x0, y0, x1 - x0, y1 - y0};
+  v.box = perception::detect::BoxPx{x0, y0, x1 - x0, y1 - y0};
   v.occluded = world.occluded(pose.p_W_m, foot + 0.5 * up, model.occlusion_end_tolerance_m);
   v.detectable = !v.occluded && v.box.h_px >= model.min_box_height_px;
   return v;
 }
 
-} // namespace ave::crowd_sim
+} // namespace ave::fusion::crowd_sim

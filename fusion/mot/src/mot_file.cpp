@@ -1,8 +1,8 @@
-#include "ave/mot/mot_file.hpp"
+#include "fusion/mot/mot_file.hpp"
 
-#include "ave/core/atomic_file.hpp"
-#include "ave/core/error.hpp"
-#include "ave/core/text.hpp"
+#include "ave/base/core/atomic_file.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/core/text.hpp"
 
 #include <fmt/format.h>
 
@@ -14,7 +14,7 @@
 #include <sstream>
 #include <system_error>
 
-namespace ave::mot {
+namespace ave::fusion::mot {
 namespace {
 
 constexpr std::size_t kMinFields = 6;
@@ -33,7 +33,7 @@ bool split_fields(std::string_view line, std::vector<std::string_view>& fields) 
     while (true) {
       const std::size_t comma = line.find(',', start);
       const std::size_t len = comma == std::string_view::npos ? std::string_view::npos : comma - start;
-      const std::string_view field = trim(line.substr(start, len), kFieldBlanks);
+      const std::string_view field = base::core::trim(line.substr(start, len), kFieldBlanks);
       if (comma == std::string_view::npos) {
         if (!field.empty()) fields.push_back(field);
         else if (fields.empty()) return false;
@@ -78,10 +78,10 @@ MotSequence parse_mot_text(std::string_view text, const std::string& source) {
     const std::string_view raw = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
     pos = nl == std::string_view::npos ? text.size() : nl + 1;
     ++line_no;
-    const std::string_view line = trim(raw, kFieldBlanks);
+    const std::string_view line = base::core::trim(raw, kFieldBlanks);
     if (line.empty() || line.front() == '#') continue;
-    auto fail = [&](const std::string& why) -> InputError {
-      return InputError(source, fmt::format("line {}: {} (\"{}\")", line_no, why,
+    auto fail = [&](const std::string& why) -> base::core::InputError {
+      return base::core::InputError(source, fmt::format("line {}: {} (\"{}\")", line_no, why,
                                             line.size() > 80 ? std::string(line.substr(0, 80)) + "..." : std::string(line)));
     };
     if (!split_fields(line, fields)) throw fail("empty or malformed field");
@@ -125,10 +125,10 @@ MotSequence parse_mot_text(std::string_view text, const std::string& source) {
 
 MotSequence read_mot_file(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string(), "cannot open MOT file");
+  if (!in) throw base::core::InputError(path.string(), "cannot open MOT file");
   std::ostringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) throw InputError(path.string(), "read error");
+  if (in.bad()) throw base::core::InputError(path.string(), "read error");
   return parse_mot_text(ss.str(), path.string());
 }
 
@@ -148,9 +148,9 @@ std::string format_mot_text(const std::vector<MotRow>& rows) {
 
 void write_mot_file(const std::filesystem::path& path, const std::vector<MotRow>& rows) {
   const std::string text = format_mot_text(rows);
-  AtomicFile file(path);
+  base::core::AtomicFile file(path);
   file.write(text.data(), text.size());
   file.commit();
 }
 
-} // namespace ave::mot
+} // namespace ave::fusion::mot

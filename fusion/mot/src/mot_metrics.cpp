@@ -1,7 +1,7 @@
-#include "ave/mot/mot_metrics.hpp"
+#include "fusion/mot/mot_metrics.hpp"
 
-#include "ave/assignment/assignment.hpp"
-#include "ave/core/error.hpp"
+#include "fusion/assignment/assignment.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <Eigen/Core>
 #include <fmt/format.h>
@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-namespace ave::mot {
+namespace ave::fusion::mot {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -40,7 +40,7 @@ FrameIndex index_frames(const MotSequence& seq, const std::vector<char>& keep, i
     if (!keep[i]) continue;
     const MotRow& r = seq.rows[i];
     if (world && !r.has_world)
-      throw InputError(seq.source, fmt::format("line {}: frame {} id {} has no world position (x, y), needed in world mode",
+      throw base::core::InputError(seq.source, fmt::format("line {}: frame {} id {} has no world position (x, y), needed in world mode",
                                                r.line, r.frame, r.id));
     ids.emplace(r.id, 0);
     fi.rows_by_frame[static_cast<std::size_t>(r.frame - first)].push_back(static_cast<int>(i));
@@ -56,7 +56,7 @@ FrameIndex index_frames(const MotSequence& seq, const std::vector<char>& keep, i
       const MotRow& a = seq.rows[frame_rows[k - 1]];
       const MotRow& b = seq.rows[frame_rows[k]];
       if (a.id == b.id)
-        throw InputError(seq.source, fmt::format("line {}: id {} appears twice in frame {} (also line {})", b.line, b.id,
+        throw base::core::InputError(seq.source, fmt::format("line {}: id {} appears twice in frame {} (also line {})", b.line, b.id,
                                                  b.frame, a.line));
     }
     for (int row : frame_rows) fi.dense_id[row] = ids.at(seq.rows[row].id);
@@ -178,7 +178,7 @@ MotMetrics evaluate_mot(const MotSequence& gt, const MotSequence& result, const 
       for (std::size_t a = 0; a < free_rows.size(); ++a)
         for (std::size_t b = 0; b < free_cols.size(); ++b)
           sub(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) = dist(free_rows[a], free_cols[b]);
-      const auto assigned = assignment::solve_min_cost_assignment(sub, max_distance);
+      const auto assigned = fusion::assignment::solve_min_cost_assignment(sub, max_distance);
       for (std::size_t a = 0; a < free_rows.size(); ++a)
         if (assigned[a] >= 0) match_col[free_rows[a]] = static_cast<int>(free_cols[assigned[a]]);
     }
@@ -234,7 +234,7 @@ MotMetrics evaluate_mot(const MotSequence& gt, const MotSequence& result, const 
   // Identities: the one-to-one id matching with the most co-matched frames. Pairs that never match
   // are left out (cost 0, forbidden by max_cost -0.5): they add nothing to IDTP.
   if (G > 0 && P > 0) {
-    const auto assigned = assignment::solve_min_cost_assignment(-id_overlap, -0.5);
+    const auto assigned = fusion::assignment::solve_min_cost_assignment(-id_overlap, -0.5);
     for (std::size_t g = 0; g < G; ++g)
       if (assigned[g] >= 0) m.idtp += static_cast<int>(id_overlap(static_cast<Eigen::Index>(g), assigned[g]));
   }
@@ -305,4 +305,4 @@ nlohmann::json metrics_json(const MotMetrics& m) {
           {"idr", num(m.idr)}};
 }
 
-} // namespace ave::mot
+} // namespace ave::fusion::mot

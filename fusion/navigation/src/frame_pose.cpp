@@ -1,12 +1,12 @@
-#include "ave/fusion/frame_pose.hpp"
+#include "fusion/navigation/frame_pose.hpp"
 
-#include "ave/core/so3.hpp"
+#include "ave/base/core/so3.hpp"
 
 #include <cmath>
 #include <stdexcept>
 #include <utility>
 
-namespace ave::fusion {
+namespace ave::fusion::navigation {
 namespace {
 
 // Rotation about z_B by `deg` (multiples of 90 exactly, so the matrices are exact integers).
@@ -91,7 +91,7 @@ FramePose compose_frame_pose(std::uint64_t frame_id, std::int64_t device_ns, con
   out.source = std::move(source);
   // Exp(δθ_W) R_W_C = R_W_C Exp(R_C_W δθ_W): the camera-frame error is the world one rotated.
   const Eigen::Matrix3d Sw = 0.5 * (rotation_cov_W_rad2 + rotation_cov_W_rad2.transpose());
-  const Eigen::Matrix3d Jp = -skew(lever_W);  // δp_W from δθ_W through the lever arm
+  const Eigen::Matrix3d Jp = -base::core::skew(lever_W);  // δp_W from δθ_W through the lever arm
   out.covariance.setZero();
   out.covariance.block<3, 3>(0, 0) = R_W_C.transpose() * Sw * R_W_C;
   out.covariance.block<3, 3>(3, 3) = 0.5 * (position_cov_m2 + position_cov_m2.transpose()) + Jp * Sw * Jp.transpose();
@@ -101,4 +101,4 @@ FramePose compose_frame_pose(std::uint64_t frame_id, std::int64_t device_ns, con
   return out;
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::navigation

@@ -1,17 +1,17 @@
-#include "ave/fusion/gnss_world.hpp"
+#include "fusion/navigation/gnss_world.hpp"
 
 #include <cmath>
 #include <stdexcept>
 #include <utility>
 
-namespace ave::fusion {
+namespace ave::fusion::navigation {
 
-GnssToWorld::GnssToWorld(geo::WorldFrame frame, std::shared_ptr<const geo::Egm96Geoid> geoid)
+GnssToWorld::GnssToWorld(base::geo::WorldFrame frame, std::shared_ptr<const base::geo::Egm96Geoid> geoid)
     : frame_(std::move(frame)), geoid_(std::move(geoid)) {
   if (!geoid_) throw std::invalid_argument("GnssToWorld: geoid is null");
 }
 
-std::optional<PositionFix> GnssToWorld::convert(const GnssFix& fix, std::int64_t t_ns, std::string* reason) const {
+std::optional<PositionFix> GnssToWorld::convert(const base::core::GnssFix& fix, std::int64_t t_ns, std::string* reason) const {
   auto fail = [&](const char* why) -> std::optional<PositionFix> {
     if (reason) *reason = why;
     return std::nullopt;
@@ -24,7 +24,7 @@ std::optional<PositionFix> GnssToWorld::convert(const GnssFix& fix, std::int64_t
       !(std::isfinite(fix.vertical_accuracy_m) && fix.vertical_accuracy_m > 0.0)) {
     return fail("accuracy not positive");
   }
-  const geo::Geodetic g{fix.lat_deg, fix.lon_deg};
+  const base::geo::Geodetic g{fix.lat_deg, fix.lon_deg};
   PositionFix out;
   out.t_ns = t_ns;
   double gamma = 0.0;
@@ -50,4 +50,4 @@ std::optional<PositionFix> GnssToWorld::convert(const GnssFix& fix, std::int64_t
   return out;
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::navigation

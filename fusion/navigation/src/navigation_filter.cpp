@@ -1,8 +1,8 @@
-#include "ave/fusion/navigation_filter.hpp"
+#include "fusion/navigation/navigation_filter.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/core/so3.hpp"
-#include "ave/fusion/key_value_text.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/core/so3.hpp"
+#include "fusion/clock/key_value_text.hpp"
 
 #include <fmt/format.h>
 
@@ -13,7 +13,7 @@
 #include <limits>
 #include <stdexcept>
 
-namespace ave::fusion {
+namespace ave::fusion::navigation {
 namespace {
 
 using Vec9 = Eigen::Matrix<double, 9, 1>;
@@ -103,7 +103,7 @@ void NavigationOptions::validate() const {
 
 std::string NavigationOptions::to_string() const {
   std::string s;
-  auto d = [&](const char* k, double v) { s += fmt::format("{}={}\n", k, format_double(v)); };
+  auto d = [&](const char* k, double v) { s += fmt::format("{}={}\n", k, clock::format_double(v)); };
   auto i = [&](const char* k, std::int64_t v) { s += fmt::format("{}={}\n", k, v); };
   d("gravity_m_s2", gravity_m_s2);
   d("accel_noise_density_m_s2_rt_hz", accel_noise_density_m_s2_rt_hz);
@@ -130,34 +130,34 @@ std::string NavigationOptions::to_string() const {
 
 NavigationOptions NavigationOptions::parse(const std::string& text, const std::string& source) {
   NavigationOptions o;
-  for (const KeyValue& kv : parse_key_values(text, source)) {
+  for (const clock::KeyValue& kv : clock::parse_key_values(text, source)) {
     const std::string& k = kv.key;
-    if (k == "gravity_m_s2") o.gravity_m_s2 = parse_double(kv, source);
-    else if (k == "accel_noise_density_m_s2_rt_hz") o.accel_noise_density_m_s2_rt_hz = parse_double(kv, source);
-    else if (k == "accel_bias_walk_m_s3_rt_hz") o.accel_bias_walk_m_s3_rt_hz = parse_double(kv, source);
-    else if (k == "initial_accel_bias_sigma_m_s2") o.initial_accel_bias_sigma_m_s2 = parse_double(kv, source);
-    else if (k == "attitude_error_correlation_s") o.attitude_error_correlation_s = parse_double(kv, source);
-    else if (k == "initial_velocity_sigma_m_s") o.initial_velocity_sigma_m_s = parse_double(kv, source);
-    else if (k == "min_position_sigma_m") o.min_position_sigma_m = parse_double(kv, source);
-    else if (k == "min_velocity_sigma_m_s") o.min_velocity_sigma_m_s = parse_double(kv, source);
-    else if (k == "gnss_correlated_fraction") o.gnss_correlated_fraction = parse_double(kv, source);
-    else if (k == "gate_probability") o.gate_probability = parse_double(kv, source);
-    else if (k == "max_consecutive_rejections") o.max_consecutive_rejections = parse_int64(kv, source);
-    else if (k == "outage_s") o.outage_s = parse_double(kv, source);
-    else if (k == "nonholonomic_sigma_m_s") o.nonholonomic_sigma_m_s = parse_double(kv, source);
-    else if (k == "nonholonomic_relative_sigma") o.nonholonomic_relative_sigma = parse_double(kv, source);
-    else if (k == "nonholonomic_interval_s") o.nonholonomic_interval_s = parse_double(kv, source);
-    else if (k == "dead_reckoning_velocity_tau_s") o.dead_reckoning_velocity_tau_s = parse_double(kv, source);
-    else if (k == "max_input_gap_ns") o.max_input_gap_ns = parse_int64(kv, source);
-    else if (k == "gap_accel_sigma_m_s2") o.gap_accel_sigma_m_s2 = parse_double(kv, source);
-    else if (k == "history_ns") o.history_ns = parse_int64(kv, source);
-    else if (k == "keep_full_history") o.keep_full_history = parse_bool(kv, source);
-    else throw_unknown_key(kv, source);
+    if (k == "gravity_m_s2") o.gravity_m_s2 = clock::parse_double(kv, source);
+    else if (k == "accel_noise_density_m_s2_rt_hz") o.accel_noise_density_m_s2_rt_hz = clock::parse_double(kv, source);
+    else if (k == "accel_bias_walk_m_s3_rt_hz") o.accel_bias_walk_m_s3_rt_hz = clock::parse_double(kv, source);
+    else if (k == "initial_accel_bias_sigma_m_s2") o.initial_accel_bias_sigma_m_s2 = clock::parse_double(kv, source);
+    else if (k == "attitude_error_correlation_s") o.attitude_error_correlation_s = clock::parse_double(kv, source);
+    else if (k == "initial_velocity_sigma_m_s") o.initial_velocity_sigma_m_s = clock::parse_double(kv, source);
+    else if (k == "min_position_sigma_m") o.min_position_sigma_m = clock::parse_double(kv, source);
+    else if (k == "min_velocity_sigma_m_s") o.min_velocity_sigma_m_s = clock::parse_double(kv, source);
+    else if (k == "gnss_correlated_fraction") o.gnss_correlated_fraction = clock::parse_double(kv, source);
+    else if (k == "gate_probability") o.gate_probability = clock::parse_double(kv, source);
+    else if (k == "max_consecutive_rejections") o.max_consecutive_rejections = clock::parse_int64(kv, source);
+    else if (k == "outage_s") o.outage_s = clock::parse_double(kv, source);
+    else if (k == "nonholonomic_sigma_m_s") o.nonholonomic_sigma_m_s = clock::parse_double(kv, source);
+    else if (k == "nonholonomic_relative_sigma") o.nonholonomic_relative_sigma = clock::parse_double(kv, source);
+    else if (k == "nonholonomic_interval_s") o.nonholonomic_interval_s = clock::parse_double(kv, source);
+    else if (k == "dead_reckoning_velocity_tau_s") o.dead_reckoning_velocity_tau_s = clock::parse_double(kv, source);
+    else if (k == "max_input_gap_ns") o.max_input_gap_ns = clock::parse_int64(kv, source);
+    else if (k == "gap_accel_sigma_m_s2") o.gap_accel_sigma_m_s2 = clock::parse_double(kv, source);
+    else if (k == "history_ns") o.history_ns = clock::parse_int64(kv, source);
+    else if (k == "keep_full_history") o.keep_full_history = clock::parse_bool(kv, source);
+    else clock::throw_unknown_key(kv, source);
   }
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {
-    throw InputError(source, e.what());
+    throw base::core::InputError(source, e.what());
   }
   return o;
 }
@@ -253,7 +253,7 @@ void NavigationFilter::add_accel(std::int64_t t_ns, const Eigen::Vector3d& f_B_m
   in.a_W = f_W - Eigen::Vector3d(0, 0, options_.gravity_m_s2);
   // δa_W = -[f_W]x δθ_W for a world-frame attitude error δθ_W; its white-noise equivalent for a
   // correlation time τ is 2 τ J Σ Jᵀ (see the header).
-  const Eigen::Matrix3d J = skew(f_W);
+  const Eigen::Matrix3d J = base::core::skew(f_W);
   const Eigen::Matrix3d cov = 0.5 * (rotation_cov_W_rad2 + rotation_cov_W_rad2.transpose());
   const double n2 = options_.accel_noise_density_m_s2_rt_hz * options_.accel_noise_density_m_s2_rt_hz;
   in.psd_W = n2 * Eigen::Matrix3d::Identity() + 2.0 * options_.attitude_error_correlation_s * J * cov * J.transpose();
@@ -682,4 +682,4 @@ std::vector<NavState> NavigationFilter::smooth() const {
   return out;
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::navigation

@@ -1,7 +1,7 @@
-#include "ave/fusion/pose_estimator.hpp"
+#include "fusion/navigation/pose_estimator.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/fusion/key_value_text.hpp"
+#include "ave/base/core/error.hpp"
+#include "fusion/clock/key_value_text.hpp"
 
 #include <fmt/format.h>
 
@@ -12,7 +12,7 @@
 #include <stdexcept>
 #include <utility>
 
-namespace ave::fusion {
+namespace ave::fusion::navigation {
 namespace {
 
 constexpr const char* kClockPrefix = "clock.";
@@ -31,12 +31,12 @@ std::string prefixed(const std::string& text, const std::string& prefix) {
 
 bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
 
-std::vector<double> parse_numbers(const KeyValue& kv, std::size_t n, const std::string& source) {
+std::vector<double> parse_numbers(const clock::KeyValue& kv, std::size_t n, const std::string& source) {
   std::istringstream in(kv.value);
   std::vector<double> v;
   std::string tok;
-  while (in >> tok) v.push_back(parse_double(KeyValue{kv.key, tok, kv.line}, source));
-  if (v.size() != n) throw InputError(source, fmt::format("line {}: {} needs {} numbers", kv.line, kv.key, n));
+  while (in >> tok) v.push_back(clock::parse_double(clock::KeyValue{kv.key, tok, kv.line}, source));
+  if (v.size() != n) throw base::core::InputError(source, fmt::format("line {}: {} needs {} numbers", kv.line, kv.key, n));
   return v;
 }
 
@@ -58,10 +58,10 @@ std::string PoseEstimatorOptions::to_string() const {
     // Appended piecewise: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
     for (int j = 0; j < 3; ++j) {
       if (!r.empty()) r += ' ';
-      r += format_double(extrinsics.R_B_C(i, j));
+      r += clock::format_double(extrinsics.R_B_C(i, j));
     }
     if (!t.empty()) t += ' ';
-    t += format_double(extrinsics.t_B_C_m(i));
+    t += clock::format_double(extrinsics.t_B_C_m(i));
   }
   s += "extrinsics.R_B_C=" + r + "\n";
   s += "extrinsics.t_B_C_m=" + t + "\n";
@@ -76,47 +76,47 @@ PoseEstimatorOptions PoseEstimatorOptions::parse(const std::string& text, const 
   std::string clock_text, orientation_text, navigation_text;
   Eigen::Matrix3d R = o.extrinsics.R_B_C;
   Eigen::Vector3d t = o.extrinsics.t_B_C_m;
-  for (const KeyValue& kv : parse_key_values(text, source)) {
+  for (const clock::KeyValue& kv : clock::parse_key_values(text, source)) {
     const std::string line = kv.key + "=" + kv.value + "\n";
     if (starts_with(kv.key, kClockPrefix)) clock_text += line.substr(std::char_traits<char>::length(kClockPrefix));
     else if (starts_with(kv.key, kOrientationPrefix)) orientation_text += line.substr(std::char_traits<char>::length(kOrientationPrefix));
     else if (starts_with(kv.key, kNavigationPrefix)) navigation_text += line.substr(std::char_traits<char>::length(kNavigationPrefix));
     else if (kv.key == "imu_device") {
-      if (kv.value.empty()) throw InputError(source, fmt::format("line {}: imu_device is empty", kv.line));
+      if (kv.value.empty()) throw base::core::InputError(source, fmt::format("line {}: imu_device is empty", kv.line));
       o.imu_device = kv.value;
     } else if (kv.key == "max_pending_frames") {
-      const std::int64_t v = parse_int64(kv, source);
-      if (v < 1 || v > 100'000) throw InputError(source, fmt::format("line {}: max_pending_frames out of range", kv.line));
+      const std::int64_t v = clock::parse_int64(kv, source);
+      if (v < 1 || v > 100'000) throw base::core::InputError(source, fmt::format("line {}: max_pending_frames out of range", kv.line));
       o.max_pending_frames = static_cast<std::size_t>(v);
-    } else if (kv.key == "offline") o.offline = parse_bool(kv, source);
-    else if (kv.key == "vehicle") o.vehicle = parse_bool(kv, source);
+    } else if (kv.key == "offline") o.offline = clock::parse_bool(kv, source);
+    else if (kv.key == "vehicle") o.vehicle = clock::parse_bool(kv, source);
     else if (kv.key == "extrinsics.R_B_C") {
       const auto v = parse_numbers(kv, 9, source);
       R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
     } else if (kv.key == "extrinsics.t_B_C_m") {
       const auto v = parse_numbers(kv, 3, source);
       t << v[0], v[1], v[2];
-    } else throw_unknown_key(kv, source);
+    } else clock::throw_unknown_key(kv, source);
   }
   try {
     o.extrinsics = CameraExtrinsics::from_matrix(R, t);
   } catch (const std::invalid_argument& e) {
-    throw InputError(source, e.what());
+    throw base::core::InputError(source, e.what());
   }
-  o.clock = ClockModelOptions::parse(clock_text, source + " (clock.)");
-  o.orientation = OrientationFilterOptions::parse(orientation_text, source + " (orientation.)");
+  o.clock = clock::ClockModelOptions::parse(clock_text, source + " (clock.)");
+  o.orientation = orientation::OrientationFilterOptions::parse(orientation_text, source + " (orientation.)");
   o.navigation = NavigationOptions::parse(navigation_text, source + " (navigation.)");
   return o;
 }
 
 // ---------------------------------------------------------------------------------------------
 
-PoseEstimator::PoseEstimator(PoseEstimatorOptions options, geo::WorldFrame world,
-                             std::shared_ptr<const geo::Egm96Geoid> geoid)
+PoseEstimator::PoseEstimator(PoseEstimatorOptions options, base::geo::WorldFrame world,
+                             std::shared_ptr<const base::geo::Egm96Geoid> geoid)
     : options_(std::move(options)),
       gnss_(std::move(world), std::move(geoid)),
       orientation_([&] {
-        OrientationFilterOptions o = options_.orientation;
+        orientation::OrientationFilterOptions o = options_.orientation;
         if (options_.offline) o.keep_smoother_history = true;
         return o;
       }()),
@@ -132,49 +132,49 @@ PoseEstimator::PoseEstimator(PoseEstimatorOptions options, geo::WorldFrame world
   q_grid_true_ = Eigen::Quaterniond(Eigen::AngleAxisd(gamma, Eigen::Vector3d::UnitZ()));
 }
 
-void PoseEstimator::set_magnetic_reference(const MagneticReference& reference) {
+void PoseEstimator::set_magnetic_reference(const orientation::MagneticReference& reference) {
   orientation_.set_magnetic_reference(reference);
 }
 
-ClockModel& PoseEstimator::clock_for(std::string_view device) {
+clock::ClockModel& PoseEstimator::clock_for(std::string_view device) {
   auto it = clocks_.find(device);
-  if (it == clocks_.end()) it = clocks_.emplace(std::string(device), ClockModel(options_.clock)).first;
+  if (it == clocks_.end()) it = clocks_.emplace(std::string(device), clock::ClockModel(options_.clock)).first;
   return it->second;
 }
 
-const ClockModel* PoseEstimator::clock(std::string_view device) const {
+const clock::ClockModel* PoseEstimator::clock(std::string_view device) const {
   const auto it = clocks_.find(device);
   return it == clocks_.end() ? nullptr : &it->second;
 }
 
-void PoseEstimator::observe(std::string_view device, const SampleTime& t) {
+void PoseEstimator::observe(std::string_view device, const base::core::SampleTime& t) {
   // The IMU's device time is always real; another device's device_ns == 0 means "none" (see the
   // header), which says nothing about its clock.
   if (t.host_ns > 0 && (t.device_ns != 0 || device == options_.imu_device)) clock_for(device).observe(t);
 }
 
-SampleTime PoseEstimator::mid_exposure(std::string_view device, const FrameTiming& frame) const {
-  SampleTime mid = frame.exposure_start;
+base::core::SampleTime PoseEstimator::mid_exposure(std::string_view device, const base::core::FrameTiming& frame) const {
+  base::core::SampleTime mid = frame.exposure_start;
   if (mid.device_ns != 0 || device == options_.imu_device) mid.device_ns = frame.mid_exposure_device_ns();
   else if (mid.host_ns > 0) mid.host_ns += frame.exposure_ns / 2;
   return mid;
 }
 
-std::optional<std::int64_t> PoseEstimator::to_imu_ns(std::string_view device, const SampleTime& t) const {
+std::optional<std::int64_t> PoseEstimator::to_imu_ns(std::string_view device, const base::core::SampleTime& t) const {
   if (device == options_.imu_device) return t.device_ns;
   std::optional<std::int64_t> host;
   if (t.device_ns != 0) {
-    if (const ClockModel* c = clock(device); c && c->valid()) host = c->to_host_ns(t.device_ns);
+    if (const clock::ClockModel* c = clock(device); c && c->valid()) host = c->to_host_ns(t.device_ns);
   } else if (t.host_ns > 0) {
     host = t.host_ns;
   }
   if (!host) return std::nullopt;
-  const ClockModel* imu = clock(options_.imu_device);
+  const clock::ClockModel* imu = clock(options_.imu_device);
   if (!imu || !imu->valid()) return std::nullopt;
   return imu->to_device_ns(*host);
 }
 
-void PoseEstimator::add_gyro(std::string_view device, const GyroSample& s) {
+void PoseEstimator::add_gyro(std::string_view device, const base::core::GyroSample& s) {
   if (device != options_.imu_device) {
     ++warnings_.samples_from_other_devices;
     return;
@@ -184,7 +184,7 @@ void PoseEstimator::add_gyro(std::string_view device, const GyroSample& s) {
   pump();
 }
 
-void PoseEstimator::add_accel(std::string_view device, const AccelSample& s) {
+void PoseEstimator::add_accel(std::string_view device, const base::core::AccelSample& s) {
   if (device != options_.imu_device) {
     ++warnings_.samples_from_other_devices;
     return;
@@ -195,12 +195,12 @@ void PoseEstimator::add_accel(std::string_view device, const AccelSample& s) {
   // Keep device-time order; the orientation filter tolerates (and the navigation filter drops)
   // reordering, so insert in place.
   const auto pos = std::upper_bound(accel_pending_.begin(), accel_pending_.end(), s.t.device_ns,
-                                    [](std::int64_t t, const AccelSample& a) { return t < a.t.device_ns; });
+                                    [](std::int64_t t, const base::core::AccelSample& a) { return t < a.t.device_ns; });
   accel_pending_.insert(pos, s);
   pump();
 }
 
-void PoseEstimator::add_mag(std::string_view device, const MagSample& s) {
+void PoseEstimator::add_mag(std::string_view device, const base::core::MagSample& s) {
   if (device != options_.imu_device) {
     ++warnings_.samples_from_other_devices;
     return;
@@ -210,7 +210,7 @@ void PoseEstimator::add_mag(std::string_view device, const MagSample& s) {
   pump();
 }
 
-void PoseEstimator::add_gnss(std::string_view device, const GnssFix& fix) {
+void PoseEstimator::add_gnss(std::string_view device, const base::core::GnssFix& fix) {
   observe(device, fix.t);
   const auto t = to_imu_ns(device, fix.t);
   if (!t) {
@@ -310,7 +310,7 @@ void PoseEstimator::feed_linear_acceleration(std::int64_t device_ns) {
                                          Eigen::Vector3d(u.x(), u.y(), 0.0), sigma_along);
 }
 
-void PoseEstimator::add_frame(std::string_view device, const FrameTiming& frame) {
+void PoseEstimator::add_frame(std::string_view device, const base::core::FrameTiming& frame) {
   observe(device, frame.exposure_start);
   const auto t = to_imu_ns(device, mid_exposure(device, frame));
   if (!t) {
@@ -325,7 +325,7 @@ void PoseEstimator::add_frame(std::string_view device, const FrameTiming& frame)
   pump();
 }
 
-std::optional<OrientationEstimate> PoseEstimator::attitude_at(std::int64_t t_ns) const {
+std::optional<orientation::OrientationEstimate> PoseEstimator::attitude_at(std::int64_t t_ns) const {
   auto e = orientation_.estimate_at(t_ns);
   if (!e) return std::nullopt;
   e->q_W_B = (q_grid_true_ * e->q_W_B).normalized();
@@ -352,7 +352,7 @@ void PoseEstimator::pump() {
   if (!att_now) return;
   // Accelerometer samples reach the navigation filter once the attitude at their time is known.
   while (!accel_pending_.empty() && accel_pending_.front().t.device_ns <= att_now->device_ns) {
-    const AccelSample s = accel_pending_.front();
+    const base::core::AccelSample s = accel_pending_.front();
     accel_pending_.pop_front();
     const auto att = attitude_at(s.t.device_ns);
     if (!att) {
@@ -389,7 +389,7 @@ std::vector<FramePose> PoseEstimator::take_poses() {
   return out;
 }
 
-std::optional<FramePose> PoseEstimator::pose_for(std::string_view device, const FrameTiming& frame) const {
+std::optional<FramePose> PoseEstimator::pose_for(std::string_view device, const base::core::FrameTiming& frame) const {
   const auto t = to_imu_ns(device, mid_exposure(device, frame));
   if (!t) return std::nullopt;
   return pose_at(frame.frame_id, *t, nullptr);
@@ -405,7 +405,7 @@ std::vector<FramePose> PoseEstimator::finish() {
   const NavTrajectory smoothed(navigation_.smooth());
   // The attitude from the orientation filter's RTS smoother (turned into AVE's grid-north W as
   // attitude_at() does); the forward attitude where the smoother has no state.
-  const std::vector<OrientationEstimate> attitude = orientation_.smooth();
+  const std::vector<orientation::OrientationEstimate> attitude = orientation_.smooth();
   const Eigen::Matrix3d Rz = q_grid_true_.toRotationMatrix();
   std::vector<FramePose> out;
   out.reserve(offline_frames_.size());
@@ -414,7 +414,7 @@ std::vector<FramePose> PoseEstimator::finish() {
     if (!nav) continue;  // cannot happen: the frame was posed from these states
     Eigen::Quaterniond q = f.q_W_B;
     Eigen::Matrix3d cov = f.rotation_cov_W;
-    if (const auto att = interpolate_estimate(attitude, f.t_ns)) {
+    if (const auto att = orientation::interpolate_estimate(attitude, f.t_ns)) {
       q = (q_grid_true_ * att->q_W_B).normalized();
       cov = Rz * (att->rotation_cov_rad2 + orientation_.unmodelled_rotation_cov_rad2()) * Rz.transpose();
     }
@@ -424,4 +424,4 @@ std::vector<FramePose> PoseEstimator::finish() {
   return out;
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::navigation

@@ -8,7 +8,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace ave::fusion {
+namespace ave::fusion::orientation {
 
 void OrientationFilter::Impl::on_accel(std::int64_t device_ns, const Eigen::Vector3d& f_B) {
   if (!initialized_) {
@@ -74,4 +74,4 @@ void OrientationFilter::Impl::on_accel(std::int64_t device_ns, const Eigen::Vect
   apply_correction(dx);
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::orientation

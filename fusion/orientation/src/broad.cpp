@@ -1,9 +1,9 @@
 // BROAD reader, runner and metric (see broad.hpp). The metric reproduces the benchmark's
 // example_code/broad_utils.py: no alignment at evaluation time, RMSE over `movement` samples,
 // NaN references skipped.
-#include "ave/fusion/broad.hpp"
+#include "fusion/orientation/broad.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -12,7 +12,7 @@
 #include <numbers>
 #include <sstream>
 
-namespace ave::fusion {
+namespace ave::fusion::orientation {
 namespace {
 
 constexpr char kHeader[] = "t_s,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,qw,qx,qy,qz,movement";
@@ -31,7 +31,7 @@ std::uint64_t fnv1a(std::uint64_t h, double v) {
 
 BroadTrial read_broad_csv(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string(), "cannot open");
+  if (!in) throw base::core::InputError(path.string(), "cannot open");
   std::ostringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str();
@@ -48,7 +48,7 @@ BroadTrial read_broad_csv(const std::filesystem::path& path) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     if (line_no == 1) {
-      if (line != kHeader) throw InputError(path.string(), "unexpected header (want " + std::string(kHeader) + ")");
+      if (line != kHeader) throw base::core::InputError(path.string(), "unexpected header (want " + std::string(kHeader) + ")");
       continue;
     }
     if (line.empty()) continue;
@@ -66,18 +66,18 @@ BroadTrial read_broad_csv(const std::filesystem::path& path) {
       } else {
         const auto r = std::from_chars(field.data(), field.data() + field.size(), v);
         if (r.ec != std::errc() || r.ptr != field.data() + field.size())
-          throw InputError(path.string(), "line " + std::to_string(line_no) + ": bad number '" + std::string(field) + "'");
+          throw base::core::InputError(path.string(), "line " + std::to_string(line_no) + ": bad number '" + std::string(field) + "'");
       }
       f[k++] = v;
       if (!comma) break;
       p = comma + 1;
-      if (k == 15) throw InputError(path.string(), "line " + std::to_string(line_no) + ": more than 15 fields");
+      if (k == 15) throw base::core::InputError(path.string(), "line " + std::to_string(line_no) + ": more than 15 fields");
     }
-    if (k != 15) throw InputError(path.string(), "line " + std::to_string(line_no) + ": expected 15 fields");
+    if (k != 15) throw base::core::InputError(path.string(), "line " + std::to_string(line_no) + ": expected 15 fields");
     BroadSample s;
-    if (!std::isfinite(f[0])) throw InputError(path.string(), "line " + std::to_string(line_no) + ": bad time");
+    if (!std::isfinite(f[0])) throw base::core::InputError(path.string(), "line " + std::to_string(line_no) + ": bad time");
     s.device_ns = std::llround(f[0] * 1e9);
-    if (s.device_ns <= last_ns) throw InputError(path.string(), "line " + std::to_string(line_no) + ": time does not increase");
+    if (s.device_ns <= last_ns) throw base::core::InputError(path.string(), "line " + std::to_string(line_no) + ": time does not increase");
     last_ns = s.device_ns;
     s.gyr_rad_s = {f[1], f[2], f[3]};
     s.acc_m_s2 = {f[4], f[5], f[6]};
@@ -86,7 +86,7 @@ BroadTrial read_broad_csv(const std::filesystem::path& path) {
     s.movement = f[14] != 0.0;
     trial.samples.push_back(s);
   }
-  if (trial.samples.empty()) throw InputError(path.string(), "no samples");
+  if (trial.samples.empty()) throw base::core::InputError(path.string(), "no samples");
   return trial;
 }
 
@@ -172,4 +172,4 @@ BroadRun run_broad(const BroadTrial& trial, const OrientationFilterOptions& opti
   return run;
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::orientation

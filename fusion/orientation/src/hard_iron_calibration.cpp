@@ -9,7 +9,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 void HardIronCalibration::add(std::int64_t device_ns, const Eigen::Vector3d& m_raw_B, const Eigen::Quaterniond& q_W_B) {
   if (have_add_ && device_ns - last_add_ns_ < kDecimation_ns) return;
@@ -145,4 +145,4 @@ bool HardIronCalibration::fit(std::int64_t device_ns, const OrientationFilterOpt
   return false;
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

@@ -5,7 +5,7 @@
 // up in body), the fit schedule, and the estimated and the applied offset.
 //
 // Units: µT (body frame), device nanoseconds. Thread safety: none; a value member of one filter.
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 class HardIronCalibration {
 public:
@@ -58,4 +58,4 @@ private:
   Eigen::Vector3d offset_uT_ = Eigen::Vector3d::Zero();    // applied
 };
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

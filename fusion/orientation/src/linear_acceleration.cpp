@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 void LinearAcceleration::set(std::int64_t device_ns, const Eigen::Vector3d& a_W_m_s2, double sigma_m_s2) {
   if (!a_W_m_s2.allFinite() || !std::isfinite(sigma_m_s2) || sigma_m_s2 < 0.0) {
@@ -48,4 +48,4 @@ LinearAcceleration::Compensation LinearAcceleration::at(std::int64_t device_ns,
   return c;
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

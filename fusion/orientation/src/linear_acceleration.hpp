@@ -6,13 +6,13 @@
 //
 // Units: device nanoseconds; a_W in m/s² (the filter's W, gravity excluded); the σ returned by
 // at() are tilt densities, rad/sqrt(s). Thread safety: none; a value member of one filter.
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 
 #include <cstdint>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 class LinearAcceleration {
 public:
@@ -42,4 +42,4 @@ private:
   double along_sigma_ = 0.0;                             // may be +inf
 };
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 void MagneticReferenceTracker::set(const MagneticReference& reference, bool learn) {
   reference_ = reference;
@@ -86,4 +86,4 @@ void MagneticReferenceTracker::declination_sin_cos(double& sin_d, double& cos_d)
   cos_d = cos_declination_;
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

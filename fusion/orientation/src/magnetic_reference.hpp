@@ -7,13 +7,13 @@
 //
 // Units: µT, rad (dip positive down, declination east of true north), seconds, device
 // nanoseconds. Thread safety: none; a value member of one filter.
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 
 #include <cstdint>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 class MagneticReferenceTracker {
 public:
@@ -51,4 +51,4 @@ private:
   double cached_declination_rad_ = 0.0, sin_declination_ = 0.0, cos_declination_ = 1.0;
 };
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

@@ -8,7 +8,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace ave::fusion {
+namespace ave::fusion::orientation {
 
 void OrientationFilter::Impl::on_mag(std::int64_t device_ns, const Eigen::Vector3d& m_raw_B) {
   if (!initialized_) return;  // heading needs a level reference first
@@ -107,4 +107,4 @@ void OrientationFilter::Impl::hard_iron_applied(std::int64_t device_ns) {
   if (options_.keep_smoother_history) smoother_open(Eigen::Matrix3d::Zero(), false, device_ns);
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::orientation

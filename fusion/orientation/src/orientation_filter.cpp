@@ -15,13 +15,13 @@
 //  - The magnetometer's expected strength and dip are learned from the first second of data
 //    (indoors they differ from the WMM) and then adapted slowly while undisturbed; a sample is
 //    disturbed when its strength or dip leaves the gates around that reference.
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include "orientation_filter_impl.hpp"
 #include "orientation_math.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/core/text.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/core/text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -31,7 +31,7 @@
 #include <stdexcept>
 #include <utility>
 
-namespace ave::fusion {
+namespace ave::fusion::orientation {
 namespace {
 
 // Visits every option with its name, so printing and parsing cannot drift apart.
@@ -170,18 +170,18 @@ OrientationFilterOptions OrientationFilterOptions::parse(const std::string& text
     ++line_no;
     if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
     constexpr std::string_view blanks = " \t\r";
-    line = std::string(trim(line, blanks));
+    line = std::string(base::core::trim(line, blanks));
     if (line.empty()) continue;
     const auto eq = line.find('=');
-    if (eq == std::string::npos) throw InputError(source, "line " + std::to_string(line_no) + ": expected key=value");
-    const std::string key(trim(std::string_view(line).substr(0, eq), blanks));
-    const std::string value(trim(std::string_view(line).substr(eq + 1), blanks));
+    if (eq == std::string::npos) throw base::core::InputError(source, "line " + std::to_string(line_no) + ": expected key=value");
+    const std::string key(base::core::trim(std::string_view(line).substr(0, eq), blanks));
+    const std::string value(base::core::trim(std::string_view(line).substr(eq + 1), blanks));
     bool found = false;
     if (key == "mode") {
       found = true;
       if (value == "imu_6d") o.mode = OrientationMode::imu_6d;
       else if (value == "marg_9d") o.mode = OrientationMode::marg_9d;
-      else throw InputError(source, "line " + std::to_string(line_no) + ": mode must be imu_6d or marg_9d");
+      else throw base::core::InputError(source, "line " + std::to_string(line_no) + ": mode must be imu_6d or marg_9d");
     }
     visit_options(o, [&](const char* name, auto& v) {
       if (found || key != name) return;
@@ -191,20 +191,20 @@ OrientationFilterOptions OrientationFilterOptions::parse(const std::string& text
       if constexpr (std::is_same_v<T, bool>) {
         if (value == "true" || value == "1") v = true;
         else if (value == "false" || value == "0") v = false;
-        else throw InputError(source, "line " + std::to_string(line_no) + ": " + key + " must be true or false");
+        else throw base::core::InputError(source, "line " + std::to_string(line_no) + ": " + key + " must be true or false");
       } else {
         T parsed{};
         vs >> parsed;
-        if (!vs || !vs.eof()) throw InputError(source, "line " + std::to_string(line_no) + ": bad value for " + key);
+        if (!vs || !vs.eof()) throw base::core::InputError(source, "line " + std::to_string(line_no) + ": bad value for " + key);
         v = parsed;
       }
     });
-    if (!found) throw InputError(source, "line " + std::to_string(line_no) + ": unknown option " + key);
+    if (!found) throw base::core::InputError(source, "line " + std::to_string(line_no) + ": unknown option " + key);
   }
   try {
     validate(o);
   } catch (const std::invalid_argument& e) {
-    throw InputError(source, e.what());
+    throw base::core::InputError(source, e.what());
   }
   return o;
 }
@@ -226,13 +226,13 @@ OrientationFilter::~OrientationFilter() = default;
 void OrientationFilter::set_magnetic_reference(const MagneticReference& reference) {
   impl_->set_magnetic_reference(reference);
 }
-void OrientationFilter::add_gyro(const GyroSample& s) {
+void OrientationFilter::add_gyro(const base::core::GyroSample& s) {
   impl_->enqueue(Impl::Kind::gyro, s.t.device_ns, s.omega_B_rad_s);
 }
-void OrientationFilter::add_accel(const AccelSample& s) {
+void OrientationFilter::add_accel(const base::core::AccelSample& s) {
   impl_->enqueue(Impl::Kind::accel, s.t.device_ns, s.f_B_m_s2);
 }
-void OrientationFilter::add_mag(const MagSample& s) { impl_->enqueue(Impl::Kind::mag, s.t.device_ns, s.m_B_uT); }
+void OrientationFilter::add_mag(const base::core::MagSample& s) { impl_->enqueue(Impl::Kind::mag, s.t.device_ns, s.m_B_uT); }
 void OrientationFilter::flush() { impl_->drain(std::numeric_limits<std::int64_t>::max()); }
 void OrientationFilter::update(std::int64_t device_ns, const Eigen::Vector3d& gyro_B_rad_s,
                                const Eigen::Vector3d& accel_B_m_s2, const Eigen::Vector3d* mag_B_uT) {
@@ -515,4 +515,4 @@ std::optional<OrientationEstimate> OrientationFilter::Impl::estimate_at(std::int
   return between(a, b, device_ns);
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::orientation

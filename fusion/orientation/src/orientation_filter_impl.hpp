@@ -22,7 +22,7 @@
 #include "rest_detector.hpp"
 #include "sample_screen.hpp"
 
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -32,7 +32,7 @@
 #include <optional>
 #include <vector>
 
-namespace ave::fusion {
+namespace ave::fusion::orientation {
 
 struct OrientationFilter::Impl {
   using Kind = orientation_detail::SensorKind;
@@ -117,4 +117,4 @@ struct OrientationFilter::Impl {
   OrientationWarnings warnings_;
 };
 
-} // namespace ave::fusion
+} // namespace ave::fusion::orientation

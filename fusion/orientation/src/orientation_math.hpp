@@ -10,7 +10,7 @@
 
 #include <cmath>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
@@ -67,4 +67,4 @@ inline bool kalman_tilt(Mat6& P, Vec6& dx, const Eigen::Vector2d& h, double y, d
   return true;
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

@@ -3,7 +3,7 @@
 
 #include <Eigen/Cholesky>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 void OrientationSmoother::close(const Eigen::Quaterniond& q, const Eigen::Vector3d& b, const Mat6& P) {
   if (events_.empty()) return;
@@ -79,4 +79,4 @@ std::vector<OrientationEstimate> OrientationSmoother::smooth(const Eigen::Quater
   return out;
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

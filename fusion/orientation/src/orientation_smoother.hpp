@@ -10,7 +10,7 @@
 // value member of one filter.
 #include "orientation_math.hpp"
 
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -19,7 +19,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 class OrientationSmoother {
 public:
@@ -51,4 +51,4 @@ private:
   std::vector<Event> events_;
 };
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

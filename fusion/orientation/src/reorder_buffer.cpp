@@ -3,7 +3,7 @@
 
 #include <algorithm>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 bool ReorderBuffer::push(SensorKind kind, std::int64_t device_ns, const Eigen::Vector3d& v,
                          OrientationWarnings& warnings) {
@@ -43,4 +43,4 @@ bool ReorderBuffer::advance_to(std::int64_t device_ns) {
   return true;
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

@@ -7,7 +7,7 @@
 //
 // Units: device nanoseconds; the sample vector is the sensor's own (rad/s, m/s², µT, body).
 // Thread safety: none; a value member of one filter.
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 
@@ -17,7 +17,7 @@
 #include <limits>
 #include <vector>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 // The order of the kinds is the processing order of samples with equal device time.
 enum class SensorKind : std::uint8_t { gyro = 0, accel = 1, mag = 2 };
@@ -68,4 +68,4 @@ void ReorderBuffer::drain(std::int64_t up_to_ns, Process&& process) {
   pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(n));
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

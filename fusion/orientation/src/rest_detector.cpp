@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-namespace ave::fusion {
+namespace ave::fusion::orientation {
 namespace orientation_detail {
 
 void RestDetector::add_accel(double dt_s, const Eigen::Vector3d& f_B, const OrientationFilterOptions& o) {
@@ -53,4 +53,4 @@ void OrientationFilter::Impl::update_rest(double dt_s, const Eigen::Vector3d& om
   apply_correction(dx);
 }
 
-} // namespace ave::fusion
+} // namespace ave::fusion::orientation

@@ -5,11 +5,11 @@
 // filter then takes the mean rate as a measurement of the gyro bias (rest_detector.cpp).
 //
 // Units: rad/s, m/s² (body), seconds. Thread safety: none; a value member of one filter.
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 class RestDetector {
 public:
@@ -39,4 +39,4 @@ private:
   bool at_rest_ = false;
 };
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

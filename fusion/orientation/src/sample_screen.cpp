@@ -1,7 +1,7 @@
 // Input sanity test of OrientationFilter; see sample_screen.hpp.
 #include "sample_screen.hpp"
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 bool SampleScreen::accept(SensorKind kind, const Eigen::Vector3d& v, std::uint32_t stuck_max_repeats,
                           OrientationWarnings& warnings) {
@@ -27,4 +27,4 @@ bool SampleScreen::accept(SensorKind kind, const Eigen::Vector3d& v, std::uint32
   return true;
 }
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

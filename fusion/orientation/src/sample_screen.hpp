@@ -7,7 +7,7 @@
 // member of one filter.
 #include "reorder_buffer.hpp"
 
-#include "ave/fusion/orientation_filter.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
 
 #include <Eigen/Core>
 
@@ -15,7 +15,7 @@
 #include <cstdint>
 #include <limits>
 
-namespace ave::fusion::orientation_detail {
+namespace ave::fusion::orientation::orientation_detail {
 
 class SampleScreen {
 public:
@@ -32,4 +32,4 @@ private:
   std::array<StuckTracker, 3> stuck_;  // per SensorKind
 };
 
-} // namespace ave::fusion::orientation_detail
+} // namespace ave::fusion::orientation::orientation_detail

@@ -1,18 +1,18 @@
-#include "ave/placement/placement.hpp"
+#include "fusion/placement/placement.hpp"
 
-#include "ave/core/so3.hpp"
+#include "ave/base/core/so3.hpp"
 
 #include <Eigen/Geometry>
 
 #include <array>
 #include <cmath>
 
-namespace ave::placement {
+namespace ave::fusion::placement {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-bool finite_box(const detect::BoxPx& b) {
+bool finite_box(const perception::detect::BoxPx& b) {
   return std::isfinite(b.x_px) && std::isfinite(b.y_px) && std::isfinite(b.w_px) && std::isfinite(b.h_px) &&
          b.w_px >= 0.0 && b.h_px > 0.0;
 }
@@ -24,24 +24,24 @@ bool usable_covariance(const Eigen::Matrix<double, 6, 6>& c) {
   return true;
 }
 
-bool stands_on(world::SurfaceKind kind) {
-  return kind == world::SurfaceKind::terrain || kind == world::SurfaceKind::ground_plane ||
-         kind == world::SurfaceKind::building_roof;
+bool stands_on(world::raycast::SurfaceKind kind) {
+  return kind == world::raycast::SurfaceKind::terrain || kind == world::raycast::SurfaceKind::ground_plane ||
+         kind == world::raycast::SurfaceKind::building_roof;
 }
 
 // The ray of the foot pixel for a perturbation x = [δθ, δp_W, δu, δv] of the nominal pose and pixel.
 struct FootRay {
   const PixelCamera& camera;
-  const world::WorldRaycaster& world;
+  const world::raycast::WorldRaycaster& world;
   Eigen::Matrix3d R_W_C;
   Eigen::Vector3d p_W_m;
   Eigen::Vector2d foot_px;
   RotationErrorSide side;
 
-  std::optional<world::RayHit> cast(const Eigen::Matrix<double, 8, 1>& x) const {
+  std::optional<world::raycast::RayHit> cast(const Eigen::Matrix<double, 8, 1>& x) const {
     const auto ray = camera.ray_C(foot_px + x.segment<2>(6));
     if (!ray) return std::nullopt;
-    const Eigen::Matrix3d dR = so3_exp_matrix(x.head<3>());
+    const Eigen::Matrix3d dR = base::core::so3_exp_matrix(x.head<3>());
     const Eigen::Matrix3d R = side == RotationErrorSide::camera ? Eigen::Matrix3d(R_W_C * dR) : Eigen::Matrix3d(dR * R_W_C);
     return world.cast(p_W_m + x.segment<3>(3), R * *ray);
   }
@@ -49,7 +49,7 @@ struct FootRay {
 
 // Projected image height (px) of an upright object of height_m standing at foot_W, or nullopt
 // when either end does not project.
-std::optional<double> projected_height_px(const PixelCamera& camera, const world::CameraPose& pose,
+std::optional<double> projected_height_px(const PixelCamera& camera, const world::camera::CameraPose& pose,
                                           const Eigen::Vector3d& foot_W, double height_m) {
   const auto foot = camera.project_C(pose.to_camera(foot_W));
   const auto head = camera.project_C(pose.to_camera(foot_W + Eigen::Vector3d(0, 0, height_m)));
@@ -58,7 +58,7 @@ std::optional<double> projected_height_px(const PixelCamera& camera, const world
   return std::abs(foot->y() - head->y());
 }
 
-void range_check(Placement& out, const PixelCamera& camera, const world::CameraPose& pose, const detect::BoxPx& box,
+void range_check(Placement& out, const PixelCamera& camera, const world::camera::CameraPose& pose, const perception::detect::BoxPx& box,
                  const PlacementOptions& options) {
   if (!out.height_prior) return;
   const HeightPrior& prior = *out.height_prior;
@@ -140,7 +140,7 @@ std::string_view to_string(RangeConsistency c) {
 }
 
 Placement place(const PixelCamera& camera, const Eigen::Matrix<double, 6, 6>& pose_covariance,
-                const detect::BoxPx& box, std::string_view label, const world::WorldRaycaster& world,
+                const perception::detect::BoxPx& box, std::string_view label, const world::raycast::WorldRaycaster& world,
                 const PlacementOptions& options) {
   Placement out;
   if (!finite_box(box) || !usable_covariance(pose_covariance)) return out;
@@ -150,7 +150,7 @@ Placement place(const PixelCamera& camera, const Eigen::Matrix<double, 6, 6>& po
   out.top_at_image_edge = box.y_px <= options.image_edge_margin_px;
   if (const auto it = options.height_priors.find(label); it != options.height_priors.end()) out.height_prior = it->second;
 
-  const world::CameraPose pose = camera.pose_W_C();
+  const world::camera::CameraPose pose = camera.pose_W_C();
   const FootRay foot{camera, world, pose.q_W_C.normalized().toRotationMatrix(), pose.p_W_m, out.foot_px,
                      options.rotation_error_side};
   if (!camera.ray_C(out.foot_px)) return out;  // invalid_input
@@ -221,16 +221,16 @@ Placement place(const PixelCamera& camera, const Eigen::Matrix<double, 6, 6>& po
   return out;
 }
 
-Placement place(const world::CameraIntrinsics& intrinsics, const world::CameraPose& pose_W_C,
-                const Eigen::Matrix<double, 6, 6>& pose_covariance, const detect::BoxPx& box, std::string_view label,
-                const world::WorldRaycaster& world, const PlacementOptions& options) {
+Placement place(const world::camera::CameraIntrinsics& intrinsics, const world::camera::CameraPose& pose_W_C,
+                const Eigen::Matrix<double, 6, 6>& pose_covariance, const perception::detect::BoxPx& box, std::string_view label,
+                const world::raycast::WorldRaycaster& world, const PlacementOptions& options) {
   return place(PinholePixelCamera(intrinsics, pose_W_C), pose_covariance, box, label, world, options);
 }
 
-Placement place(const world::TsaiCamera& camera, const Eigen::Matrix<double, 6, 6>& pose_covariance,
-                const detect::BoxPx& box, std::string_view label, const world::WorldRaycaster& world,
+Placement place(const world::camera::TsaiCamera& camera, const Eigen::Matrix<double, 6, 6>& pose_covariance,
+                const perception::detect::BoxPx& box, std::string_view label, const world::raycast::WorldRaycaster& world,
                 const PlacementOptions& options) {
   return place(TsaiPixelCamera(camera), pose_covariance, box, label, world, options);
 }
 
-} // namespace ave::placement
+} // namespace ave::fusion::placement

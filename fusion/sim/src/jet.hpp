@@ -4,7 +4,7 @@
 // position, velocity and acceleration (or an angle and its rate) that agree exactly.
 #include <cmath>
 
-namespace ave::sim::detail {
+namespace ave::fusion::sim::detail {
 
 struct Jet {
   double v = 0.0;   // value
@@ -55,4 +55,4 @@ inline Jet smootherstep(Jet x) {
   return {s, s1 * x.d1, s2 * x.d1 * x.d1 + s1 * x.d2};
 }
 
-} // namespace ave::sim::detail
+} // namespace ave::fusion::sim::detail

@@ -1,8 +1,8 @@
-#include "ave/fusion/sim/random.hpp"
+#include "fusion/sim/random.hpp"
 
 #include <cmath>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 
 namespace {
 std::uint64_t splitmix64(std::uint64_t x) {
@@ -59,4 +59,4 @@ double Rng::exponential(double mean) {
   return -mean * std::log(1.0 - uniform());
 }
 
-} // namespace ave::sim
+} // namespace ave::fusion::sim

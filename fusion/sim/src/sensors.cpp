@@ -1,7 +1,7 @@
-#include "ave/fusion/sim/sensors.hpp"
+#include "fusion/sim/sensors.hpp"
 
-#include "ave/geo/geoid.hpp"
-#include "ave/geo/world_frame.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ave/base/geo/world_frame.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 
 namespace {
 
@@ -135,7 +135,7 @@ Eigen::Vector3d MagSim::measure(double t_s, const Eigen::Quaterniond& q_W_B) {
 
 // ---------------------------------------------------------------------------------------------
 
-GnssSim::GnssSim(const GnssOptions& options, Rng rng, const geo::WorldFrame& frame, const geo::Egm96Geoid& geoid)
+GnssSim::GnssSim(const GnssOptions& options, Rng rng, const base::geo::WorldFrame& frame, const base::geo::Egm96Geoid& geoid)
     : options_(options), rng_(rng), frame_(&frame), geoid_(&geoid) {
   if (!(options.rate_hz >= 0.1 && options.rate_hz <= 20.0)) throw std::invalid_argument("GNSS rate must be in [0.1, 20] Hz");
   require_non_negative(options.horizontal_white_sigma_m, "GNSS horizontal white sigma");
@@ -150,7 +150,7 @@ GnssSim::GnssSim(const GnssOptions& options, Rng rng, const geo::WorldFrame& fra
   correlated_m_ = sigma.cwiseProduct(rng_.normal3());  // stationary from the first fix
 }
 
-std::optional<GnssFix> GnssSim::measure(double t_s, const TrajectoryState& truth) {
+std::optional<base::core::GnssFix> GnssSim::measure(double t_s, const TrajectoryState& truth) {
   const Eigen::Vector3d sigma_c(options_.horizontal_correlated_sigma_m, options_.horizontal_correlated_sigma_m,
                                 options_.vertical_correlated_sigma_m);
   if (last_t_s_) {
@@ -169,8 +169,8 @@ std::optional<GnssFix> GnssSim::measure(double t_s, const TrajectoryState& truth
   // The error is drawn in east/north/up; over a fix's few metres W's grid axes and ENU coincide
   // to the meridian convergence (~1°), well inside the model's own uncertainty.
   const Eigen::Vector3d p = truth.p_W_m + correlated_m_ + white;
-  const geo::Geodetic g = frame_->to_geodetic(p.head<2>());
-  GnssFix fix;
+  const base::geo::Geodetic g = frame_->to_geodetic(p.head<2>());
+  base::core::GnssFix fix;
   fix.lat_deg = g.lat_deg;
   fix.lon_deg = g.lon_deg;
   fix.h_ellipsoid_m = geoid_->ellipsoid_from_msl_m(p.z(), g.lat_deg, g.lon_deg);  // W's z is orthometric
@@ -257,4 +257,4 @@ std::int64_t DeliverySim::host_ns(std::int64_t true_ns) {
   return last_host_ns_;
 }
 
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,7 +1,7 @@
-#include "ave/fusion/sim/sim_log_io.hpp"
+#include "fusion/sim/sim_log_io.hpp"
 
-#include "ave/core/atomic_file.hpp"
-#include "ave/core/error.hpp"
+#include "ave/base/core/atomic_file.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -40,7 +40,7 @@ struct adl_serializer<Eigen::Matrix3d> {
 };
 } // namespace nlohmann
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 
 using nlohmann::json;
 
@@ -149,15 +149,15 @@ public:
   CsvFile(std::filesystem::path path, std::string_view header, std::size_t columns)
       : path_(std::move(path)), columns_(columns) {
     std::ifstream in(path_, std::ios::binary);
-    if (!in) throw InputError(path_.string(), "cannot open");
+    if (!in) throw base::core::InputError(path_.string(), "cannot open");
     std::ostringstream ss;
     ss << in.rdbuf();
     text_ = ss.str();
-    if (text_.empty()) throw InputError(path_.string(), "empty file (no header)");
-    if (text_.back() != '\n') throw InputError(path_.string(), "truncated: the last line has no newline");
+    if (text_.empty()) throw base::core::InputError(path_.string(), "empty file (no header)");
+    if (text_.back() != '\n') throw base::core::InputError(path_.string(), "truncated: the last line has no newline");
     std::string_view first;
-    if (!next_line(first)) throw InputError(path_.string(), "no header");
-    if (first != header) throw InputError(path_.string(), "line 1: expected the header '" + std::string(header) + "'");
+    if (!next_line(first)) throw base::core::InputError(path_.string(), "no header");
+    if (first != header) throw base::core::InputError(path_.string(), "line 1: expected the header '" + std::string(header) + "'");
   }
 
   // Advances to the next data row; false at the end of the file.
@@ -187,7 +187,7 @@ public:
   const std::filesystem::path& path() const { return path_; }
 
   [[noreturn]] void fail(const std::string& what) const {
-    throw InputError(path_.string(), fmt::format("line {}: {}", line_no_, what));
+    throw base::core::InputError(path_.string(), fmt::format("line {}: {}", line_no_, what));
   }
 
 private:
@@ -226,7 +226,7 @@ std::size_t count_columns(std::string_view header) {
 void check_count(const CsvFile& f, const json& counts, const char* key) {
   const auto expected = counts.at(key).get<std::size_t>();
   if (f.rows() != expected)
-    throw InputError(f.path().string(), fmt::format("{} rows, but meta.json announces {} (truncated?)", f.rows(), expected));
+    throw base::core::InputError(f.path().string(), fmt::format("{} rows, but meta.json announces {} (truncated?)", f.rows(), expected));
 }
 
 // gyro, accel and mag share one layout: device_ns, host_ns, then one body-frame vector.
@@ -271,7 +271,7 @@ std::string sim_meta_json(const SimLog& log) {
 void write_sim_log(const SimLog& log, const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw OutputError(dir.string(), "cannot create the directory: " + ec.message());
+  if (ec) throw base::core::OutputError(dir.string(), "cannot create the directory: " + ec.message());
   auto out = [](Buffer& b) { return std::back_inserter(b); };
   {
     Buffer b;
@@ -281,7 +281,7 @@ void write_sim_log(const SimLog& log, const std::filesystem::path& dir) {
       put_vec(b, s.omega_B_rad_s);
       b.push_back('\n');
     }
-    write_file_atomically(dir / "gyro.csv", std::string_view(b.data(), b.size()));
+    base::core::write_file_atomically(dir / "gyro.csv", std::string_view(b.data(), b.size()));
   }
   {
     Buffer b;
@@ -291,7 +291,7 @@ void write_sim_log(const SimLog& log, const std::filesystem::path& dir) {
       put_vec(b, s.f_B_m_s2);
       b.push_back('\n');
     }
-    write_file_atomically(dir / "accel.csv", std::string_view(b.data(), b.size()));
+    base::core::write_file_atomically(dir / "accel.csv", std::string_view(b.data(), b.size()));
   }
   {
     Buffer b;
@@ -301,7 +301,7 @@ void write_sim_log(const SimLog& log, const std::filesystem::path& dir) {
       put_vec(b, s.m_B_uT);
       b.push_back('\n');
     }
-    write_file_atomically(dir / "mag.csv", std::string_view(b.data(), b.size()));
+    base::core::write_file_atomically(dir / "mag.csv", std::string_view(b.data(), b.size()));
   }
   {
     Buffer b;
@@ -316,7 +316,7 @@ void write_sim_log(const SimLog& log, const std::filesystem::path& dir) {
         fmt::format_to(out(b), ",,,,\n");
       }
     }
-    write_file_atomically(dir / "gnss.csv", std::string_view(b.data(), b.size()));
+    base::core::write_file_atomically(dir / "gnss.csv", std::string_view(b.data(), b.size()));
   }
   {
     Buffer b;
@@ -327,7 +327,7 @@ void write_sim_log(const SimLog& log, const std::filesystem::path& dir) {
       fmt::format_to(out(b), "{},{},{},{},{}\n", f.frame_id, f.exposure_start.device_ns, f.exposure_start.host_ns,
                      f.exposure_ns, mid);
     }
-    write_file_atomically(dir / "frames.csv", std::string_view(b.data(), b.size()));
+    base::core::write_file_atomically(dir / "frames.csv", std::string_view(b.data(), b.size()));
   }
   {
     Buffer b;
@@ -343,9 +343,9 @@ void write_sim_log(const SimLog& log, const std::filesystem::path& dir) {
       put_vec(b, r.accel_bias_m_s2);
       b.push_back('\n');
     }
-    write_file_atomically(dir / "truth.csv", std::string_view(b.data(), b.size()));
+    base::core::write_file_atomically(dir / "truth.csv", std::string_view(b.data(), b.size()));
   }
-  write_file_atomically(dir / "meta.json", sim_meta_json(log));
+  base::core::write_file_atomically(dir / "meta.json", sim_meta_json(log));
 }
 
 SimLog read_sim_log(const std::filesystem::path& dir) {
@@ -354,31 +354,31 @@ SimLog read_sim_log(const std::filesystem::path& dir) {
   json counts;
   {
     std::ifstream in(meta_path, std::ios::binary);
-    if (!in) throw InputError(meta_path.string(), "cannot open (not a sim log directory?)");
+    if (!in) throw base::core::InputError(meta_path.string(), "cannot open (not a sim log directory?)");
     try {
       const json meta = json::parse(in);
       if (meta.at("format").get<std::string>() != "ave-sim-log")
-        throw InputError(meta_path.string(), "not an ave-sim-log");
+        throw base::core::InputError(meta_path.string(), "not an ave-sim-log");
       const int version = meta.at("format_version").get<int>();
       if (version != kFormatVersion)
-        throw InputError(meta_path.string(), fmt::format("format_version {} is not supported (expected {})", version, kFormatVersion));
+        throw base::core::InputError(meta_path.string(), fmt::format("format_version {} is not supported (expected {})", version, kFormatVersion));
       log.options = options_from_json(meta.at("options"));
       meta.at("truth_parameters").get_to(log.params);
       counts = meta.at("counts");
       for (const char* key : {"gyro", "accel", "mag", "gnss", "frames", "truth"}) (void)counts.at(key).get<std::size_t>();
     } catch (const json::exception& e) {
-      throw InputError(meta_path.string(), e.what());
+      throw base::core::InputError(meta_path.string(), e.what());
     } catch (const std::invalid_argument& e) {
-      throw InputError(meta_path.string(), e.what());
+      throw base::core::InputError(meta_path.string(), e.what());
     }
   }
-  read_vector_stream(dir / "gyro.csv", kGyroHeader, counts, "gyro", &GyroSample::omega_B_rad_s, log.gyro);
-  read_vector_stream(dir / "accel.csv", kAccelHeader, counts, "accel", &AccelSample::f_B_m_s2, log.accel);
-  read_vector_stream(dir / "mag.csv", kMagHeader, counts, "mag", &MagSample::m_B_uT, log.mag);
+  read_vector_stream(dir / "gyro.csv", kGyroHeader, counts, "gyro", &base::core::GyroSample::omega_B_rad_s, log.gyro);
+  read_vector_stream(dir / "accel.csv", kAccelHeader, counts, "accel", &base::core::AccelSample::f_B_m_s2, log.accel);
+  read_vector_stream(dir / "mag.csv", kMagHeader, counts, "mag", &base::core::MagSample::m_B_uT, log.mag);
   {
     CsvFile f(dir / "gnss.csv", kGnssHeader, count_columns(kGnssHeader));
     while (f.next_row()) {
-      GnssFix s;
+      base::core::GnssFix s;
       s.t = {f.i64(0), f.i64(1)};
       s.lat_deg = f.f64(2);
       s.lon_deg = f.f64(3);
@@ -397,7 +397,7 @@ SimLog read_sim_log(const std::filesystem::path& dir) {
   {
     CsvFile f(dir / "frames.csv", kFramesHeader, count_columns(kFramesHeader));
     while (f.next_row()) {
-      FrameTiming t;
+      base::core::FrameTiming t;
       t.frame_id = f.u64(0);
       t.exposure_start = {f.i64(1), f.i64(2)};
       t.exposure_ns = f.i64(3);
@@ -427,4 +427,4 @@ SimLog read_sim_log(const std::filesystem::path& dir) {
   return log;
 }
 
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,6 +1,6 @@
-#include "ave/fusion/sim/simulator.hpp"
+#include "fusion/sim/simulator.hpp"
 
-#include "ave/geo/magnetic_model.hpp"
+#include "ave/base/geo/magnetic_model.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 
 namespace {
 
@@ -84,8 +84,8 @@ SimLog simulate(const SimOptions& o) {
     if (!std::isfinite(w.start_s) || !(w.duration_s >= 0.0)) throw std::invalid_argument("gnss.outages: bad window");
 
   const Trajectory trajectory(o.scenario, o.duration_s, o.seed, o.start_W_m);
-  const geo::WorldFrame frame(o.anchor);
-  const geo::Egm96Geoid geoid(o.geoid_grid);
+  const base::geo::WorldFrame frame(o.anchor);
+  const base::geo::Egm96Geoid geoid(o.geoid_grid);
 
   SimLog log;
   log.options = o;
@@ -100,7 +100,7 @@ SimLog simulate(const SimOptions& o) {
   if (o.earth_field_from_wmm) {
     const double h_ellipsoid_m = o.start_W_m.z() + P.geoid_undulation_m;
     P.earth_field_enu_uT =
-        geo::MagneticModel::wmm2025().field(o.anchor.lat_deg, o.anchor.lon_deg, h_ellipsoid_m, o.decimal_year).b_enu_uT;
+        base::geo::MagneticModel::wmm2025().field(o.anchor.lat_deg, o.anchor.lon_deg, h_ellipsoid_m, o.decimal_year).b_enu_uT;
   }
   P.earth_field_W_uT = enu_to_W * P.earth_field_enu_uT;
   if (o.earth_rotation) {
@@ -135,10 +135,10 @@ SimLog simulate(const SimOptions& o) {
       const Eigen::Vector3d f_B = q_B_W * (s.a_W_m_s2 + g_up);
       const Eigen::Vector3d omega_in = s.omega_B_rad_s + q_B_W * P.earth_rate_W_rad_s;
       TruthSample row = make_truth(t_ns, clock, s);
-      GyroSample gs;
+      base::core::GyroSample gs;
       gs.omega_B_rad_s = gyro.measure(omega_in, dt);
       gs.t = {row.device_ns, gyro_delivery.host_ns(t_ns)};
-      AccelSample as;
+      base::core::AccelSample as;
       as.f_B_m_s2 = accel.measure(f_B, dt);
       as.t = {row.device_ns, accel_delivery.host_ns(t_ns)};
       row.gyro_bias_rad_s = gyro.bias_rad_s();
@@ -170,7 +170,7 @@ SimLog simulate(const SimOptions& o) {
     for (const std::int64_t t_ns : sample_times_ns(o.mag.rate_hz, 0.0013, o.duration_s)) {
       const TrajectoryState s = trajectory.state_at(to_s(t_ns));
       TruthSample row = with_bias(make_truth(t_ns, clock, s));
-      MagSample ms;
+      base::core::MagSample ms;
       ms.m_B_uT = mag.measure(to_s(t_ns), s.q_W_B);
       ms.t = {row.device_ns, delivery.host_ns(t_ns)};
       log.mag.push_back(ms);
@@ -184,7 +184,7 @@ SimLog simulate(const SimOptions& o) {
     DeliverySim delivery(o.gnss_delivery, P.host_epoch_ns, Rng(stream_seed(o.seed, "gnss_delivery")));
     for (const std::int64_t t_ns : sample_times_ns(o.gnss.rate_hz, 0.25, o.duration_s)) {
       const TrajectoryState s = trajectory.state_at(to_s(t_ns));
-      std::optional<GnssFix> fix = gnss.measure(to_s(t_ns), s);
+      std::optional<base::core::GnssFix> fix = gnss.measure(to_s(t_ns), s);
       if (!fix) continue;
       TruthSample row = with_bias(make_truth(t_ns, clock, s));
       fix->t = {row.device_ns, delivery.host_ns(t_ns)};
@@ -204,7 +204,7 @@ SimLog simulate(const SimOptions& o) {
       const std::int64_t exposure_ns = to_ns(ev.exposure_s);
       if (start_ns + exposure_ns > end_ns) break;
       const std::int64_t mid_ns = start_ns + exposure_ns / 2;
-      FrameTiming f;
+      base::core::FrameTiming f;
       f.frame_id = ev.frame_id;
       f.exposure_ns = exposure_ns;
       // The reported stamp is the device clock at the true start, off by the stamp error.
@@ -264,4 +264,4 @@ TruthSample SimLog::frame_truth(std::size_t i) const {
   return truth_at_true(frame_true_mid_ns[i]);
 }
 
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,6 +1,6 @@
-#include "ave/fusion/sim/trajectory.hpp"
+#include "fusion/sim/trajectory.hpp"
 
-#include "ave/fusion/sim/random.hpp"
+#include "fusion/sim/random.hpp"
 #include "jet.hpp"
 
 #include <algorithm>
@@ -10,7 +10,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 
 using detail::Jet;
 
@@ -289,4 +289,4 @@ TrajectoryState Trajectory::state_at(double t_s) const {
   return s;
 }
 
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,11 +1,11 @@
-#include "ave/tracking/motion_filter.hpp"
+#include "fusion/tracking/motion_filter.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
 #include <cmath>
 
-namespace ave::tracking {
+namespace ave::fusion::tracking {
 
 GroundMotionFilter::GroundMotionFilter(std::int64_t time_ns, const Eigen::Vector3d& p_W_m,
                                        const Eigen::Matrix3d& cov_W_m2, double initial_speed_sigma_mps)
@@ -74,4 +74,4 @@ Eigen::Matrix3d GroundMotionFilter::position_covariance_m2() const {
   return c;
 }
 
-} // namespace ave::tracking
+} // namespace ave::fusion::tracking

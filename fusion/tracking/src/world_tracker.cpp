@@ -1,6 +1,6 @@
-#include "ave/tracking/world_tracker.hpp"
+#include "fusion/tracking/world_tracker.hpp"
 
-#include "ave/assignment/assignment.hpp"
+#include "fusion/assignment/assignment.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -10,7 +10,7 @@
 #include <map>
 #include <stdexcept>
 
-namespace ave::tracking {
+namespace ave::fusion::tracking {
 
 namespace {
 
@@ -189,7 +189,7 @@ std::vector<SightingResult> WorldTracker::update(std::int64_t time_ns, std::span
   for (Eigen::Index i = 0; i < cost.size(); ++i)
     if (std::isfinite(cost.data()[i])) cost.data()[i] -= min_cost;
 
-  const std::vector<int> row_to_col = assignment::solve_min_cost_assignment(cost);
+  const std::vector<int> row_to_col = fusion::assignment::solve_min_cost_assignment(cost);
 
   std::vector<SightingResult> results(sightings.size());
   for (std::size_t c = 0; c < sightings.size(); ++c) results[c].handle = sightings[c].handle;
@@ -297,7 +297,7 @@ void WorldTracker::revive_ended_tracks(std::int64_t time_ns, std::span<const Sig
       cost(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(k)) = app;
     }
   }
-  const std::vector<int> row_to_col = assignment::solve_min_cost_assignment(cost);
+  const std::vector<int> row_to_col = fusion::assignment::solve_min_cost_assignment(cost);
   for (std::size_t r = 0; r < ended.size(); ++r) {
     const int k = row_to_col[r];
     if (k < 0 || !std::isfinite(cost(static_cast<Eigen::Index>(r), k))) continue;
@@ -329,4 +329,4 @@ const Track* WorldTracker::track(std::int64_t id) const {
   return nullptr;
 }
 
-} // namespace ave::tracking
+} // namespace ave::fusion::tracking

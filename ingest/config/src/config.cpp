@@ -1,7 +1,7 @@
-#include "ave/daemon/config.hpp"
+#include "ingest/config/config.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/core/json_text.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/core/json_text.hpp"
 
 #include <arpa/inet.h>
 #include <fmt/format.h>
@@ -16,7 +16,7 @@
 #include <sstream>
 #include <stdexcept>
 
-namespace ave::daemon {
+namespace ave::ingest::config {
 namespace {
 
 using nlohmann::json;
@@ -94,7 +94,7 @@ struct Ctx {
   std::string source;
   fs::path base_dir;
   [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    throw InputError(source, path.empty() ? what : fmt::format("{}: {}", path, what));
+    throw base::core::InputError(source, path.empty() ? what : fmt::format("{}: {}", path, what));
   }
 };
 
@@ -175,7 +175,7 @@ public:
           v->get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
         ctx_.fail(sub(key), fmt::format("{} is out of range [{}, {}]{}", v->get<std::uint64_t>(), lo, hi, u));
       if (ok) x = v->get<std::int64_t>();
-      if (!ok) ctx_.fail(sub(key), fmt::format("expected an integer, got {}", v->is_number() ? json_text(*v) : type_name(*v)));
+      if (!ok) ctx_.fail(sub(key), fmt::format("expected an integer, got {}", v->is_number() ? base::core::json_text(*v) : type_name(*v)));
       if (x < lo || x > hi) ctx_.fail(sub(key), fmt::format("{} is out of range [{}, {}]{}", x, lo, hi, u));
       out = x;
     }
@@ -194,7 +194,7 @@ public:
     if (!v.is_number()) ctx_.fail(where, fmt::format("expected a number, got {}", type_name(v)));
     const double x = v.get<double>();
     if (!std::isfinite(x) || x < lo || x > hi)
-      ctx_.fail(where, fmt::format("{} is out of range [{}, {}]{}", json_text(v), lo, hi,
+      ctx_.fail(where, fmt::format("{} is out of range [{}, {}]{}", base::core::json_text(v), lo, hi,
                                    unit.empty() ? "" : fmt::format(" {}", unit)));
     return x;
   }
@@ -363,7 +363,7 @@ Extrinsics read_extrinsics(Obj& parent, const json& v, std::optional<Platform> p
     if (const json* r = m.get("screen_rotation")) {
       if (!r->is_number_integer() || (r->get<std::int64_t>() % 90) != 0 || r->get<std::int64_t>() < 0 ||
           r->get<std::int64_t>() > 270)
-        m.ctx().fail(m.sub("screen_rotation"), fmt::format("{} is not one of 0, 90, 180, 270", json_text(*r)));
+        m.ctx().fail(m.sub("screen_rotation"), fmt::format("{} is not one of 0, 90, 180, 270", base::core::json_text(*r)));
       mount.screen_rotation_deg = r->get<int>();
     }
     m.finish();
@@ -393,7 +393,7 @@ Intrinsics read_intrinsics(Obj& parent, const json& v) {
 
 std::vector<std::string> clock_keys() {
   std::vector<std::string> keys;
-  std::istringstream in(fusion::ClockModelOptions{}.to_string());
+  std::istringstream in(fusion::clock::ClockModelOptions{}.to_string());
   std::string line;
   while (std::getline(in, line))
     if (const auto eq = line.find('='); eq != std::string::npos) keys.push_back(line.substr(0, eq));
@@ -402,30 +402,30 @@ std::vector<std::string> clock_keys() {
 
 // The clock keys go through ClockModelOptions::parse, so the fusion module stays the one place
 // that knows their types and ranges.
-fusion::ClockModelOptions read_clock(Obj& parent, const json& v) {
+fusion::clock::ClockModelOptions read_clock(Obj& parent, const json& v) {
   Obj o(parent.ctx(), v, parent.sub("clock"));
   std::string text;
   for (const std::string& key : clock_keys()) {
     const json* x = o.get(key);
     if (!x) continue;
     if (!x->is_number()) o.ctx().fail(o.sub(key), fmt::format("expected a number, got {}", type_name(*x)));
-    const std::string line = fmt::format("{}={}\n", key, json_text(*x));
+    const std::string line = fmt::format("{}={}\n", key, base::core::json_text(*x));
     try {
-      (void)fusion::ClockModelOptions::parse(line, o.sub(key));
-    } catch (const InputError& e) {
+      (void)fusion::clock::ClockModelOptions::parse(line, o.sub(key));
+    } catch (const base::core::InputError& e) {
       // "devices[0].clock.window_ns: line 1: window_ns = '1.5' is not an integer" -> drop the line.
       std::string what = e.what();
       const std::string prefix = o.sub(key) + ": line 1: ";
       if (what.rfind(prefix, 0) == 0) what = o.sub(key) + ": " + what.substr(prefix.size());
-      throw InputError(o.ctx().source, what);
+      throw base::core::InputError(o.ctx().source, what);
     }
     text += line;
   }
   o.finish();
   try {
-    return fusion::ClockModelOptions::parse(text, o.path());
-  } catch (const InputError& e) {
-    throw InputError(o.ctx().source, e.what());
+    return fusion::clock::ClockModelOptions::parse(text, o.path());
+  } catch (const base::core::InputError& e) {
+    throw base::core::InputError(o.ctx().source, e.what());
   }
 }
 
@@ -484,7 +484,7 @@ void read_sources(Obj& root, SourcesConfig& s) {
         const bool hex4 = x.is_string() && x.get_ref<const std::string&>().size() == 4 &&
                           std::all_of(x.get_ref<const std::string&>().begin(), x.get_ref<const std::string&>().end(),
                                       [](char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; });
-        if (!hex4) ao.ctx().fail(where, fmt::format("expected a 4-digit hex USB vendor id like \"18d1\", got {}", json_text(x)));
+        if (!hex4) ao.ctx().fail(where, fmt::format("expected a 4-digit hex USB vendor id like \"18d1\", got {}", base::core::json_text(x)));
         const auto id = static_cast<std::uint16_t>(std::stoul(x.get<std::string>(), nullptr, 16));
         if (std::find(s.aoa.vendor_ids.begin(), s.aoa.vendor_ids.end(), id) != s.aoa.vendor_ids.end())
           ao.ctx().fail(where, fmt::format("vendor id {:04x} is listed twice", id));
@@ -645,7 +645,7 @@ json tcp_json(const TcpEndpoint& t) {
   return j;
 }
 
-json clock_json(const fusion::ClockModelOptions& c) {
+json clock_json(const fusion::clock::ClockModelOptions& c) {
   json j = json::object();
   std::istringstream in(c.to_string());
   std::string line;
@@ -800,7 +800,7 @@ DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& 
     if (const json* t = d.get("tracker")) {
       if (!t->is_object()) ctx.fail(d.sub("tracker"), fmt::format("expected an object, got {}", type_name(*t)));
       try {
-        c.detection.tracker = tracking::TrackerOptions::from_json(*t);
+        c.detection.tracker = fusion::tracking::TrackerOptions::from_json(*t);
       } catch (const std::exception& e) {
         ctx.fail(d.sub("tracker"), e.what());
       }
@@ -840,17 +840,17 @@ DaemonConfig load_daemon_config(const fs::path& path) {
   const std::string source = path.string();
   std::error_code ec;
   const auto status = fs::status(path, ec);
-  if (ec || !fs::exists(status)) throw InputError(source, "cannot read: no such file");
-  if (!fs::is_regular_file(status)) throw InputError(source, "not a regular file");
+  if (ec || !fs::exists(status)) throw base::core::InputError(source, "cannot read: no such file");
+  if (!fs::is_regular_file(status)) throw base::core::InputError(source, "not a regular file");
   const auto size = fs::file_size(path, ec);
-  if (ec) throw InputError(source, fmt::format("cannot read: {}", ec.message()));
+  if (ec) throw base::core::InputError(source, fmt::format("cannot read: {}", ec.message()));
   if (size > DaemonConfig::kMaxFileBytes)
-    throw InputError(source, fmt::format("{} bytes; a configuration file is at most {} bytes", size, DaemonConfig::kMaxFileBytes));
+    throw base::core::InputError(source, fmt::format("{} bytes; a configuration file is at most {} bytes", size, DaemonConfig::kMaxFileBytes));
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(source, "cannot open for reading (permission?)");
+  if (!in) throw base::core::InputError(source, "cannot open for reading (permission?)");
   std::string text(static_cast<std::size_t>(size), '\0');
   in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  if (in.gcount() != static_cast<std::streamsize>(text.size())) throw InputError(source, "read failed or the file shrank");
+  if (in.gcount() != static_cast<std::streamsize>(text.size())) throw base::core::InputError(source, "read failed or the file shrank");
   const fs::path dir = fs::absolute(path).parent_path();
   return parse_daemon_config_text(text, source, dir);
 }
@@ -927,7 +927,7 @@ std::string DaemonConfig::to_json() const {
     devs.push_back(std::move(dj));
   }
   j["devices"] = devs;
-  return json_text(j, 2) + "\n";
+  return base::core::json_text(j, 2) + "\n";
 }
 
-} // namespace ave::daemon
+} // namespace ave::ingest::config

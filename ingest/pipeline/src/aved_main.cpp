@@ -2,14 +2,14 @@
 // `aved replay` runs a recorded log through the same pipeline on the log's clock.
 #include "aved_run.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/daemon/config.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/pipeline/publish_sink.hpp"
-#include "ave/pipeline/replay.hpp"
-#include "ave/pipeline/store_digest.hpp"
-#include "ave/publish/publisher.hpp"
-#include "ave/store/store.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/config/config.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ingest/pipeline/publish_sink.hpp"
+#include "ingest/pipeline/replay.hpp"
+#include "ingest/pipeline/store_digest.hpp"
+#include "ingest/publish/publisher.hpp"
+#include "ingest/store/store.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -25,47 +25,47 @@
 
 namespace {
 
-using ave::ExitCode;
+using ave::base::core::ExitCode;
 
 int run_replay(const std::string& log, const std::string& db, double speed, bool fast, const std::string& publish_socket,
                const std::string& digest_out, const std::string& geoid_grid, const std::string& config) {
   // Only the detection (and world cache) sections of a configuration apply to a replay.
-  std::optional<ave::daemon::DaemonConfig> cfg;
-  if (!config.empty()) cfg = ave::daemon::load_daemon_config(config);
-  auto store = ave::store::Store::open(db);
-  auto geoid = geoid_grid.empty() ? std::make_shared<const ave::geo::Egm96Geoid>()
-                                   : std::make_shared<const ave::geo::Egm96Geoid>(geoid_grid);
-  std::vector<ave::pipeline::PosedFrameSubscriber*> subscribers;
-  ave::pipeline::PublishedDigest published;
+  std::optional<ave::ingest::config::DaemonConfig> cfg;
+  if (!config.empty()) cfg = ave::ingest::config::load_daemon_config(config);
+  auto store = ave::ingest::store::Store::open(db);
+  auto geoid = geoid_grid.empty() ? std::make_shared<const ave::base::geo::Egm96Geoid>()
+                                   : std::make_shared<const ave::base::geo::Egm96Geoid>(geoid_grid);
+  std::vector<ave::ingest::pipeline::PosedFrameSubscriber*> subscribers;
+  ave::ingest::pipeline::PublishedDigest published;
   subscribers.push_back(&published);
-  std::unique_ptr<ave::publish::Publisher> publisher;
-  std::unique_ptr<ave::pipeline::PublisherSink> sink;
+  std::unique_ptr<ave::ingest::publish::Publisher> publisher;
+  std::unique_ptr<ave::ingest::pipeline::PublisherSink> sink;
   if (!publish_socket.empty()) {
-    ave::publish::PublisherOptions po;
+    ave::ingest::publish::PublisherOptions po;
     po.unix_socket = publish_socket;
     po.replay_frames = 4096;  // a viewer that connects late still gets the frames so far
     po.hello.store_path = std::filesystem::absolute(db).string();
-    const auto session = ave::pipeline::read_session_description(log);
+    const auto session = ave::ingest::pipeline::read_session_description(log);
     po.hello.daemon_version = AVE_VERSION;
-    po.hello.world = ave::publish::WorldInfo{session.world.name, session.world.anchor_lat_deg, session.world.anchor_lon_deg,
+    po.hello.world = ave::ingest::publish::WorldInfo{session.world.name, session.world.anchor_lat_deg, session.world.anchor_lon_deg,
                                              session.world.anchor_h_msl_m, session.world.utm_zone, session.world.northern};
-    publisher = std::make_unique<ave::publish::Publisher>(po);
-    sink = std::make_unique<ave::pipeline::PublisherSink>(*publisher);
+    publisher = std::make_unique<ave::ingest::publish::Publisher>(po);
+    sink = std::make_unique<ave::ingest::pipeline::PublisherSink>(*publisher);
     subscribers.push_back(sink.get());
     spdlog::info("replay: publishing posed frames on {}", publish_socket);
   }
   // Blocking mode: the replay waits for the detectors, so every frame is detected and two replays
   // of one log write identical detection and track rows.
-  std::unique_ptr<ave::detection::DetectionStage> detection;
+  std::unique_ptr<ave::ingest::detection_stage::DetectionStage> detection;
   if (cfg) detection = aved::make_detection_stage(*cfg, db, true);
   if (detection) subscribers.push_back(detection.get());
-  ave::pipeline::ReplayOptions ro;
+  ave::ingest::pipeline::ReplayOptions ro;
   ro.speed = speed;
   ro.fast = fast;
   ro.progress = [&](std::uint64_t n, std::int64_t t_ns) {
     spdlog::info("replay {}: {} messages, {:.0f} s of log time", log, n, static_cast<double>(t_ns) / 1e9);
   };
-  const auto r = ave::pipeline::replay_log(log, store, geoid, subscribers, ro);
+  const auto r = ave::ingest::pipeline::replay_log(log, store, geoid, subscribers, ro);
   if (detection) detection->stop();  // drains: every frame's rows are in the store before the digest
   aved::log_detection_counters(detection.get(), "replay " + log);
   const double log_s = static_cast<double>(r.log_span_ns) / 1e9;
@@ -74,8 +74,8 @@ int run_replay(const std::string& log, const std::string& db, double speed, bool
                r.counters.poses_stored, r.session_id);
   if (sink) sink->publish_stats(r.counters);
   if (!digest_out.empty()) {
-    store = ave::store::Store::open(db, {ave::store::OpenMode::read_only});
-    const auto d = ave::pipeline::digest_store(db);
+    store = ave::ingest::store::Store::open(db, {ave::ingest::store::OpenMode::read_only});
+    const auto d = ave::ingest::pipeline::digest_store(db);
     nlohmann::json j;
     j["log"] = std::filesystem::path(log).filename().string();
     j["messages"] = r.messages;
@@ -88,7 +88,7 @@ int run_replay(const std::string& log, const std::string& db, double speed, bool
     j["log_complete"] = r.log_complete;
     std::ofstream out(digest_out);
     out << j.dump(2) << "\n";
-    if (!out) throw ave::OutputError(digest_out, "cannot write the digest");
+    if (!out) throw ave::base::core::OutputError(digest_out, "cannot write the digest");
   }
   if (publisher) {
     // Let the subscribers take what is queued for them (bounded: a stuck one is not waited for).
@@ -155,10 +155,10 @@ int main(int argc, char** argv) {
     }
     if (*replay) return run_replay(log, db, speed, fast, publish_socket, digest_out, geoid_grid, replay_config);
     if (*run) return aved::run_daemon(run_args);
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     spdlog::error("{}", e.what());
     return static_cast<int>(ExitCode::bad_input);
-  } catch (const ave::OutputError& e) {
+  } catch (const ave::base::core::OutputError& e) {
     spdlog::error("{}", e.what());
     return static_cast<int>(ExitCode::output_failed);
   } catch (const std::invalid_argument& e) {

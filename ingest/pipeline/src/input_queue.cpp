@@ -1,14 +1,14 @@
-#include "ave/pipeline/input_queue.hpp"
+#include "ingest/pipeline/input_queue.hpp"
 
 #include <limits>
 #include <stdexcept>
 #include <variant>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
-std::size_t frame_bytes_of(const DeviceMessage& m) {
-  if (const auto* f = std::get_if<CameraFrame>(&m.payload)) return f->data.size();
+std::size_t frame_bytes_of(const base::core::DeviceMessage& m) {
+  if (const auto* f = std::get_if<base::core::CameraFrame>(&m.payload)) return f->data.size();
   return 0;
 }
 
@@ -18,11 +18,11 @@ InputQueue::InputQueue(std::string name, QueueLimits limits, std::weak_ptr<Input
     : name_(std::move(name)), limits_(limits), hub_(std::move(hub)) {
   if (limits_.max_messages == 0) throw std::invalid_argument("input queue " + name_ + ": max_messages must be > 0");
   // One largest frame must always fit, or a big frame would wait forever.
-  if (limits_.max_frame_bytes < max_frame_bytes)
+  if (limits_.max_frame_bytes < base::core::max_frame_bytes)
     throw std::invalid_argument("input queue " + name_ + ": max_frame_bytes must be at least one largest frame (16 MiB)");
 }
 
-bool InputQueue::push(DeviceMessage&& message) {
+bool InputQueue::push(base::core::DeviceMessage&& message) {
   const std::size_t bytes = frame_bytes_of(message);
   {
     std::unique_lock lock(mutex_);
@@ -49,8 +49,8 @@ bool InputQueue::push(DeviceMessage&& message) {
   return true;
 }
 
-std::optional<DeviceMessage> InputQueue::try_pop() {
-  std::optional<DeviceMessage> out;
+std::optional<base::core::DeviceMessage> InputQueue::try_pop() {
+  std::optional<base::core::DeviceMessage> out;
   {
     std::lock_guard lock(mutex_);
     if (queue_.empty()) return std::nullopt;
@@ -67,7 +67,7 @@ std::optional<DeviceMessage> InputQueue::try_pop() {
 std::optional<std::int64_t> InputQueue::head_host_ns() const {
   std::lock_guard lock(mutex_);
   if (queue_.empty()) return std::nullopt;
-  return host_time_ns(queue_.front().payload);
+  return base::core::host_time_ns(queue_.front().payload);
 }
 
 void InputQueue::close() {
@@ -119,8 +119,8 @@ std::vector<std::shared_ptr<InputQueue>> InputHub::queues() const {
   return queues_;
 }
 
-std::vector<DeviceMessage> InputHub::pop_batch(std::size_t max_messages, std::chrono::milliseconds timeout) {
-  std::vector<DeviceMessage> out;
+std::vector<base::core::DeviceMessage> InputHub::pop_batch(std::size_t max_messages, std::chrono::milliseconds timeout) {
+  std::vector<base::core::DeviceMessage> out;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (out.size() < max_messages) {
     std::uint64_t seen;
@@ -150,4 +150,4 @@ std::vector<DeviceMessage> InputHub::pop_batch(std::size_t max_messages, std::ch
   return out;
 }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -1,10 +1,10 @@
-#include "ave/pipeline/live_pipeline.hpp"
+#include "ingest/pipeline/live_pipeline.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <spdlog/spdlog.h>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 
 LivePipeline::LivePipeline(PipelineCore& core, LivePipelineOptions options) : core_(core), options_(options) {}
 
@@ -25,7 +25,7 @@ void LivePipeline::on_stats(std::function<void(const PipelineCounters&, const Li
   stats_callback_ = std::move(callback);
 }
 
-bool LivePipeline::deliver(DeviceMessage&& message) {
+bool LivePipeline::deliver(base::core::DeviceMessage&& message) {
   std::shared_ptr<InputQueue> q;
   {
     std::lock_guard lock(devices_mutex_);
@@ -34,7 +34,7 @@ bool LivePipeline::deliver(DeviceMessage&& message) {
     if (it != device_queues_.end()) {
       q = it->second;
     } else {
-      if (device_queues_.size() >= options_.max_devices || message.device.empty() || message.device.size() > max_device_id_bytes) {
+      if (device_queues_.size() >= options_.max_devices || message.device.empty() || message.device.size() > base::core::max_device_id_bytes) {
         if (refused_devices_++ % 1000 == 0)
           spdlog::warn("pipeline: refusing messages of device '{}' ({} devices already, limit {})", message.device.substr(0, 64),
                        device_queues_.size(), options_.max_devices);
@@ -50,7 +50,7 @@ bool LivePipeline::deliver(DeviceMessage&& message) {
 void LivePipeline::start() {
   if (running_.exchange(true)) return;
   thread_ = std::thread([this] { run(); });
-  const DeliverFn deliver = [this](DeviceMessage&& m) { return this->deliver(std::move(m)); };
+  const DeliverFn deliver = [this](base::core::DeviceMessage&& m) { return this->deliver(std::move(m)); };
   for (auto& s : sources_) {
     spdlog::info("pipeline: starting source {}", s->name());
     s->start(deliver);
@@ -64,7 +64,7 @@ void LivePipeline::run() {
     if (!batch.empty()) {
       try {
         core_.process_batch(batch);
-      } catch (const OutputError& e) {
+      } catch (const base::core::OutputError& e) {
         // The store refused the batch (disk full, I/O error): its rows are rolled back, the
         // recording still has the messages, and the daemon keeps running.
         ++store_errors_;
@@ -107,4 +107,4 @@ LiveCounters LivePipeline::counters() const {
   return c;
 }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -1,9 +1,9 @@
-#include "ave/pipeline/pipeline_core.hpp"
+#include "ingest/pipeline/pipeline_core.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/geo/magnetic_model.hpp"
-#include "ave/geo/world_frame.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ave/base/geo/magnetic_model.hpp"
+#include "ave/base/geo/world_frame.hpp"
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
@@ -13,7 +13,7 @@
 #include <stdexcept>
 #include <variant>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 
 struct PipelineCore::Device {
   std::string id;
@@ -25,7 +25,7 @@ struct PipelineCore::Device {
 
 struct PipelineCore::Group {
   std::string name;
-  std::unique_ptr<fusion::PoseEstimator> estimator;
+  std::unique_ptr<fusion::navigation::PoseEstimator> estimator;
 };
 
 struct PipelineCore::PendingFrame {
@@ -36,7 +36,7 @@ namespace {
 
 bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
-bool image_magic_ok(const CameraFrame& f) {
+bool image_magic_ok(const base::core::CameraFrame& f) {
   const auto& d = f.data;
   if (f.encoding == "jpeg") return d.size() >= 4 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF;
   if (f.encoding == "png")
@@ -53,12 +53,12 @@ double decimal_year(std::int64_t utc_ns) {
 
 } // namespace
 
-PipelineCore::PipelineCore(PipelineOptions options, store::Store& store, std::shared_ptr<const geo::Egm96Geoid> geoid)
+PipelineCore::PipelineCore(PipelineOptions options, ingest::store::Store& store, std::shared_ptr<const base::geo::Egm96Geoid> geoid)
     : options_(std::move(options)), store_(store), geoid_(std::move(geoid)) {
   if (options_.world.id <= 0) throw std::invalid_argument("pipeline: the world record has no store id");
   if (!geoid_) throw std::invalid_argument("pipeline: no geoid");
-  store::Transaction tx(store_);
-  store::SessionRecord s;
+  ingest::store::Transaction tx(store_);
+  ingest::store::SessionRecord s;
   s.kind = options_.session_kind;
   s.label = options_.session_label;
   s.started_utc_ns = options_.clock_anchor.utc_ns;
@@ -75,29 +75,29 @@ void PipelineCore::add_subscriber(PosedFrameSubscriber* subscriber) {
   if (subscriber) subscribers_.push_back(subscriber);
 }
 
-const fusion::PoseEstimator* PipelineCore::estimator(std::string_view group) const {
+const fusion::navigation::PoseEstimator* PipelineCore::estimator(std::string_view group) const {
   const auto it = groups_.find(group);
   return it == groups_.end() ? nullptr : it->second->estimator.get();
 }
 
-PipelineCore::Device& PipelineCore::device_for(const DeviceMessage& message) {
+PipelineCore::Device& PipelineCore::device_for(const base::core::DeviceMessage& message) {
   if (auto it = devices_.find(message.device); it != devices_.end()) return *it->second;
   auto d = std::make_unique<Device>();
   d->id = message.device;
   if (const auto it = options_.devices.find(message.device); it != options_.devices.end()) d->settings = it->second;
   d->group = d->settings.fusion_group.empty() ? d->id : d->settings.fusion_group;
-  store::DeviceRecord rec;
+  ingest::store::DeviceRecord rec;
   rec.kind = d->settings.kind;
   rec.serial = d->id;
-  if (const auto* hello = std::get_if<DeviceHello>(&message.payload)) {
+  if (const auto* hello = std::get_if<base::core::DeviceHello>(&message.payload)) {
     rec.make = hello->make;
     rec.model = hello->model;
     d->platform = hello->platform;
-    if (hello->kind == "rig") rec.kind = store::DeviceKind::rig;
-    else if (hello->kind == "imu") rec.kind = store::DeviceKind::imu;
-    else if (hello->kind == "camera") rec.kind = store::DeviceKind::camera;
-    else if (hello->kind == "gnss") rec.kind = store::DeviceKind::other;
-    else rec.kind = store::DeviceKind::phone;
+    if (hello->kind == "rig") rec.kind = ingest::store::DeviceKind::rig;
+    else if (hello->kind == "imu") rec.kind = ingest::store::DeviceKind::imu;
+    else if (hello->kind == "camera") rec.kind = ingest::store::DeviceKind::camera;
+    else if (hello->kind == "gnss") rec.kind = ingest::store::DeviceKind::other;
+    else rec.kind = ingest::store::DeviceKind::phone;
     rec.config = {{"platform", hello->platform}};
     try {
       const auto cfg = nlohmann::json::parse(hello->config_json);
@@ -117,7 +117,7 @@ PipelineCore::Group& PipelineCore::group_for(Device& device) {
   if (auto it = groups_.find(device.group); it != groups_.end()) return *it->second;
   auto g = std::make_unique<Group>();
   g->name = device.group;
-  fusion::PoseEstimatorOptions po = options_.estimator;
+  fusion::navigation::PoseEstimatorOptions po = options_.estimator;
   po.offline = false;
   // The group's IMU: the configured member that drives it, else the device that opened the group.
   po.imu_device = device.id;
@@ -125,23 +125,23 @@ PipelineCore::Group& PipelineCore::group_for(Device& device) {
   for (const auto& [id, s] : options_.devices) {
     const std::string group = s.fusion_group.empty() ? id : s.fusion_group;
     if (group != device.group) continue;
-    if (s.drives_imu && s.kind != store::DeviceKind::camera) po.imu_device = id;
-    if (s.kind == store::DeviceKind::camera || s.extrinsics) camera_settings = &s;
+    if (s.drives_imu && s.kind != ingest::store::DeviceKind::camera) po.imu_device = id;
+    if (s.kind == ingest::store::DeviceKind::camera || s.extrinsics) camera_settings = &s;
   }
   if (camera_settings->extrinsics) {
     po.extrinsics = *camera_settings->extrinsics;
   } else {
     po.extrinsics = device.platform == "ios"
-                        ? fusion::CameraExtrinsics::ios(fusion::CameraFacing::back, fusion::IosDeviceOrientation::portrait)
-                        : fusion::CameraExtrinsics::android(fusion::CameraFacing::back, fusion::ScreenRotation::rotation_0);
+                        ? fusion::navigation::CameraExtrinsics::ios(fusion::navigation::CameraFacing::back, fusion::navigation::IosDeviceOrientation::portrait)
+                        : fusion::navigation::CameraExtrinsics::android(fusion::navigation::CameraFacing::back, fusion::navigation::ScreenRotation::rotation_0);
   }
   po.clock = camera_settings->clock;
   const auto& w = options_.world;
-  const geo::WorldFrame frame(geo::Geodetic{w.anchor_lat_deg, w.anchor_lon_deg}, geo::UtmZone{w.utm_zone, w.northern});
-  g->estimator = std::make_unique<fusion::PoseEstimator>(po, frame, geoid_);
+  const base::geo::WorldFrame frame(base::geo::Geodetic{w.anchor_lat_deg, w.anchor_lon_deg}, base::geo::UtmZone{w.utm_zone, w.northern});
+  g->estimator = std::make_unique<fusion::navigation::PoseEstimator>(po, frame, geoid_);
   const double h_ellipsoid_m = geoid_->ellipsoid_from_msl_m(w.anchor_h_msl_m, w.anchor_lat_deg, w.anchor_lon_deg);
   double year = decimal_year(options_.clock_anchor.utc_ns);
-  const auto wmm = geo::MagneticModel::wmm2025();
+  const auto wmm = base::geo::MagneticModel::wmm2025();
   if (year < wmm.start_year() || year > wmm.end_year()) {
     spdlog::warn("fusion group {}: session date {:.2f} is outside WMM2025's validity; using {:.1f}", g->name, year,
                  wmm.epoch_year());
@@ -155,11 +155,11 @@ PipelineCore::Group& PipelineCore::group_for(Device& device) {
   return ref;
 }
 
-void PipelineCore::store_frame(Device& device, const CameraFrame& frame) {
+void PipelineCore::store_frame(Device& device, const base::core::CameraFrame& frame) {
   auto& dc = counters_.devices[device.id];
-  const bool dims_ok = frame.width_px > 0 && frame.height_px > 0 && frame.width_px <= max_frame_dimension_px &&
-                       frame.height_px <= max_frame_dimension_px;
-  if (frame.data.empty() || frame.data.size() > max_frame_bytes || !dims_ok || !image_magic_ok(frame) ||
+  const bool dims_ok = frame.width_px > 0 && frame.height_px > 0 && frame.width_px <= base::core::max_frame_dimension_px &&
+                       frame.height_px <= base::core::max_frame_dimension_px;
+  if (frame.data.empty() || frame.data.size() > base::core::max_frame_bytes || !dims_ok || !image_magic_ok(frame) ||
       frame.timing.exposure_ns < 0) {
     ++dc.frames_rejected;
     spdlog::warn("device {}: frame {} rejected ({} bytes, {}x{}, encoding '{}'): not a valid image", device.id,
@@ -174,10 +174,10 @@ void PipelineCore::store_frame(Device& device, const CameraFrame& frame) {
   const std::string ext = frame.encoding == "png" ? "png" : "jpg";
   const auto put = store_.put_image(frame.data, ext);
   const std::int64_t host_ns = frame.timing.exposure_start.host_ns;
-  store::FrameRecord f;
+  ingest::store::FrameRecord f;
   f.session_id = session_id_;
   f.device_id = device.store_id;
-  f.source = options_.session_kind == store::SessionKind::replay ? store::FrameSource::replay : store::FrameSource::camera;
+  f.source = options_.session_kind == ingest::store::SessionKind::replay ? ingest::store::FrameSource::replay : ingest::store::FrameSource::camera;
   if (host_ns > 0) f.host_ns = host_ns;
   if (frame.timing.exposure_start.device_ns != 0) f.device_ns = frame.timing.mid_exposure_device_ns();
   const std::int64_t mid_host_ns = host_ns + frame.timing.exposure_ns / 2;
@@ -188,7 +188,7 @@ void PipelineCore::store_frame(Device& device, const CameraFrame& frame) {
   f.source_path = fmt::format("{}/frame{}", device.id, frame.timing.frame_id);
   f.width_px = frame.width_px;
   f.height_px = frame.height_px;
-  if (intrinsics_known) f.intrinsics = store::FrameIntrinsics{k[0], k[1], k[2], k[3], have_k ? "device" : "configuration"};
+  if (intrinsics_known) f.intrinsics = ingest::store::FrameIntrinsics{k[0], k[1], k[2], k[3], have_k ? "device" : "configuration"};
   f.meta = {{"device_frame_number", frame.timing.frame_id}, {"exposure_ns", frame.timing.exposure_ns}};
   f.created_utc_ns = options_.clock_anchor.utc_of(host_ns);
   const auto inserted = store_.add_frame(f);
@@ -224,24 +224,24 @@ void PipelineCore::store_frame(Device& device, const CameraFrame& frame) {
   // Bound what waits for a pose: the estimator drops frames it cannot pose (too old, queue full).
   while (pending_frames_.size() > 4 * options_.estimator.max_pending_frames + 16) pending_frames_.erase(pending_frames_.begin());
 
-  FrameTiming timing = frame.timing;
+  base::core::FrameTiming timing = frame.timing;
   timing.frame_id = static_cast<std::uint64_t>(inserted.frame_id);
   group_for(device).estimator->add_frame(device.id, timing);
 }
 
-void PipelineCore::collect_poses(const std::vector<fusion::FramePose>& poses, std::vector<PosedFrameEvent>& published) {
-  for (const fusion::FramePose& pose : poses) {
+void PipelineCore::collect_poses(const std::vector<fusion::navigation::FramePose>& poses, std::vector<PosedFrameEvent>& published) {
+  for (const fusion::navigation::FramePose& pose : poses) {
     const auto it = pending_frames_.find(static_cast<std::int64_t>(pose.frame_id));
     if (it == pending_frames_.end()) continue;
     PosedFrameEvent e = std::move(it->second.event);
     pending_frames_.erase(it);
     const Eigen::Quaterniond q(pose.T_W_C.linear());
     const Eigen::Vector3d p = pose.T_W_C.translation();
-    store::PoseRecord r;
+    ingest::store::PoseRecord r;
     r.world_id = options_.world.id;
     r.frame_id = e.frame_id;
     r.session_id = session_id_;
-    r.source = store::PoseSource::ekf;
+    r.source = ingest::store::PoseSource::ekf;
     if (e.host_ns > 0) r.host_ns = e.host_ns;
     r.utc_ns = e.utc_ns;
     r.p_W_m = {p.x(), p.y(), p.z()};
@@ -261,37 +261,37 @@ void PipelineCore::collect_poses(const std::vector<fusion::FramePose>& poses, st
   }
 }
 
-void PipelineCore::handle(const DeviceMessage& message, std::vector<PosedFrameEvent>& published) {
+void PipelineCore::handle(const base::core::DeviceMessage& message, std::vector<PosedFrameEvent>& published) {
   ++counters_.messages;
-  if (message.device.empty() || message.device.size() > max_device_id_bytes) {
+  if (message.device.empty() || message.device.size() > base::core::max_device_id_bytes) {
     spdlog::warn("pipeline: a message with an invalid device id ({} bytes) was recorded and skipped", message.device.size());
     return;
   }
   Device& device = device_for(message);
   auto& dc = counters_.devices[device.id];
   ++dc.messages;
-  const std::int64_t host_ns = host_time_ns(message.payload);
+  const std::int64_t host_ns = base::core::host_time_ns(message.payload);
   if (host_ns > 0 && (!last_host_ns_ || host_ns > *last_host_ns_)) last_host_ns_ = host_ns;
   Group& group = group_for(device);
   auto& est = *group.estimator;
   std::visit(
       [&](const auto& p) {
         using T = std::decay_t<decltype(p)>;
-        if constexpr (std::is_same_v<T, DeviceHello>) {
+        if constexpr (std::is_same_v<T, base::core::DeviceHello>) {
           ++dc.hellos;
-        } else if constexpr (std::is_same_v<T, GyroSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::GyroSample>) {
           ++dc.gyro;
           if (!finite(p.omega_B_rad_s)) { ++dc.samples_rejected; return; }
           est.add_gyro(device.id, p);
-        } else if constexpr (std::is_same_v<T, AccelSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
           ++dc.accel;
           if (!finite(p.f_B_m_s2)) { ++dc.samples_rejected; return; }
           est.add_accel(device.id, p);
-        } else if constexpr (std::is_same_v<T, MagSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::MagSample>) {
           ++dc.mag;
           if (!finite(p.m_B_uT)) { ++dc.samples_rejected; return; }
           est.add_mag(device.id, p);
-        } else if constexpr (std::is_same_v<T, GnssFix>) {
+        } else if constexpr (std::is_same_v<T, base::core::GnssFix>) {
           ++dc.gnss;
           if (!std::isfinite(p.lat_deg) || !std::isfinite(p.lon_deg) || !std::isfinite(p.h_ellipsoid_m) ||
               std::abs(p.lat_deg) > 90 || std::abs(p.lon_deg) > 180 || !(p.horizontal_accuracy_m > 0) ||
@@ -309,13 +309,13 @@ void PipelineCore::handle(const DeviceMessage& message, std::vector<PosedFrameEv
   collect_poses(group.estimator->take_poses(), published);
 }
 
-void PipelineCore::process_batch(std::span<const DeviceMessage> batch) {
+void PipelineCore::process_batch(std::span<const base::core::DeviceMessage> batch) {
   if (finished_) throw std::logic_error("pipeline: process after finish()");
   if (recorder_) {
     for (const auto& m : batch) recorder_->record(m);
   }
   std::vector<PosedFrameEvent> published;
-  store::Transaction tx(store_);
+  ingest::store::Transaction tx(store_);
   for (const auto& m : batch) handle(m, published);
   tx.commit();
   ++counters_.batches;
@@ -328,7 +328,7 @@ void PipelineCore::finish() {
   finished_ = true;
   std::vector<PosedFrameEvent> published;
   {
-    store::Transaction tx(store_);
+    ingest::store::Transaction tx(store_);
     for (auto& [name, g] : groups_) {
       collect_poses(g->estimator->finish(), published);
     }
@@ -340,4 +340,4 @@ void PipelineCore::finish() {
     for (auto* s : subscribers_) s->on_posed_frame(e);
 }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -1,9 +1,9 @@
-#include "ave/pipeline/publish_sink.hpp"
+#include "ingest/pipeline/publish_sink.hpp"
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 
-publish::PublishedFrame to_published(const PosedFrameEvent& e) {
-  publish::PublishedFrame f;
+ingest::publish::PublishedFrame to_published(const PosedFrameEvent& e) {
+  ingest::publish::PublishedFrame f;
   f.frame_id = e.frame_id;
   f.session_id = e.session_id;
   f.device = e.device;
@@ -27,9 +27,9 @@ publish::PublishedFrame to_published(const PosedFrameEvent& e) {
 }
 
 void PublisherSink::publish_stats(const PipelineCounters& counters) {
-  std::vector<publish::DeviceCounters> devices;
+  std::vector<ingest::publish::DeviceCounters> devices;
   for (const auto& [id, c] : counters.devices) {
-    publish::DeviceCounters d;
+    ingest::publish::DeviceCounters d;
     d.device = id;
     d.received = c.messages;
     d.accepted = c.messages - c.frames_rejected - c.samples_rejected;
@@ -39,4 +39,4 @@ void PublisherSink::publish_stats(const PipelineCounters& counters) {
   publisher_.publish_stats(devices);
 }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

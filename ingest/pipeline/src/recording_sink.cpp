@@ -1,12 +1,12 @@
-#include "ave/pipeline/recording_sink.hpp"
+#include "ingest/pipeline/recording_sink.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <spdlog/spdlog.h>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 
-LogRecorder::LogRecorder(const std::filesystem::path& path, const SessionDescription& session, recording::DeviceLogOptions options)
+LogRecorder::LogRecorder(const std::filesystem::path& path, const SessionDescription& session, ingest::recording::DeviceLogOptions options)
     : path_(path) {
   writer_.open(path, std::move(options));
   writer_.add_metadata(session_metadata_name, to_metadata(session));
@@ -21,7 +21,7 @@ LogRecorder::~LogRecorder() {
   }
 }
 
-void LogRecorder::record(const DeviceMessage& message) {
+void LogRecorder::record(const base::core::DeviceMessage& message) {
   try {
     writer_.write(message);
     ++recorded_;
@@ -43,4 +43,4 @@ void LogRecorder::close() {
   if (writer_.is_open()) writer_.close();
 }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

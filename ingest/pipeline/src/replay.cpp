@@ -1,8 +1,8 @@
-#include "ave/pipeline/replay.hpp"
+#include "ingest/pipeline/replay.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/recording/device_log.hpp"
-#include "ave/recording/mcap_reader.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/recording/device_log.hpp"
+#include "ingest/recording/mcap_reader.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -11,12 +11,12 @@
 #include <stdexcept>
 #include <thread>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 
 SessionDescription read_session_description(const std::filesystem::path& log) {
-  recording::McapReaderOptions ro;
+  ingest::recording::McapReaderOptions ro;
   ro.tolerate_truncation = true;
-  recording::McapReader reader(log, ro);
+  ingest::recording::McapReader reader(log, ro);
   // aved writes the description right after the header: without an intact summary (a log cut
   // short) the linear path meets it before the first message.
   for (int attempt = 0; attempt < 2; ++attempt) {
@@ -24,31 +24,31 @@ SessionDescription read_session_description(const std::filesystem::path& log) {
       if (m.name == session_metadata_name) return session_from_metadata(m.metadata, log.string());
     if (reader.indexed() || !reader.next()) break;
   }
-  throw InputError(log.string(), "has no '" + std::string(session_metadata_name) + "' metadata: not a log written by aved");
+  throw base::core::InputError(log.string(), "has no '" + std::string(session_metadata_name) + "' metadata: not a log written by aved");
 }
 
-store::WorldRecord ensure_world(store::Store& store, const store::WorldRecord& world, const std::string& input) {
+ingest::store::WorldRecord ensure_world(ingest::store::Store& store, const ingest::store::WorldRecord& world, const std::string& input) {
   for (const auto& w : store.worlds()) {
     if (w.name != world.name) continue;
     if (w.utm_zone != world.utm_zone || w.northern != world.northern || std::abs(w.anchor_lat_deg - world.anchor_lat_deg) > 1e-12 ||
         std::abs(w.anchor_lon_deg - world.anchor_lon_deg) > 1e-12)
-      throw InputError(input, "world '" + world.name + "' exists in the store with another anchor or zone");
+      throw base::core::InputError(input, "world '" + world.name + "' exists in the store with another anchor or zone");
     return w;
   }
-  store::WorldRecord w = world;
-  store::Transaction tx(store);
+  ingest::store::WorldRecord w = world;
+  ingest::store::Transaction tx(store);
   w.id = store.add_world(w);
   tx.commit();
   return w;
 }
 
-ReplayResult replay_log(const std::filesystem::path& log, store::Store& store, std::shared_ptr<const geo::Egm96Geoid> geoid,
+ReplayResult replay_log(const std::filesystem::path& log, ingest::store::Store& store, std::shared_ptr<const base::geo::Egm96Geoid> geoid,
                         const std::vector<PosedFrameSubscriber*>& subscribers, const ReplayOptions& o) {
   if (!o.fast && !(o.speed > 0 && o.speed <= 1000)) throw std::invalid_argument("replay: speed must be in (0, 1000]");
   const SessionDescription session = read_session_description(log);
   PipelineOptions po;
   po.world = ensure_world(store, session.world, log.string());
-  po.session_kind = store::SessionKind::replay;
+  po.session_kind = ingest::store::SessionKind::replay;
   po.session_label = o.label.empty() ? "replay of " + log.filename().string() : o.label;
   po.clock_anchor = session.clock_anchor;
   po.devices = session.devices;
@@ -56,9 +56,9 @@ ReplayResult replay_log(const std::filesystem::path& log, store::Store& store, s
   PipelineCore core(po, store, std::move(geoid));
   for (auto* s : subscribers) core.add_subscriber(s);
 
-  recording::McapReaderOptions ro;
+  ingest::recording::McapReaderOptions ro;
   ro.tolerate_truncation = true;
-  recording::DeviceLogReader reader;
+  ingest::recording::DeviceLogReader reader;
   reader.open(log, ro);
 
   ReplayResult result;
@@ -66,7 +66,7 @@ ReplayResult replay_log(const std::filesystem::path& log, store::Store& store, s
   const auto wall_start = std::chrono::steady_clock::now();
   std::optional<std::int64_t> first_ns, last_ns;
   std::int64_t next_progress_ns = 0;
-  std::vector<DeviceMessage> batch;
+  std::vector<base::core::DeviceMessage> batch;
   batch.reserve(o.max_batch);
   auto flush = [&] {
     if (batch.empty()) return;
@@ -74,7 +74,7 @@ ReplayResult replay_log(const std::filesystem::path& log, store::Store& store, s
     batch.clear();
   };
   while (auto entry = reader.next()) {
-    const std::int64_t t = host_time_ns(entry->message.payload);
+    const std::int64_t t = base::core::host_time_ns(entry->message.payload);
     if (!first_ns) first_ns = t;
     if (!last_ns || t > *last_ns) last_ns = t;
     if (!o.fast) {
@@ -104,4 +104,4 @@ ReplayResult replay_log(const std::filesystem::path& log, store::Store& store, s
   return result;
 }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

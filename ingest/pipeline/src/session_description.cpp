@@ -1,30 +1,30 @@
-#include "ave/pipeline/session_description.hpp"
+#include "ingest/pipeline/session_description.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
 #include <charconv>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
-const char* kind_name(store::DeviceKind k) { return store::to_string(k); }
+const char* kind_name(ingest::store::DeviceKind k) { return ingest::store::to_string(k); }
 
-store::DeviceKind kind_from(const std::string& s, const std::string& input) {
-  for (auto k : {store::DeviceKind::camera, store::DeviceKind::phone, store::DeviceKind::rig, store::DeviceKind::imu,
-                 store::DeviceKind::other})
-    if (s == store::to_string(k)) return k;
-  throw InputError(input, "unknown device kind '" + s + "'");
+ingest::store::DeviceKind kind_from(const std::string& s, const std::string& input) {
+  for (auto k : {ingest::store::DeviceKind::camera, ingest::store::DeviceKind::phone, ingest::store::DeviceKind::rig, ingest::store::DeviceKind::imu,
+                 ingest::store::DeviceKind::other})
+    if (s == ingest::store::to_string(k)) return k;
+  throw base::core::InputError(input, "unknown device kind '" + s + "'");
 }
 
 std::int64_t int_of(const std::map<std::string, std::string>& m, const std::string& key, const std::string& input) {
   const auto it = m.find(key);
-  if (it == m.end()) throw InputError(input, "session metadata lacks '" + key + "'");
+  if (it == m.end()) throw base::core::InputError(input, "session metadata lacks '" + key + "'");
   std::int64_t v = 0;
   const auto* end = it->second.data() + it->second.size();
   const auto r = std::from_chars(it->second.data(), end, v);
-  if (r.ec != std::errc() || r.ptr != end) throw InputError(input, "session metadata '" + key + "' is not an integer");
+  if (r.ec != std::errc() || r.ptr != end) throw base::core::InputError(input, "session metadata '" + key + "' is not an integer");
   return v;
 }
 
@@ -53,15 +53,15 @@ DeviceSettings device_settings_from_json(const nlohmann::json& j, const std::str
     s.fusion_group = j.value("fusion_group", std::string());
     s.drives_imu = j.value("imu", true);
     s.kind = kind_from(j.value("kind", std::string("phone")), input);
-    if (j.contains("clock")) s.clock = fusion::ClockModelOptions::parse(j.at("clock").get<std::string>(), input);
+    if (j.contains("clock")) s.clock = fusion::clock::ClockModelOptions::parse(j.at("clock").get<std::string>(), input);
     if (j.contains("extrinsics")) {
       const auto R = j.at("extrinsics").at("R_B_C").get<std::vector<double>>();
       const auto t = j.at("extrinsics").at("t_B_C_m").get<std::vector<double>>();
-      if (R.size() != 9 || t.size() != 3) throw InputError(input, "extrinsics need R_B_C (9 numbers) and t_B_C_m (3)");
+      if (R.size() != 9 || t.size() != 3) throw base::core::InputError(input, "extrinsics need R_B_C (9 numbers) and t_B_C_m (3)");
       Eigen::Matrix3d M;
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) M(r, c) = R[static_cast<std::size_t>(r * 3 + c)];
-      s.extrinsics = fusion::CameraExtrinsics::from_matrix(M, Eigen::Vector3d(t[0], t[1], t[2]));
+      s.extrinsics = fusion::navigation::CameraExtrinsics::from_matrix(M, Eigen::Vector3d(t[0], t[1], t[2]));
     }
     if (j.contains("intrinsics")) {
       const auto& k = j.at("intrinsics");
@@ -70,9 +70,9 @@ DeviceSettings device_settings_from_json(const nlohmann::json& j, const std::str
     }
     return s;
   } catch (const nlohmann::json::exception& e) {
-    throw InputError(input, std::string("device settings: ") + e.what());
+    throw base::core::InputError(input, std::string("device settings: ") + e.what());
   } catch (const std::invalid_argument& e) {
-    throw InputError(input, std::string("device settings: ") + e.what());
+    throw base::core::InputError(input, std::string("device settings: ") + e.what());
   }
 }
 
@@ -93,13 +93,13 @@ std::map<std::string, std::string> to_metadata(const SessionDescription& s) {
 SessionDescription session_from_metadata(const std::map<std::string, std::string>& m, const std::string& input) {
   SessionDescription s;
   if (const auto it = m.find("format"); it == m.end() || it->second != "1")
-    throw InputError(input, "session metadata has no supported 'format' (expected 1)");
+    throw base::core::InputError(input, "session metadata has no supported 'format' (expected 1)");
   s.clock_anchor.utc_ns = int_of(m, "clock_anchor_utc_ns", input);
   s.clock_anchor.host_ns = int_of(m, "clock_anchor_host_ns", input);
   if (const auto it = m.find("label"); it != m.end()) s.label = it->second;
   try {
     const auto world_it = m.find("world");
-    if (world_it == m.end()) throw InputError(input, "session metadata lacks 'world'");
+    if (world_it == m.end()) throw base::core::InputError(input, "session metadata lacks 'world'");
     const auto w = nlohmann::json::parse(world_it->second);
     s.world.name = w.at("name").get<std::string>();
     s.world.anchor_lat_deg = w.at("anchor_lat_deg").get<double>();
@@ -109,16 +109,16 @@ SessionDescription session_from_metadata(const std::map<std::string, std::string
     s.world.northern = w.at("northern").get<bool>();
     if (!(std::abs(s.world.anchor_lat_deg) <= 90 && std::abs(s.world.anchor_lon_deg) <= 180) || s.world.utm_zone < 0 ||
         s.world.utm_zone > 60)
-      throw InputError(input, "session metadata: world anchor or zone out of range");
+      throw base::core::InputError(input, "session metadata: world anchor or zone out of range");
     if (const auto it = m.find("devices"); it != m.end()) {
       const auto d = nlohmann::json::parse(it->second);
-      if (!d.is_object()) throw InputError(input, "session metadata: 'devices' is not an object");
+      if (!d.is_object()) throw base::core::InputError(input, "session metadata: 'devices' is not an object");
       for (const auto& [id, j] : d.items()) s.devices.emplace(id, device_settings_from_json(j, input));
     }
   } catch (const nlohmann::json::exception& e) {
-    throw InputError(input, std::string("session metadata: ") + e.what());
+    throw base::core::InputError(input, std::string("session metadata: ") + e.what());
   }
   return s;
 }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

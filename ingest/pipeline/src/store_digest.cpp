@@ -1,7 +1,7 @@
-#include "ave/pipeline/store_digest.hpp"
+#include "ingest/pipeline/store_digest.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/store/sha256.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/store/sha256.hpp"
 
 #include <fmt/format.h>
 #include <sqlite3.h>
@@ -9,7 +9,7 @@
 #include <memory>
 #include <vector>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
 struct DbClose {
@@ -26,13 +26,13 @@ StoreDigest digest_store(const std::filesystem::path& database) {
   if (sqlite3_open_v2(database.c_str(), &raw, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
     const std::string why = raw ? sqlite3_errmsg(raw) : "out of memory";
     sqlite3_close(raw);
-    throw InputError(database.string(), "cannot open the store: " + why);
+    throw base::core::InputError(database.string(), "cannot open the store: " + why);
   }
   const std::unique_ptr<sqlite3, DbClose> db(raw);
   auto prepare = [&](const std::string& sql) {
     sqlite3_stmt* s = nullptr;
     if (sqlite3_prepare_v2(db.get(), sql.c_str(), -1, &s, nullptr) != SQLITE_OK)
-      throw InputError(database.string(), fmt::format("cannot read the store ({}): {}", sql, sqlite3_errmsg(db.get())));
+      throw base::core::InputError(database.string(), fmt::format("cannot read the store ({}): {}", sql, sqlite3_errmsg(db.get())));
     return std::unique_ptr<sqlite3_stmt, StmtFinalize>(s);
   };
   std::vector<std::string> tables;
@@ -43,7 +43,7 @@ StoreDigest digest_store(const std::filesystem::path& database) {
   StoreDigest out;
   for (const auto& table : tables) {
     auto s = prepare(fmt::format("SELECT * FROM \"{}\" ORDER BY rowid", table));
-    store::Sha256 h;
+    ingest::store::Sha256 h;
     long long n = 0;
     int rc;
     while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
@@ -67,8 +67,8 @@ StoreDigest digest_store(const std::filesystem::path& database) {
       h.update(std::string_view(row));
       ++n;
     }
-    if (rc != SQLITE_DONE) throw InputError(database.string(), fmt::format("cannot read table {}: {}", table, sqlite3_errmsg(db.get())));
-    out.tables[table] = store::to_hex(h.finish());
+    if (rc != SQLITE_DONE) throw base::core::InputError(database.string(), fmt::format("cannot read table {}: {}", table, sqlite3_errmsg(db.get())));
+    out.tables[table] = ingest::store::to_hex(h.finish());
     out.rows[table] = n;
   }
   return out;
@@ -86,6 +86,6 @@ void PublishedDigest::on_posed_frame(const PosedFrameEvent& f) {
   ++frames_;
 }
 
-std::string PublishedDigest::hex() { return store::to_hex(hash_.finish()); }
+std::string PublishedDigest::hex() { return ingest::store::to_hex(hash_.finish()); }
 
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -1,6 +1,6 @@
-#include "ave/publish/protocol.hpp"
+#include "ingest/publish/protocol.hpp"
 
-#include "ave/core/json_text.hpp"
+#include "ave/base/core/json_text.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -9,7 +9,7 @@
 #include <limits>
 #include <type_traits>
 
-namespace ave::publish {
+namespace ave::ingest::publish {
 namespace {
 
 using nlohmann::json;
@@ -328,7 +328,7 @@ Subscribe subscribe_from(const json& j) {
 
 std::string encode(const Message& message) {
   const json j = std::visit([](const auto& m) { return to_json(m); }, message);
-  const std::string body = json_text(j);
+  const std::string body = base::core::json_text(j);
   if (body.size() > max_message_bytes)
     throw ProtocolError(fmt::format("a '{}' message of {} bytes is more than {}", type_name(message), body.size(),
                                     max_message_bytes));
@@ -445,4 +445,4 @@ const char* type_name(const Message& message) {
   return std::visit(Names{}, message);
 }
 
-} // namespace ave::publish
+} // namespace ave::ingest::publish

@@ -1,6 +1,6 @@
-#include "ave/publish/publisher.hpp"
+#include "ingest/publish/publisher.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "socket_util.hpp"
 
 #include <fmt/format.h>
@@ -18,7 +18,7 @@
 #include <sys/stat.h>
 #include <sys/un.h>
 
-namespace ave::publish {
+namespace ave::ingest::publish {
 namespace {
 
 using detail::Fd;
@@ -108,35 +108,35 @@ Fd listen_unix(const std::filesystem::path& path, unsigned mode, dev_t& dev, ino
   try {
     address = detail::unix_address(path.string());
   } catch (const std::invalid_argument& e) {
-    throw InputError(name, e.what());
+    throw base::core::InputError(name, e.what());
   }
-  if (mode > 0777) throw InputError(name, fmt::format("mode {:o} is not a permission mode (0..0777)", mode));
+  if (mode > 0777) throw base::core::InputError(name, fmt::format("mode {:o} is not a permission mode (0..0777)", mode));
   struct stat st {};
   if (::lstat(path.c_str(), &st) == 0) {
-    if (!S_ISSOCK(st.st_mode)) throw InputError(name, "exists and is not a socket; refusing to replace it");
+    if (!S_ISSOCK(st.st_mode)) throw base::core::InputError(name, "exists and is not a socket; refusing to replace it");
     // A socket file: a server still listening answers; one left by a crashed run refuses.
     const Fd probe(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
-    if (!probe.valid()) throw OutputError(name, "socket: " + detail::errno_text(errno));
+    if (!probe.valid()) throw base::core::OutputError(name, "socket: " + detail::errno_text(errno));
     if (::connect(probe.get(), address.get(), address.length) == 0)
-      throw InputError(name, "another server is listening on it");
+      throw base::core::InputError(name, "another server is listening on it");
     const int err = errno;
-    if (err != ECONNREFUSED) throw OutputError(name, "cannot probe the existing socket: " + detail::errno_text(err));
+    if (err != ECONNREFUSED) throw base::core::OutputError(name, "cannot probe the existing socket: " + detail::errno_text(err));
     spdlog::warn("publish: replacing stale socket {}", path.string());
-    if (::unlink(path.c_str()) != 0) throw OutputError(name, "cannot remove the stale socket: " + detail::errno_text(errno));
+    if (::unlink(path.c_str()) != 0) throw base::core::OutputError(name, "cannot remove the stale socket: " + detail::errno_text(errno));
   }
   Fd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
-  if (!fd.valid()) throw OutputError(name, "socket: " + detail::errno_text(errno));
-  if (::bind(fd.get(), address.get(), address.length) != 0) throw OutputError(name, "bind: " + detail::errno_text(errno));
+  if (!fd.valid()) throw base::core::OutputError(name, "socket: " + detail::errno_text(errno));
+  if (::bind(fd.get(), address.get(), address.length) != 0) throw base::core::OutputError(name, "bind: " + detail::errno_text(errno));
   // Until listen() nobody can connect, so the mode is in place before the first client.
   if (::chmod(path.c_str(), static_cast<mode_t>(mode)) != 0) {
     const int err = errno;
     ::unlink(path.c_str());
-    throw OutputError(name, "chmod: " + detail::errno_text(err));
+    throw base::core::OutputError(name, "chmod: " + detail::errno_text(err));
   }
   if (::listen(fd.get(), 64) != 0) {
     const int err = errno;
     ::unlink(path.c_str());
-    throw OutputError(name, "listen: " + detail::errno_text(err));
+    throw base::core::OutputError(name, "listen: " + detail::errno_text(err));
   }
   if (::stat(path.c_str(), &st) == 0) {
     dev = st.st_dev;
@@ -149,16 +149,16 @@ Fd listen_unix(const std::filesystem::path& path, unsigned mode, dev_t& dev, ino
 Fd listen_tcp(const TcpListenOptions& t, const detail::SocketAddress& address, std::uint16_t& port) {
   const std::string name = endpoint_name(t);
   Fd fd(::socket(address.family(), SOCK_STREAM | SOCK_CLOEXEC, 0));
-  if (!fd.valid()) throw OutputError(name, "socket: " + detail::errno_text(errno));
+  if (!fd.valid()) throw base::core::OutputError(name, "socket: " + detail::errno_text(errno));
   const int one = 1;
   ::setsockopt(fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  if (::bind(fd.get(), address.get(), address.length) != 0) throw OutputError(name, "bind: " + detail::errno_text(errno));
-  if (::listen(fd.get(), 64) != 0) throw OutputError(name, "listen: " + detail::errno_text(errno));
+  if (::bind(fd.get(), address.get(), address.length) != 0) throw base::core::OutputError(name, "bind: " + detail::errno_text(errno));
+  if (::listen(fd.get(), 64) != 0) throw base::core::OutputError(name, "listen: " + detail::errno_text(errno));
   detail::SocketAddress bound;
   bound.length = sizeof bound.storage;
   // getsockname writes through the sockaddr* view of the storage.
   if (::getsockname(fd.get(), reinterpret_cast<sockaddr*>(&bound.storage), &bound.length) != 0)
-    throw OutputError(name, "getsockname: " + detail::errno_text(errno));
+    throw base::core::OutputError(name, "getsockname: " + detail::errno_text(errno));
   const std::string text = detail::peer_text(bound);
   port = static_cast<std::uint16_t>(std::stoul(text.substr(text.rfind(':') + 1)));
   detail::set_nonblocking(fd.get());
@@ -171,19 +171,19 @@ Publisher::Publisher(PublisherOptions options) : impl_(std::make_unique<Impl>())
   Impl& m = *impl_;
   m.options = std::move(options);
   PublisherOptions& o = m.options;
-  if (o.unix_socket.empty() && !o.tcp) throw InputError("publish", "neither a unix socket nor a TCP listener is configured");
-  if (o.subscriber_queue_messages < 1) throw InputError("publish.subscriber_queue_messages", "must be at least 1");
+  if (o.unix_socket.empty() && !o.tcp) throw base::core::InputError("publish", "neither a unix socket nor a TCP listener is configured");
+  if (o.subscriber_queue_messages < 1) throw base::core::InputError("publish.subscriber_queue_messages", "must be at least 1");
   if (o.subscriber_queue_bytes < max_message_bytes)
-    throw InputError("publish.subscriber_queue_bytes", fmt::format("must be at least {} (one message)", max_message_bytes));
-  if (o.replay_frames > 4096) throw InputError("publish.replay_frames", "must be at most 4096");
-  if (o.max_subscribers < 1) throw InputError("publish.max_subscribers", "must be at least 1");
-  if (o.handshake_timeout_ms <= 0) throw InputError("publish.handshake_timeout_ms", "must be positive");
-  if (o.token.size() > max_string_bytes) throw InputError("publish.token", fmt::format("longer than {} bytes", max_string_bytes));
+    throw base::core::InputError("publish.subscriber_queue_bytes", fmt::format("must be at least {} (one message)", max_message_bytes));
+  if (o.replay_frames > 4096) throw base::core::InputError("publish.replay_frames", "must be at most 4096");
+  if (o.max_subscribers < 1) throw base::core::InputError("publish.max_subscribers", "must be at least 1");
+  if (o.handshake_timeout_ms <= 0) throw base::core::InputError("publish.handshake_timeout_ms", "must be positive");
+  if (o.token.size() > max_string_bytes) throw base::core::InputError("publish.token", fmt::format("longer than {} bytes", max_string_bytes));
   o.hello.protocol_version = protocol_version;
   try {
     m.hello_bytes = std::make_shared<const std::string>(encode(o.hello));
   } catch (const ProtocolError& e) {
-    throw InputError("publish.hello", e.what());
+    throw base::core::InputError("publish.hello", e.what());
   }
   // Check TCP before creating the socket file, so a refused configuration leaves nothing behind.
   detail::SocketAddress tcp_address;
@@ -191,10 +191,10 @@ Publisher::Publisher(PublisherOptions options) : impl_(std::make_unique<Impl>())
     try {
       tcp_address = detail::ip_address(o.tcp->bind_address, o.tcp->port);
     } catch (const std::invalid_argument& e) {
-      throw InputError(endpoint_name(*o.tcp), e.what());
+      throw base::core::InputError(endpoint_name(*o.tcp), e.what());
     }
     if (!detail::is_loopback(tcp_address) && o.token.empty())
-      throw InputError(endpoint_name(*o.tcp), "a TCP listener on a non-loopback address needs publish.token");
+      throw base::core::InputError(endpoint_name(*o.tcp), "a TCP listener on a non-loopback address needs publish.token");
     m.tcp_needs_token = !o.token.empty();
   }
   if (!o.unix_socket.empty()) {
@@ -527,4 +527,4 @@ void Publisher::Impl::run() {
   }
 }
 
-} // namespace ave::publish
+} // namespace ave::ingest::publish

@@ -12,7 +12,7 @@
 #include <sys/eventfd.h>
 #include <sys/un.h>
 
-namespace ave::publish::detail {
+namespace ave::ingest::publish::detail {
 
 std::string errno_text(int err) {
   std::array<char, 256> buf{};
@@ -119,4 +119,4 @@ std::int64_t monotonic_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-} // namespace ave::publish::detail
+} // namespace ave::ingest::publish::detail

@@ -7,7 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-namespace ave::publish::detail {
+namespace ave::ingest::publish::detail {
 
 // An owned file descriptor.
 class Fd {
@@ -74,4 +74,4 @@ bool is_loopback(const SocketAddress& address);
 
 std::int64_t monotonic_ns();
 
-} // namespace ave::publish::detail
+} // namespace ave::ingest::publish::detail

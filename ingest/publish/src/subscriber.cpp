@@ -1,6 +1,6 @@
-#include "ave/publish/subscriber.hpp"
+#include "ingest/publish/subscriber.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "socket_util.hpp"
 
 #include <fmt/format.h>
@@ -18,7 +18,7 @@
 #include <netdb.h>
 #include <poll.h>
 
-namespace ave::publish {
+namespace ave::ingest::publish {
 
 std::string Endpoint::to_string() const {
   if (kind == Kind::unix_socket) return path;
@@ -30,7 +30,7 @@ Endpoint parse_endpoint(const std::string& text) {
   Endpoint e;
   if (text.rfind("unix:", 0) == 0) {
     e.path = text.substr(5);
-    if (e.path.empty()) throw InputError(text, "a unix: endpoint needs a path");
+    if (e.path.empty()) throw base::core::InputError(text, "a unix: endpoint needs a path");
     return e;
   }
   if (text.find('/') != std::string::npos) {
@@ -39,20 +39,20 @@ Endpoint parse_endpoint(const std::string& text) {
   }
   const auto colon = text.rfind(':');
   if (text.empty() || colon == std::string::npos || colon == 0 || colon + 1 >= text.size())
-    throw InputError(text, "expected a socket path, unix:PATH, HOST:PORT or [IPv6]:PORT");
+    throw base::core::InputError(text, "expected a socket path, unix:PATH, HOST:PORT or [IPv6]:PORT");
   std::string host = text.substr(0, colon);
   if (host.front() == '[') {
-    if (host.size() < 3 || host.back() != ']') throw InputError(text, "an IPv6 host must be written [address]:port");
+    if (host.size() < 3 || host.back() != ']') throw base::core::InputError(text, "an IPv6 host must be written [address]:port");
     host = host.substr(1, host.size() - 2);
   } else if (host.find(':') != std::string::npos) {
-    throw InputError(text, "an IPv6 host must be written [address]:port");
+    throw base::core::InputError(text, "an IPv6 host must be written [address]:port");
   }
   unsigned port = 0;
   const char* begin = text.data() + colon + 1;
   const char* end = text.data() + text.size();
   const auto r = std::from_chars(begin, end, port);
   if (r.ec != std::errc() || r.ptr != end || port < 1 || port > 65535)
-    throw InputError(text, "the port must be a number in 1..65535");
+    throw base::core::InputError(text, "the port must be a number in 1..65535");
   e.kind = Endpoint::Kind::tcp;
   e.host = std::move(host);
   e.port = static_cast<std::uint16_t>(port);
@@ -346,4 +346,4 @@ ClientCounters Subscriber::counters() const {
 
 const Endpoint& Subscriber::endpoint() const { return impl_->options.endpoint; }
 
-} // namespace ave::publish
+} // namespace ave::ingest::publish

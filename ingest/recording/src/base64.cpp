@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cstddef>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 namespace {
 
 // EVP_{En,De}codeBlock take an int length: larger inputs go through in pieces that are whole
@@ -57,4 +57,4 @@ std::optional<std::vector<std::uint8_t>> base64_decode(std::string_view text) {
   return out;
 }
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

@@ -6,10 +6,10 @@
 #include <string_view>
 #include <vector>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 std::string base64_encode(const std::uint8_t* data, std::size_t size);
 // Strict: length a multiple of 4, padding only at the end, no other characters. nullopt if not.
 std::optional<std::vector<std::uint8_t>> base64_decode(std::string_view text);
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

@@ -2,8 +2,8 @@
 // Little-endian encoding of MCAP fields, and a bounds-checked cursor for decoding them. Every read
 // checks the remaining length first, so a corrupt length can never read or allocate past the
 // record it belongs to.
-#include "ave/core/error.hpp"
-#include "ave/recording/mcap_types.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/recording/mcap_types.hpp"
 
 #include <fmt/format.h>
 
@@ -15,7 +15,7 @@
 #include <utility>
 #include <vector>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 class ByteWriter {
 public:
@@ -131,7 +131,7 @@ public:
     return m;
   }
   [[noreturn]] void fail(const std::string& what) const {
-    throw InputError(input_, fmt::format("{}: {}", where_, what));
+    throw base::core::InputError(input_, fmt::format("{}: {}", where_, what));
   }
 
 private:
@@ -152,4 +152,4 @@ private:
   std::string where_;
 };
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

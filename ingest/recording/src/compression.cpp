@@ -8,7 +8,7 @@
 #include <memory>
 #include <stdexcept>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 namespace {
 
 struct ZstdDCtxFree {
@@ -174,9 +174,9 @@ std::vector<std::uint8_t> decompress_prefix(Compression c, const std::uint8_t* d
   return out;
 }
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 
 std::string_view compression_name(Compression compression) {
   switch (compression) {
@@ -194,4 +194,4 @@ std::optional<Compression> parse_compression(std::string_view name) {
   return std::nullopt;
 }
 
-} // namespace ave::recording
+} // namespace ave::ingest::recording

@@ -1,14 +1,14 @@
 #pragma once
 // Chunk compression: zstd (one Zstandard frame) and lz4 (one LZ4 frame, as MCAP requires).
 // Both are deterministic for the same input and level (single-threaded, no timestamps).
-#include "ave/recording/mcap_types.hpp"
+#include "ingest/recording/mcap_types.hpp"
 
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 // Compresses `size` bytes; level 0 means the library default. Throws std::runtime_error on an
 // internal compressor failure (not expected for valid arguments).
@@ -24,4 +24,4 @@ std::optional<std::vector<std::uint8_t>> decompress(Compression c, const std::ui
 std::vector<std::uint8_t> decompress_prefix(Compression c, const std::uint8_t* data, std::size_t size,
                                             std::size_t max_size);
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

@@ -2,7 +2,7 @@
 
 #include <zlib.h>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 std::uint32_t crc32_update(std::uint32_t crc, const void* data, std::size_t size) {
   // zlib returns its initial value (0) for a null buffer whatever `crc` is; an empty span's
@@ -11,4 +11,4 @@ std::uint32_t crc32_update(std::uint32_t crc, const void* data, std::size_t size
   return static_cast<std::uint32_t>(crc32_z(crc, static_cast<const Bytef*>(data), size));
 }
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

@@ -5,10 +5,10 @@
 #include <cstddef>
 #include <cstdint>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 // `crc` is a previous result (0 to start); returns the CRC of everything so far.
 std::uint32_t crc32_update(std::uint32_t crc, const void* data, std::size_t size);
 inline std::uint32_t crc32(const void* data, std::size_t size) { return crc32_update(0, data, size); }
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

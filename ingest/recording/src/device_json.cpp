@@ -1,9 +1,9 @@
 // DeviceMessage payloads <-> the JSON of their channels, and the JSON Schemas Foxglove reads.
 #include "base64.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/core/json_text.hpp"
-#include "ave/recording/device_log.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/core/json_text.hpp"
+#include "ingest/recording/device_log.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -12,7 +12,7 @@
 #include <cmath>
 #include <limits>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 
 using nlohmann::json;
 
@@ -43,7 +43,7 @@ json stamp(std::int64_t ns) {
 
 double finite_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
 
-json times(const SampleTime& t) { return {{"device_ns", t.device_ns}, {"host_ns", t.host_ns}}; }
+json times(const base::core::SampleTime& t) { return {{"device_ns", t.device_ns}, {"host_ns", t.host_ns}}; }
 
 // ---- decoding ----
 
@@ -53,7 +53,7 @@ public:
     if (!j.is_object()) fail("", "is not a JSON object");
   }
   [[noreturn]] void fail(std::string_view key, std::string_view why) const {
-    throw InputError(input_, fmt::format("{} message: field \"{}\" {}", what_, key, why));
+    throw base::core::InputError(input_, fmt::format("{} message: field \"{}\" {}", what_, key, why));
   }
   const json& at(std::string_view key) const {
     const auto it = j_.find(key);
@@ -76,7 +76,7 @@ public:
   }
   int dim(std::string_view key) const {
     const std::int64_t v = i64(key);
-    if (v < 0 || v > max_frame_dimension_px) fail(key, fmt::format("is outside 0..{}", max_frame_dimension_px));
+    if (v < 0 || v > base::core::max_frame_dimension_px) fail(key, fmt::format("is outside 0..{}", base::core::max_frame_dimension_px));
     return static_cast<int>(v);
   }
   double f64(std::string_view key) const { return to_double(at(key), key); }
@@ -105,7 +105,7 @@ public:
     if (s.size() > max_bytes) fail(key, fmt::format("is longer than {} bytes", max_bytes));
     return s;
   }
-  SampleTime times() const { return SampleTime{i64("device_ns"), i64("host_ns")}; }
+  base::core::SampleTime times() const { return base::core::SampleTime{i64("device_ns"), i64("host_ns")}; }
 
 private:
   const json& j_;
@@ -125,7 +125,7 @@ std::optional<DeviceStream> parse_stream(std::string_view name) {
   return std::nullopt;
 }
 
-DeviceStream stream_of(const DevicePayload& payload) { return static_cast<DeviceStream>(payload.index()); }
+DeviceStream stream_of(const base::core::DevicePayload& payload) { return static_cast<DeviceStream>(payload.index()); }
 
 std::string device_topic(const std::string& device, DeviceStream stream) {
   std::string topic = "/";
@@ -156,11 +156,11 @@ std::string_view schema_name(DeviceStream stream) {
 
 const std::string& schema_json(DeviceStream stream) { return schema_text(stream); }
 
-std::string encode_payload_json(const DeviceMessage& message) {
+std::string encode_payload_json(const base::core::DeviceMessage& message) {
   const json j = std::visit(
       [&](const auto& p) -> json {
         using T = std::decay_t<decltype(p)>;
-        if constexpr (std::is_same_v<T, DeviceHello>) {
+        if constexpr (std::is_same_v<T, base::core::DeviceHello>) {
           json o = times(p.t);
           o["kind"] = p.kind;
           o["make"] = p.make;
@@ -169,19 +169,19 @@ std::string encode_payload_json(const DeviceMessage& message) {
           o["platform"] = p.platform;
           o["config_json"] = p.config_json;
           return o;
-        } else if constexpr (std::is_same_v<T, GyroSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::GyroSample>) {
           json o = times(p.t);
           o["omega_B_rad_s"] = vec3(p.omega_B_rad_s);
           return o;
-        } else if constexpr (std::is_same_v<T, AccelSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
           json o = times(p.t);
           o["f_B_m_s2"] = vec3(p.f_B_m_s2);
           return o;
-        } else if constexpr (std::is_same_v<T, MagSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::MagSample>) {
           json o = times(p.t);
           o["m_B_uT"] = vec3(p.m_B_uT);
           return o;
-        } else if constexpr (std::is_same_v<T, GnssFix>) {
+        } else if constexpr (std::is_same_v<T, base::core::GnssFix>) {
           json o = times(p.t);
           o["timestamp"] = stamp(p.t.host_ns);
           o["frame_id"] = message.device;
@@ -201,7 +201,7 @@ std::string encode_payload_json(const DeviceMessage& message) {
           o["speed_accuracy_m_s"] = num(p.speed_accuracy_m_s);
           return o;
         } else {
-          static_assert(std::is_same_v<T, CameraFrame>);
+          static_assert(std::is_same_v<T, base::core::CameraFrame>);
           json o = times(p.timing.exposure_start);
           o["timestamp"] = stamp(p.timing.exposure_start.host_ns);
           o["frame_id"] = message.device;
@@ -219,35 +219,35 @@ std::string encode_payload_json(const DeviceMessage& message) {
         }
       },
       message.payload);
-  return json_text(j);
+  return base::core::json_text(j);
 }
 
-DevicePayload decode_payload_json(DeviceStream stream, std::string_view text, const std::string& input) {
+base::core::DevicePayload decode_payload_json(DeviceStream stream, std::string_view text, const std::string& input) {
   // Bound the text before parsing: a frame's base64 plus its fields.
-  constexpr std::size_t max_text = (max_frame_bytes + 2) / 3 * 4 + max_device_config_bytes * 6 + 64 * 1024;
+  constexpr std::size_t max_text = (base::core::max_frame_bytes + 2) / 3 * 4 + base::core::max_device_config_bytes * 6 + 64 * 1024;
   const std::string what(stream_name(stream));
   if (text.size() > max_text)
-    throw InputError(input, fmt::format("{} message of {} bytes exceeds the limit of {}", what, text.size(), max_text));
+    throw base::core::InputError(input, fmt::format("{} message of {} bytes exceeds the limit of {}", what, text.size(), max_text));
   const json j = json::parse(text.begin(), text.end(), nullptr, false);
-  if (j.is_discarded()) throw InputError(input, what + " message is not valid JSON");
+  if (j.is_discarded()) throw base::core::InputError(input, what + " message is not valid JSON");
   const Fields f(j, input, what);
   switch (stream) {
     case DeviceStream::hello: {
-      DeviceHello h;
+      base::core::DeviceHello h;
       h.t = f.times();
-      h.kind = f.str("kind", max_device_text_bytes);
-      h.make = f.str("make", max_device_text_bytes);
-      h.model = f.str("model", max_device_text_bytes);
-      h.serial = f.str("serial", max_device_text_bytes);
-      h.platform = f.str("platform", max_device_text_bytes);
-      h.config_json = f.str("config_json", max_device_config_bytes);
+      h.kind = f.str("kind", base::core::max_device_text_bytes);
+      h.make = f.str("make", base::core::max_device_text_bytes);
+      h.model = f.str("model", base::core::max_device_text_bytes);
+      h.serial = f.str("serial", base::core::max_device_text_bytes);
+      h.platform = f.str("platform", base::core::max_device_text_bytes);
+      h.config_json = f.str("config_json", base::core::max_device_config_bytes);
       return h;
     }
-    case DeviceStream::gyro: return GyroSample{f.times(), f.vec3("omega_B_rad_s")};
-    case DeviceStream::accel: return AccelSample{f.times(), f.vec3("f_B_m_s2")};
-    case DeviceStream::mag: return MagSample{f.times(), f.vec3("m_B_uT")};
+    case DeviceStream::gyro: return base::core::GyroSample{f.times(), f.vec3("omega_B_rad_s")};
+    case DeviceStream::accel: return base::core::AccelSample{f.times(), f.vec3("f_B_m_s2")};
+    case DeviceStream::mag: return base::core::MagSample{f.times(), f.vec3("m_B_uT")};
     case DeviceStream::gnss: {
-      GnssFix g;
+      base::core::GnssFix g;
       g.t = f.times();
       g.lat_deg = f.f64("lat_deg");
       g.lon_deg = f.f64("lon_deg");
@@ -259,25 +259,25 @@ DevicePayload decode_payload_json(DeviceStream stream, std::string_view text, co
       return g;
     }
     case DeviceStream::camera: {
-      CameraFrame c;
+      base::core::CameraFrame c;
       c.timing.exposure_start = f.times();
       c.timing.frame_id = f.u64("sequence");
       c.timing.exposure_ns = f.i64("exposure_ns");
-      c.encoding = f.str("format", max_device_text_bytes);
+      c.encoding = f.str("format", base::core::max_device_text_bytes);
       c.width_px = f.dim("width_px");
       c.height_px = f.dim("height_px");
       c.fx_px = f.f64("fx_px");
       c.fy_px = f.f64("fy_px");
       c.cx_px = f.f64("cx_px");
       c.cy_px = f.f64("cy_px");
-      const std::string b64 = f.str("data", (max_frame_bytes + 2) / 3 * 4);
+      const std::string b64 = f.str("data", (base::core::max_frame_bytes + 2) / 3 * 4);
       auto bytes = detail::base64_decode(b64);
       if (!bytes) f.fail("data", "is not valid base64");
       c.data = std::move(*bytes);
       return c;
     }
   }
-  throw InputError(input, "unknown stream");
+  throw base::core::InputError(input, "unknown stream");
 }
 
 namespace {
@@ -364,7 +364,7 @@ std::string make_schema(DeviceStream s) {
                        {"type", "object"},
                        {"properties", props},
                        {"required", required}};
-  return json_text(schema);
+  return base::core::json_text(schema);
 }
 
 const std::string& schema_text(DeviceStream s) {
@@ -377,4 +377,4 @@ const std::string& schema_text(DeviceStream s) {
 }
 
 } // namespace
-} // namespace ave::recording
+} // namespace ave::ingest::recording

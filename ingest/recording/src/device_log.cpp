@@ -1,13 +1,13 @@
-#include "ave/recording/device_log.hpp"
+#include "ingest/recording/device_log.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <stdexcept>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 
 namespace {
 constexpr const char* meta_device = "ave.device";
@@ -24,11 +24,11 @@ void DeviceLogWriter::open(const std::filesystem::path& path, DeviceLogOptions o
   writer_.emplace(path, options_.mcap);
 }
 
-void DeviceLogWriter::write(const DeviceMessage& message) {
+void DeviceLogWriter::write(const base::core::DeviceMessage& message) {
   if (!is_open()) throw std::logic_error("DeviceLogWriter::write on a log that is not open");
-  if (message.device.empty() || message.device.size() > max_device_id_bytes)
+  if (message.device.empty() || message.device.size() > base::core::max_device_id_bytes)
     throw std::invalid_argument(fmt::format("device id of {} bytes (1..{} allowed)", message.device.size(),
-                                            max_device_id_bytes));
+                                            base::core::max_device_id_bytes));
   const DeviceStream stream = stream_of(message.payload);
   auto key = std::make_pair(message.device, stream);
   auto it = channel_ids_.find(key);
@@ -44,14 +44,14 @@ void DeviceLogWriter::write(const DeviceMessage& message) {
                               {meta_format, "1"}});
     it = channel_ids_.emplace(std::move(key), id).first;
   }
-  const std::int64_t host = host_time_ns(message.payload);
+  const std::int64_t host = base::core::host_time_ns(message.payload);
   const std::uint64_t log_time = host > 0 ? static_cast<std::uint64_t>(host) : 0;
   std::uint64_t publish_time = log_time;
   if (options_.device_to_host) {
     const std::int64_t device_ns = std::visit(
         [](const auto& p) -> std::int64_t {
           using T = std::decay_t<decltype(p)>;
-          if constexpr (std::is_same_v<T, CameraFrame>) return p.timing.exposure_start.device_ns;
+          if constexpr (std::is_same_v<T, base::core::CameraFrame>) return p.timing.exposure_start.device_ns;
           else return p.t.device_ns;
         },
         message.payload);
@@ -101,7 +101,7 @@ std::optional<DeviceLogEntry> DeviceLogReader::next() {
         const auto d = ch->metadata.find(meta_device);
         const auto s = ch->metadata.find(meta_stream);
         if (d != ch->metadata.end() && s != ch->metadata.end() && !d->second.empty() &&
-            d->second.size() <= max_device_id_bytes) {
+            d->second.size() <= base::core::max_device_id_bytes) {
           if (const auto stream = parse_stream(s->second)) {
             k.ours = true;
             k.device = d->second;
@@ -144,4 +144,4 @@ const std::optional<Truncation>& DeviceLogReader::truncation() const {
   return reader_ ? reader_->truncation() : none;
 }
 
-} // namespace ave::recording
+} // namespace ave::ingest::recording

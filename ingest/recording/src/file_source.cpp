@@ -3,7 +3,7 @@
 #include "crc32.hpp"
 #include "byte_io.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
@@ -13,16 +13,16 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 FileSource::FileSource(const std::filesystem::path& path) : path_(path), name_(path.string()) {
   fd_ = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd_ < 0) throw InputError(name_, std::string("cannot open: ") + std::strerror(errno));
+  if (fd_ < 0) throw base::core::InputError(name_, std::string("cannot open: ") + std::strerror(errno));
   struct stat st{};
   if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd_);
     fd_ = -1;
-    throw InputError(name_, "not a regular file");
+    throw base::core::InputError(name_, "not a regular file");
   }
   size_ = static_cast<std::uint64_t>(st.st_size);
 }
@@ -55,7 +55,7 @@ bool FileSource::read_at(std::uint64_t offset, std::uint64_t n, std::vector<std:
   while (done < n) {
     const ssize_t r = ::pread(fd_, out.data() + done, n - done, static_cast<off_t>(offset + done));
     if (r < 0 && errno == EINTR) continue;
-    if (r < 0) throw InputError(name_, fmt::format("read at offset {} failed: {}", offset + done, std::strerror(errno)));
+    if (r < 0) throw base::core::InputError(name_, fmt::format("read at offset {} failed: {}", offset + done, std::strerror(errno)));
     if (r == 0) return false;  // the file shrank under us
     done += static_cast<std::uint64_t>(r);
   }
@@ -81,7 +81,7 @@ FileSource::Read FileSource::read_record(std::uint64_t offset, RawRecord& rec, s
     return Read::torn;
   }
   if (len > max_record_bytes)
-    throw InputError(name_, fmt::format("offset {}: record of {} bytes exceeds the limit of {}", offset, len,
+    throw base::core::InputError(name_, fmt::format("offset {}: record of {} bytes exceeds the limit of {}", offset, len,
                                         max_record_bytes));
   rec.op = static_cast<Opcode>(head[0]);
   rec.offset = offset;
@@ -94,4 +94,4 @@ FileSource::Read FileSource::read_record(std::uint64_t offset, RawRecord& rec, s
 
 std::uint32_t LinearWalker::crc32_of(const std::vector<std::uint8_t>& v) { return crc32(v.data(), v.size()); }
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

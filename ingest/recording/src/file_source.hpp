@@ -1,7 +1,7 @@
 #pragma once
 // Reading an MCAP file as untrusted input: positioned reads bounded by the file size, record
 // framing, chunk decoding, and the linear walk shared by McapReader and recover().
-#include "ave/recording/mcap_reader.hpp"
+#include "ingest/recording/mcap_reader.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 struct RawRecord {
   Opcode op = Opcode::header;
@@ -103,4 +103,4 @@ private:
   std::map<std::uint16_t, Channel> channels_;
 };
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

@@ -1,11 +1,11 @@
-#include "ave/recording/mcap_reader.hpp"
+#include "ingest/recording/mcap_reader.hpp"
 
 #include "compression.hpp"
 #include "crc32.hpp"
 #include "file_source.hpp"
 #include "record_codec.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
@@ -13,7 +13,7 @@
 #include <functional>
 #include <numeric>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 
 using detail::ByteCursor;
 using detail::FileSource;
@@ -26,17 +26,17 @@ void register_schema(std::map<std::uint16_t, Schema>& schemas, Schema s, const s
   if (s.id == 0) return;  // spec: a Schema with id 0 is invalid and ignored
   const auto [it, inserted] = schemas.emplace(s.id, s);
   if (!inserted && !(it->second == s))
-    throw InputError(input, fmt::format("{}: schema {} is redefined differently", where, s.id));
+    throw base::core::InputError(input, fmt::format("{}: schema {} is redefined differently", where, s.id));
 }
 
 void register_channel(std::map<std::uint16_t, Channel>& channels, const std::map<std::uint16_t, Schema>& schemas,
                       Channel c, const std::string& input, const std::string& where) {
   if (c.schema_id != 0 && !schemas.contains(c.schema_id))
-    throw InputError(input, fmt::format("{}: channel {} uses schema {} before its Schema record", where, c.id,
+    throw base::core::InputError(input, fmt::format("{}: channel {} uses schema {} before its Schema record", where, c.id,
                                         c.schema_id));
   const auto [it, inserted] = channels.emplace(c.id, c);
   if (!inserted && !(it->second == c))
-    throw InputError(input, fmt::format("{}: channel {} is redefined differently", where, c.id));
+    throw base::core::InputError(input, fmt::format("{}: channel {} is redefined differently", where, c.id));
 }
 
 ChunkContents decode_chunk(const RawRecord& rec, const McapReaderLimits& limits, const std::string& input,
@@ -121,7 +121,7 @@ bool LinearWalker::step(LinearVisitor& v) {
     if (res == FileSource::Read::eof) why = "the file ends without a DataEnd record (recording interrupted)";
     cut_ = Truncation{pos_, src_.size(), why};
     if (!tolerate_)
-      throw InputError(src_.name(), fmt::format("cut short at offset {}: {} (ave log recover salvages the complete "
+      throw base::core::InputError(src_.name(), fmt::format("cut short at offset {}: {} (ave log recover salvages the complete "
                                                 "chunks)",
                                                 pos_, why));
     return false;
@@ -232,15 +232,15 @@ void McapReader::Impl::read_header() {
   std::vector<std::uint8_t> magic;
   if (src.size() < mcap_magic.size() || !src.read_at(0, mcap_magic.size(), magic) ||
       !std::equal(magic.begin(), magic.end(), mcap_magic.begin()))
-    throw InputError(src.name(), "not an MCAP file (no MCAP magic at offset 0)");
+    throw base::core::InputError(src.name(), "not an MCAP file (no MCAP magic at offset 0)");
   RawRecord rec;
   std::string why;
   const auto res = src.read_record(mcap_magic.size(), rec, why, options.limits.max_record_bytes);
   if (res != FileSource::Read::ok)
-    throw InputError(src.name(), fmt::format("offset 8: no complete Header record ({})",
+    throw base::core::InputError(src.name(), fmt::format("offset 8: no complete Header record ({})",
                                              res == FileSource::Read::eof ? "file ends after the magic" : why));
   if (rec.op != Opcode::header)
-    throw InputError(src.name(), fmt::format("offset 8: expected a Header record, found opcode 0x{:02x}",
+    throw base::core::InputError(src.name(), fmt::format("offset 8: expected a Header record, found opcode 0x{:02x}",
                                              static_cast<int>(rec.op)));
   ByteCursor c(rec.content.data(), rec.content.size(), src.name(), "Header at offset 8");
   summary.header.profile = c.str();
@@ -271,34 +271,34 @@ void McapReader::Impl::read_summary() {
     return no_summary("no trailing magic (the recording did not finish)");
   const std::string fwhere = fmt::format("Footer at offset {}", footer_at);
   if (tail[0] != static_cast<std::uint8_t>(Opcode::footer) || detail::load_le(tail.data() + 1, 8) != 20)
-    throw InputError(src.name(), fwhere + ": not a Footer record");
+    throw base::core::InputError(src.name(), fwhere + ": not a Footer record");
   const std::uint64_t summary_start = detail::load_le(tail.data() + 9, 8);
   const std::uint64_t summary_offset_start = detail::load_le(tail.data() + 17, 8);
   const auto summary_crc = static_cast<std::uint32_t>(detail::load_le(tail.data() + 25, 4));
   if (summary_start == 0) return no_summary("the file has no summary section");
   constexpr std::uint64_t data_end_bytes = 9 + 4;
   if (summary_start < header_end + data_end_bytes || summary_start > footer_at)
-    throw InputError(src.name(), fmt::format("{}: summary start {} outside the file's data", fwhere, summary_start));
+    throw base::core::InputError(src.name(), fmt::format("{}: summary start {} outside the file's data", fwhere, summary_start));
   if (summary_offset_start != 0 && (summary_offset_start < summary_start || summary_offset_start > footer_at))
-    throw InputError(src.name(), fmt::format("{}: summary offset start {} outside the summary", fwhere,
+    throw base::core::InputError(src.name(), fmt::format("{}: summary offset start {} outside the summary", fwhere,
                                              summary_offset_start));
   const std::uint64_t section = footer_at - summary_start;
   if (section > options.limits.max_summary_bytes)
-    throw InputError(src.name(), fmt::format("{}: summary of {} bytes exceeds the limit of {}", fwhere, section,
+    throw base::core::InputError(src.name(), fmt::format("{}: summary of {} bytes exceeds the limit of {}", fwhere, section,
                                              options.limits.max_summary_bytes));
   std::vector<std::uint8_t> bytes;
   if (!src.read_at(summary_start - data_end_bytes, section + data_end_bytes, bytes))
-    throw InputError(src.name(), fwhere + ": cannot read the summary");
+    throw base::core::InputError(src.name(), fwhere + ": cannot read the summary");
   if (summary_crc != 0) {
     std::uint32_t crc = detail::crc32(bytes.data() + data_end_bytes, section);
     crc = detail::crc32_update(crc, tail.data(), 25);
     if (crc != summary_crc)
-      throw InputError(src.name(), fmt::format("{}: summary CRC mismatch (stored {:08x}, computed {:08x})", fwhere,
+      throw base::core::InputError(src.name(), fmt::format("{}: summary CRC mismatch (stored {:08x}, computed {:08x})", fwhere,
                                                summary_crc, crc));
   }
   data_end_offset = summary_start - data_end_bytes;
   if (bytes[0] != static_cast<std::uint8_t>(Opcode::data_end) || detail::load_le(bytes.data() + 1, 8) != 4)
-    throw InputError(src.name(), fmt::format("offset {}: expected the DataEnd record before the summary",
+    throw base::core::InputError(src.name(), fmt::format("offset {}: expected the DataEnd record before the summary",
                                              data_end_offset));
   ByteCursor c(bytes.data() + data_end_bytes, section, src.name(), "summary");
   while (!c.at_end()) {
@@ -364,12 +364,12 @@ void McapReader::Impl::load_unit(const Unit& u) {
   RawRecord rec;
   std::string why;
   if (src.read_record(u.offset, rec, why, options.limits.max_record_bytes) != FileSource::Read::ok)
-    throw InputError(src.name(), fmt::format("offset {}: the index points at no complete record ({})", u.offset, why));
+    throw base::core::InputError(src.name(), fmt::format("offset {}: the index points at no complete record ({})", u.offset, why));
   if (9 + rec.content.size() != u.length)
-    throw InputError(src.name(), fmt::format("offset {}: record length differs from the index", u.offset));
+    throw base::core::InputError(src.name(), fmt::format("offset {}: record length differs from the index", u.offset));
   if (u.chunk) {
     if (rec.op != Opcode::chunk)
-      throw InputError(src.name(), fmt::format("offset {}: the chunk index points at no Chunk record", u.offset));
+      throw base::core::InputError(src.name(), fmt::format("offset {}: the chunk index points at no Chunk record", u.offset));
     ChunkContents cc = detail::decode_chunk(rec, options.limits, src.name(), schemas, channels);
     for (auto& m : cc.messages) pending.push_back(std::move(m));
   } else {
@@ -446,7 +446,7 @@ McapReader::McapReader(const std::filesystem::path& path, McapReaderOptions opti
   s.read_header();
   if (s.options.path != ReadPath::linear) s.read_summary();
   if (s.options.path == ReadPath::indexed && !s.summary.summary_intact)
-    throw InputError(s.src.name(), "no intact summary to read through: " + s.summary.summary_problem);
+    throw base::core::InputError(s.src.name(), "no intact summary to read through: " + s.summary.summary_problem);
   // A summary without chunk indexes but with messages means messages outside chunks: linear.
   s.use_index = s.summary.summary_intact &&
                 (s.options.path == ReadPath::indexed || !s.summary.chunks.empty() ||
@@ -501,7 +501,7 @@ std::optional<Message> McapReader::next() {
         if (s.walker->cut()) s.truncation = s.walker->cut();
         else if (!s.truncation && (s.truncation = missing_footer(s.src, s.has_footer, s.walker->position())) &&
                  !s.options.tolerate_truncation)
-          throw InputError(s.src.name(), fmt::format("cut short at offset {}: {}", s.truncation->valid_bytes,
+          throw base::core::InputError(s.src.name(), fmt::format("cut short at offset {}: {}", s.truncation->valid_bytes,
                                                      s.truncation->reason));
         if (s.pending.empty()) {
           s.finished = true;
@@ -513,12 +513,12 @@ std::optional<Message> McapReader::next() {
     s.finished = true;
     if (s.use_index && s.has_statistics && s.options.order == ReadOrder::file &&
         s.delivered != s.summary.statistics.message_count)
-      throw InputError(s.src.name(), fmt::format("the summary counts {} messages but the chunks hold {}",
+      throw base::core::InputError(s.src.name(), fmt::format("the summary counts {} messages but the chunks hold {}",
                                                  s.summary.statistics.message_count, s.delivered));
     if (s.pending_cut) {
       s.truncation = s.pending_cut;
       if (!s.options.tolerate_truncation)
-        throw InputError(s.src.name(), fmt::format("cut short at offset {}: {}", s.pending_cut->valid_bytes,
+        throw base::core::InputError(s.src.name(), fmt::format("cut short at offset {}: {}", s.pending_cut->valid_bytes,
                                                    s.pending_cut->reason));
     }
     return std::nullopt;
@@ -538,7 +538,7 @@ std::vector<Metadata> McapReader::metadata() {
     std::string why;
     if (s.src.read_record(mi.offset, rec, why, s.options.limits.max_record_bytes) != FileSource::Read::ok ||
         rec.op != Opcode::metadata || 9 + rec.content.size() != mi.length)
-      throw InputError(s.src.name(), fmt::format("offset {}: the metadata index points at no Metadata record", mi.offset));
+      throw base::core::InputError(s.src.name(), fmt::format("offset {}: the metadata index points at no Metadata record", mi.offset));
     ByteCursor c(rec.content.data(), rec.content.size(), s.src.name(), fmt::format("Metadata at offset {}", mi.offset));
     out.push_back(detail::decode_metadata(c));
   }
@@ -581,7 +581,7 @@ McapSummary McapReader::scan() {
   if (!out.truncation) {
     out.truncation = missing_footer(s.src, s.has_footer, w.position());
     if (out.truncation && !s.options.tolerate_truncation)
-      throw InputError(s.src.name(), fmt::format("cut short at offset {}: {}", out.truncation->valid_bytes,
+      throw base::core::InputError(s.src.name(), fmt::format("cut short at offset {}: {}", out.truncation->valid_bytes,
                                                  out.truncation->reason));
   }
   out.schemas = w.schemas();
@@ -591,7 +591,7 @@ McapSummary McapReader::scan() {
 
   if (s.summary.summary_intact) {
     const auto disagree = [&](const std::string& what) {
-      throw InputError(s.src.name(), "the summary disagrees with the data: " + what);
+      throw base::core::InputError(s.src.name(), "the summary disagrees with the data: " + what);
     };
     if (w.data_end_offset() != s.data_end_offset) disagree("DataEnd offset");
     const Statistics& a = s.summary.statistics;
@@ -627,4 +627,4 @@ McapSummary McapReader::scan() {
   return out;
 }
 
-} // namespace ave::recording
+} // namespace ave::ingest::recording

@@ -1,10 +1,10 @@
-#include "ave/recording/mcap_writer.hpp"
+#include "ingest/recording/mcap_writer.hpp"
 
 #include "compression.hpp"
 #include "crc32.hpp"
 #include "record_codec.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -15,7 +15,7 @@
 #include <stdexcept>
 #include <unistd.h>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 
 using detail::ByteWriter;
 
@@ -31,7 +31,7 @@ McapWriter::McapWriter(const std::filesystem::path& path, McapWriterOptions opti
     throw std::invalid_argument(fmt::format("MCAP chunk size {} outside 1 B .. 1 GiB", options_.chunk_size_bytes));
   if (options_.library.empty()) options_.library = std::string("ave ") + AVE_RECORDING_VERSION;
   fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw OutputError(path_.string(), "cannot create: " + errno_text(errno));
+  if (fd_ < 0) throw base::core::OutputError(path_.string(), "cannot create: " + errno_text(errno));
   std::vector<std::uint8_t> head(mcap_magic.begin(), mcap_magic.end());
   ByteWriter w(head);
   detail::encode_header(w, Header{options_.profile, options_.library});
@@ -65,7 +65,7 @@ McapWriter::~McapWriter() {
 
 void McapWriter::check_usable() const {
   if (fd_ < 0) throw std::logic_error(path_.string() + ": MCAP writer used after close");
-  if (failed_) throw OutputError(path_.string(), "an earlier write failed; the file holds the chunks written before it");
+  if (failed_) throw base::core::OutputError(path_.string(), "an earlier write failed; the file holds the chunks written before it");
 }
 
 std::uint16_t McapWriter::add_schema(std::string name, std::string encoding, std::string data) {
@@ -223,7 +223,7 @@ void McapWriter::write_out(std::vector<std::uint8_t>& bytes, bool data_section) 
 
 void McapWriter::fail(const std::string& what) {
   failed_ = true;
-  throw OutputError(path_.string(), what);
+  throw base::core::OutputError(path_.string(), what);
 }
 
 void McapWriter::add_metadata(const Metadata& metadata) {
@@ -319,7 +319,7 @@ void McapWriter::close() {
   }
   const int rc = ::close(fd_);
   fd_ = -1;
-  if (rc != 0) throw OutputError(path_.string(), "close failed: " + errno_text(errno));
+  if (rc != 0) throw base::core::OutputError(path_.string(), "close failed: " + errno_text(errno));
 }
 
-} // namespace ave::recording
+} // namespace ave::ingest::recording

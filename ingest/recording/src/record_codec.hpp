@@ -5,7 +5,7 @@
 
 #include <span>
 
-namespace ave::recording::detail {
+namespace ave::ingest::recording::detail {
 
 inline void encode_header(ByteWriter& w, const Header& h) {
   const auto at = w.begin_record(Opcode::header);
@@ -172,4 +172,4 @@ inline MetadataIndex decode_metadata_index(ByteCursor& c) {
   return m;
 }
 
-} // namespace ave::recording::detail
+} // namespace ave::ingest::recording::detail

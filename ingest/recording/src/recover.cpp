@@ -1,12 +1,12 @@
-#include "ave/recording/recover.hpp"
+#include "ingest/recording/recover.hpp"
 
 #include "byte_io.hpp"
 #include "compression.hpp"
 #include "file_source.hpp"
 #include "record_codec.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/recording/mcap_reader.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/recording/mcap_reader.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -15,7 +15,7 @@
 #include <algorithm>
 #include <system_error>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 
 using detail::ByteCursor;
 using detail::FileSource;
@@ -66,7 +66,7 @@ std::uint64_t messages_in_torn_chunk(const FileSource& src, std::uint64_t offset
     const auto prefix = detail::decompress_prefix(
         *compression, p, have, static_cast<std::size_t>(std::min(uncompressed, limits.max_chunk_uncompressed_bytes)));
     return count_messages(prefix);
-  } catch (const InputError&) {
+  } catch (const base::core::InputError&) {
     return 0;
   }
 }
@@ -97,7 +97,7 @@ RecoveryReport recover(const std::filesystem::path& input, const std::filesystem
                        const RecoverOptions& options) {
   std::error_code ec;
   if (std::filesystem::equivalent(input, output, ec))
-    throw OutputError(output.string(), "the recovered file must not replace its input");
+    throw base::core::OutputError(output.string(), "the recovered file must not replace its input");
 
   // Magic, Header, and whether the input is complete.
   McapReaderOptions ro;
@@ -115,7 +115,7 @@ RecoveryReport recover(const std::filesystem::path& input, const std::filesystem
   try {
     McapReader full(input);
     report.input_summary_intact = full.summary().summary_intact;
-  } catch (const InputError&) {
+  } catch (const base::core::InputError&) {
     report.input_summary_intact = false;
   }
 
@@ -146,7 +146,7 @@ RecoveryReport recover(const std::filesystem::path& input, const std::filesystem
     FileSource::Read res;
     try {
       res = src.read_record(pos, rec, why, limits.max_record_bytes);
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       cut(pos, src.size() - pos, e.what());
       break;
     }
@@ -217,7 +217,7 @@ RecoveryReport recover(const std::filesystem::path& input, const std::filesystem
       }
       schemas = std::move(s2);
       channels = std::move(c2);
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       if (rec.op == Opcode::chunk) ++report.chunks_cut;
       cut(pos, length, e.what());
     }
@@ -231,4 +231,4 @@ RecoveryReport recover(const std::filesystem::path& input, const std::filesystem
   return report;
 }
 
-} // namespace ave::recording
+} // namespace ave::ingest::recording

@@ -1,4 +1,4 @@
-#include "ave/daemon/service_notifier.hpp"
+#include "ingest/service/service_notifier.hpp"
 
 #include <spdlog/spdlog.h>
 #include <systemd/sd-daemon.h>
@@ -8,7 +8,7 @@
 #include <cstring>
 #include <ctime>
 
-namespace ave::daemon {
+namespace ave::ingest::service {
 
 ServiceNotifier::ServiceNotifier() {
   const char* socket = std::getenv("NOTIFY_SOCKET");
@@ -94,4 +94,4 @@ bool ServiceNotifier::ping_due(std::int64_t now_ns) const {
 
 bool ServiceNotifier::ping_if_due(std::int64_t now_ns) { return ping_due(now_ns) && ping(now_ns); }
 
-} // namespace ave::daemon
+} // namespace ave::ingest::service

@@ -4,7 +4,7 @@
 // never edit a released one (databases in the field have already run it).
 #include "schema.hpp"
 
-namespace ave::store {
+namespace ave::ingest::store {
 
 namespace {
 
@@ -193,4 +193,4 @@ const std::vector<Migration>& migrations() {
   return steps;
 }
 
-} // namespace ave::store
+} // namespace ave::ingest::store

@@ -2,7 +2,7 @@
 #include <string_view>
 #include <vector>
 
-namespace ave::store {
+namespace ave::ingest::store {
 
 // One migration step: takes the database from version `to - 1` to `to`. Steps run in order, each
 // in its own transaction together with the PRAGMA user_version update, so a failed step leaves
@@ -18,4 +18,4 @@ const std::vector<Migration>& migrations();
 // PRAGMA application_id of an AVE store ("AVE1"), so another program's SQLite file is recognised.
 inline constexpr int application_id = 0x41564531;
 
-} // namespace ave::store
+} // namespace ave::ingest::store

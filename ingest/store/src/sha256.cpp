@@ -1,6 +1,6 @@
-#include "ave/store/sha256.hpp"
+#include "ingest/store/sha256.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <openssl/evp.h>
 
@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-namespace ave::store {
+namespace ave::ingest::store {
 namespace {
 
 void check(int ok, const char* what) {
@@ -109,7 +109,7 @@ std::string sha256_hex(std::span<const std::uint8_t> bytes) { return to_hex(sha2
 
 std::string sha256_file_hex(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), std::string("cannot open: ") + std::strerror(errno));
+  if (!in) throw base::core::InputError(file.string(), std::string("cannot open: ") + std::strerror(errno));
   Sha256 h;
   std::vector<char> buf(1 << 16);
   while (in) {
@@ -117,7 +117,7 @@ std::string sha256_file_hex(const std::filesystem::path& file) {
     const std::streamsize got = in.gcount();
     if (got > 0) h.update(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(buf.data()), static_cast<std::size_t>(got)));
   }
-  if (in.bad()) throw InputError(file.string(), "read error");
+  if (in.bad()) throw base::core::InputError(file.string(), "read error");
   return to_hex(h.finish());
 }
 
@@ -128,4 +128,4 @@ bool is_sha256_hex(std::string_view text) {
   return true;
 }
 
-} // namespace ave::store
+} // namespace ave::ingest::store

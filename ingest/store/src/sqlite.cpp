@@ -1,10 +1,10 @@
 #include "sqlite.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
-namespace ave::store::sql {
+namespace ave::ingest::store::sql {
 
 void throw_error(sqlite3* db, int rc, const std::string& name, std::string_view doing) {
   const char* msg = db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
@@ -17,9 +17,9 @@ void throw_error(sqlite3* db, int rc, const std::string& name, std::string_view 
     case SQLITE_PERM:
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
-      throw OutputError(name, what);
+      throw base::core::OutputError(name, what);
     default:
-      throw InputError(name, what);
+      throw base::core::InputError(name, what);
   }
 }
 
@@ -109,4 +109,4 @@ void exec(sqlite3* db, std::string_view sql, const std::string& db_name) {
   if (rc != SQLITE_OK) throw_error(db, rc, db_name, fmt::format("running \"{}\"", std::string_view(s).substr(0, 60)));
 }
 
-} // namespace ave::store::sql
+} // namespace ave::ingest::store::sql

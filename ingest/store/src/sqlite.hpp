@@ -10,7 +10,7 @@
 #include <string>
 #include <string_view>
 
-namespace ave::store::sql {
+namespace ave::ingest::store::sql {
 
 struct DbDeleter {
   void operator()(sqlite3* db) const noexcept { sqlite3_close_v2(db); }
@@ -21,8 +21,8 @@ struct StmtDeleter {
 using DbHandle = std::unique_ptr<sqlite3, DbDeleter>;
 using StmtHandle = std::unique_ptr<sqlite3_stmt, StmtDeleter>;
 
-// Throws ave::OutputError for I/O-like failures (full, I/O error, read-only, cannot open),
-// ave::InputError for everything else (constraint, not a database, corrupt), naming `name`.
+// Throws ave::base::core::OutputError for I/O-like failures (full, I/O error, read-only, cannot open),
+// ave::base::core::InputError for everything else (constraint, not a database, corrupt), naming `name`.
 [[noreturn]] void throw_error(sqlite3* db, int rc, const std::string& name, std::string_view doing);
 
 class Statement {
@@ -63,4 +63,4 @@ private:
 // Runs one or more statements without results.
 void exec(sqlite3* db, std::string_view sql, const std::string& db_name);
 
-} // namespace ave::store::sql
+} // namespace ave::ingest::store::sql

@@ -1,8 +1,8 @@
-#include "ave/core/json_text.hpp"
-#include "ave/store/store.hpp"
+#include "ave/base/core/json_text.hpp"
+#include "ingest/store/store.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/store/sha256.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/store/sha256.hpp"
 #include "schema.hpp"
 #include "sqlite.hpp"
 
@@ -19,7 +19,7 @@
 #include <set>
 #include <stdexcept>
 
-namespace ave::store {
+namespace ave::ingest::store {
 namespace fs = std::filesystem;
 
 static_assert(std::endian::native == std::endian::little,
@@ -99,11 +99,11 @@ std::string errno_text(int err) { return std::strerror(err); }
 // fsync of a directory makes a rename or a new entry in it durable (POSIX leaves it to the caller).
 void fsync_dir(const fs::path& dir) {
   const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) throw OutputError(dir.string(), std::string("cannot open directory to sync it: ") + errno_text(errno));
+  if (fd < 0) throw base::core::OutputError(dir.string(), std::string("cannot open directory to sync it: ") + errno_text(errno));
   const int rc = ::fsync(fd);
   const int err = errno;
   ::close(fd);
-  if (rc != 0) throw OutputError(dir.string(), std::string("cannot sync directory: ") + errno_text(err));
+  if (rc != 0) throw base::core::OutputError(dir.string(), std::string("cannot sync directory: ") + errno_text(err));
 }
 
 // Creates `dir` (and parents) and syncs each parent that gained an entry.
@@ -112,7 +112,7 @@ void ensure_dir(const fs::path& dir) {
   if (dir.empty() || fs::is_directory(dir)) return;
   ensure_dir(dir.parent_path());
   if (::mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST)
-    throw OutputError(dir.string(), std::string("cannot create directory: ") + errno_text(errno));
+    throw base::core::OutputError(dir.string(), std::string("cannot create directory: ") + errno_text(errno));
   fsync_dir(dir.parent_path().empty() ? fs::path(".") : dir.parent_path());
 }
 
@@ -201,7 +201,7 @@ struct Store::Impl {
   void exec(std::string_view q) const { sql::exec(db.get(), q, name); }
   std::int64_t scalar(std::string_view q) const {
     auto s = prepare(q);
-    if (!s.step()) throw InputError(name, fmt::format("\"{}\" returned no row", q));
+    if (!s.step()) throw base::core::InputError(name, fmt::format("\"{}\" returned no row", q));
     return s.int64(0);
   }
   void require_write_transaction() const {
@@ -244,8 +244,8 @@ Store Store::open(const fs::path& db, const OpenOptions& options) {
 
   std::error_code ec;
   const bool exists = fs::exists(db, ec);
-  if (options.mode != OpenMode::create_or_migrate && !exists) throw InputError(impl->name, "no such database");
-  if (exists && !fs::is_regular_file(db, ec)) throw InputError(impl->name, "not a regular file");
+  if (options.mode != OpenMode::create_or_migrate && !exists) throw base::core::InputError(impl->name, "no such database");
+  if (exists && !fs::is_regular_file(db, ec)) throw base::core::InputError(impl->name, "not a regular file");
 
   int flags = SQLITE_OPEN_NOMUTEX;
   flags |= impl->read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
@@ -255,8 +255,8 @@ Store Store::open(const fs::path& db, const OpenOptions& options) {
   impl->db.reset(raw);  // owned even on failure: sqlite3_open_v2 may return a handle with the error
   if (rc != SQLITE_OK) {
     const std::string msg = raw != nullptr ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
-    if (exists) throw InputError(impl->name, std::string("cannot open database: ") + msg);
-    throw OutputError(impl->name, std::string("cannot create database: ") + msg);
+    if (exists) throw base::core::InputError(impl->name, std::string("cannot open database: ") + msg);
+    throw base::core::OutputError(impl->name, std::string("cannot create database: ") + msg);
   }
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, static_cast<int>(options.busy_timeout.count()));
@@ -267,18 +267,18 @@ Store Store::open(const fs::path& db, const OpenOptions& options) {
     app_id = static_cast<int>(impl->scalar("PRAGMA application_id"));
     impl->version = static_cast<int>(impl->scalar("PRAGMA user_version"));
   } catch (const std::exception& e) {
-    throw InputError(impl->name, std::string("not a readable SQLite database (") + e.what() + ")");
+    throw base::core::InputError(impl->name, std::string("not a readable SQLite database (") + e.what() + ")");
   }
   const auto tables = impl->scalar("SELECT count(*) FROM sqlite_schema");
   if (app_id != 0 && app_id != application_id)
-    throw InputError(impl->name, fmt::format("not an AVE store (SQLite application_id {:#x})", app_id));
+    throw base::core::InputError(impl->name, fmt::format("not an AVE store (SQLite application_id {:#x})", app_id));
   if (app_id == 0 && (impl->version != 0 || tables != 0))
-    throw InputError(impl->name, "an SQLite database of another program, not an AVE store (refusing to modify it)");
+    throw base::core::InputError(impl->name, "an SQLite database of another program, not an AVE store (refusing to modify it)");
   if (impl->version > current_schema_version())
-    throw InputError(impl->name, fmt::format("schema version {} is newer than this AVE knows ({}); upgrade AVE",
+    throw base::core::InputError(impl->name, fmt::format("schema version {} is newer than this AVE knows ({}); upgrade AVE",
                                              impl->version, current_schema_version()));
   if (options.mode != OpenMode::create_or_migrate && impl->version < current_schema_version())
-    throw InputError(impl->name, fmt::format("schema version {} is older than this AVE's ({}); open it for writing "
+    throw base::core::InputError(impl->name, fmt::format("schema version {} is older than this AVE's ({}); open it for writing "
                                              "(e.g. ave ingest) to migrate it",
                                              impl->version, current_schema_version()));
 
@@ -290,7 +290,7 @@ Store Store::open(const fs::path& db, const OpenOptions& options) {
     // last commits on power loss, leaving "done" photos absent.)
     {
       auto jm = impl->prepare("PRAGMA journal_mode = WAL");
-      if (!jm.step() || jm.text(0) != "wal") throw OutputError(impl->name, "cannot switch the database to WAL mode");
+      if (!jm.step() || jm.text(0) != "wal") throw base::core::OutputError(impl->name, "cannot switch the database to WAL mode");
     }
     impl->exec("PRAGMA synchronous = FULL");
     migrate(*impl);
@@ -332,11 +332,11 @@ StoredImage Store::put_image(std::span<const std::uint8_t> bytes, std::string_vi
   ensure_dir(dir);
   const fs::path tmp = dir / fmt::format(".tmp-{}-{}-{}", out.sha256, ::getpid(), impl_->temp_counter++);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) throw OutputError(tmp.string(), std::string("cannot create: ") + errno_text(errno));
+  if (fd < 0) throw base::core::OutputError(tmp.string(), std::string("cannot create: ") + errno_text(errno));
   auto fail = [&](const std::string& what, int err) {
     ::close(fd);
     ::unlink(tmp.c_str());
-    throw OutputError(final_path.string(), what + std::string(": ") + errno_text(err));
+    throw base::core::OutputError(final_path.string(), what + std::string(": ") + errno_text(err));
   };
   std::size_t done = 0;
   while (done < bytes.size()) {
@@ -351,12 +351,12 @@ StoredImage Store::put_image(std::span<const std::uint8_t> bytes, std::string_vi
   if (::close(fd) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    throw OutputError(final_path.string(), std::string("cannot close image: ") + errno_text(err));
+    throw base::core::OutputError(final_path.string(), std::string("cannot close image: ") + errno_text(err));
   }
   if (::rename(tmp.c_str(), final_path.c_str()) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    throw OutputError(final_path.string(), std::string("cannot rename image into place: ") + errno_text(err));
+    throw base::core::OutputError(final_path.string(), std::string("cannot rename image into place: ") + errno_text(err));
   }
   fsync_dir(dir);
   out.written = true;
@@ -384,7 +384,7 @@ void Transaction::commit() {
     const std::string msg = sqlite3_errmsg(db);
     // Some failures (SQLITE_BUSY) leave the transaction open; end it so nothing half-done remains.
     if (sqlite3_get_autocommit(db) == 0) sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
-    throw OutputError(store_->impl_->name, fmt::format("commit failed, nothing of it was stored: {} ({})", msg, sqlite3_errstr(rc)));
+    throw base::core::OutputError(store_->impl_->name, fmt::format("commit failed, nothing of it was stored: {} ({})", msg, sqlite3_errstr(rc)));
   }
 }
 
@@ -394,8 +394,8 @@ std::int64_t Store::add_session(const SessionRecord& s) {
   auto st = impl_->prepare(
       "INSERT INTO sessions (kind, label, started_utc_ns, ended_utc_ns, meta_json) VALUES (?, ?, ?, ?, ?) RETURNING id");
   st.bind(1, to_string(s.kind)).bind(2, std::string_view(s.label)).bind(3, s.started_utc_ns).bind(4, s.ended_utc_ns);
-  st.bind(5, std::string_view(json_text(s.meta)));
-  if (!st.step()) throw InputError(impl_->name, "sessions: insert returned no id");
+  st.bind(5, std::string_view(base::core::json_text(s.meta)));
+  if (!st.step()) throw base::core::InputError(impl_->name, "sessions: insert returned no id");
   return st.int64(0);
 }
 
@@ -403,7 +403,7 @@ void Store::end_session(std::int64_t session_id, std::int64_t ended_utc_ns) {
   impl_->require_write_transaction();
   auto st = impl_->prepare("UPDATE sessions SET ended_utc_ns = ? WHERE id = ?");
   st.bind(1, ended_utc_ns).bind(2, session_id).run();
-  if (sqlite3_changes(impl_->raw()) != 1) throw InputError(impl_->name, fmt::format("sessions: no session {}", session_id));
+  if (sqlite3_changes(impl_->raw()) != 1) throw base::core::InputError(impl_->name, fmt::format("sessions: no session {}", session_id));
 }
 
 std::int64_t Store::upsert_device(const DeviceRecord& d) {
@@ -413,8 +413,8 @@ std::int64_t Store::upsert_device(const DeviceRecord& d) {
       "INSERT INTO devices (kind, make, model, serial, config_json) VALUES (?, ?, ?, ?, ?) "
       "ON CONFLICT (kind, make, model, serial) DO UPDATE SET kind = excluded.kind RETURNING id");
   st.bind(1, to_string(d.kind)).bind(2, std::string_view(d.make)).bind(3, std::string_view(d.model));
-  st.bind(4, std::string_view(d.serial)).bind(5, std::string_view(json_text(d.config)));
-  if (!st.step()) throw InputError(impl_->name, "devices: upsert returned no id");
+  st.bind(4, std::string_view(d.serial)).bind(5, std::string_view(base::core::json_text(d.config)));
+  if (!st.step()) throw base::core::InputError(impl_->name, "devices: upsert returned no id");
   return st.int64(0);
 }
 
@@ -422,7 +422,7 @@ FrameInsert Store::add_frame(const FrameRecord& f) {
   impl_->require_write_transaction();
   if (f.image_sha256) {
     if (!is_sha256_hex(*f.image_sha256))
-      throw InputError(impl_->name, fmt::format("frames: image_sha256 \"{}\" is not 64 lower-case hex", *f.image_sha256));
+      throw base::core::InputError(impl_->name, fmt::format("frames: image_sha256 \"{}\" is not 64 lower-case hex", *f.image_sha256));
     // The invariant the crash tests check: no row without its image.
     std::error_code ec;
     if (!fs::is_regular_file(image_path(*f.image_sha256, f.image_ext), ec))
@@ -446,11 +446,11 @@ FrameInsert Store::add_frame(const FrameRecord& f) {
   } else {
     for (int i = 15; i <= 19; ++i) st.bind_null(i);
   }
-  st.bind(20, std::string_view(json_text(f.meta))).bind(21, f.created_utc_ns != 0 ? f.created_utc_ns : utc_now_ns());
+  st.bind(20, std::string_view(base::core::json_text(f.meta))).bind(21, f.created_utc_ns != 0 ? f.created_utc_ns : utc_now_ns());
   if (st.step()) return {st.int64(0), true};
   auto existing = impl_->prepare("SELECT id FROM frames WHERE image_sha256 = ?");
   existing.bind(1, std::string_view(f.image_sha256.value_or("")));
-  if (!existing.step()) throw InputError(impl_->name, "frames: insert returned no id");
+  if (!existing.step()) throw base::core::InputError(impl_->name, "frames: insert returned no id");
   return {existing.int64(0), false};
 }
 
@@ -461,7 +461,7 @@ std::int64_t Store::add_world(const WorldRecord& w) {
       "VALUES (?, ?, ?, ?, ?, ?) RETURNING id");
   st.bind(1, std::string_view(w.name)).bind(2, w.anchor_lat_deg).bind(3, w.anchor_lon_deg).bind(4, w.anchor_h_msl_m);
   st.bind(5, w.utm_zone).bind(6, w.northern ? 1 : 0);
-  if (!st.step()) throw InputError(impl_->name, "worlds: insert returned no id");
+  if (!st.step()) throw base::core::InputError(impl_->name, "worlds: insert returned no id");
   return st.int64(0);
 }
 
@@ -487,7 +487,7 @@ std::int64_t Store::add_pose(const PoseRecord& p) {
   } else {
     for (int i = 16; i <= 19; ++i) st.bind_null(i);
   }
-  if (!st.step()) throw InputError(impl_->name, "poses: insert returned no id");
+  if (!st.step()) throw base::core::InputError(impl_->name, "poses: insert returned no id");
   return st.int64(0);
 }
 
@@ -502,8 +502,8 @@ std::int64_t Store::add_geo_pose(const GeoPoseRecord& g) {
   st.bind(9, g.heading_deg);
   if (g.heading_deg) st.bind(10, g.heading_true_north.value_or(false) ? "true" : "magnetic");
   else st.bind_null(10);
-  st.bind(11, g.pitch_deg).bind(12, g.roll_deg).bind(13, std::string_view(json_text(g.meta)));
-  if (!st.step()) throw InputError(impl_->name, "geo_poses: insert returned no id");
+  st.bind(11, g.pitch_deg).bind(12, g.roll_deg).bind(13, std::string_view(base::core::json_text(g.meta)));
+  if (!st.step()) throw base::core::InputError(impl_->name, "geo_poses: insert returned no id");
   return st.int64(0);
 }
 
@@ -514,7 +514,7 @@ std::int64_t Store::add_detection(const DetectionRecord& d) {
       "VALUES (?,?,?,?,?,?,?,?,?) RETURNING id");
   st.bind(1, d.frame_id).bind(2, std::string_view(d.detector)).bind(3, std::string_view(d.label)).bind(4, d.score);
   st.bind(5, d.x_min_px).bind(6, d.y_min_px).bind(7, d.x_max_px).bind(8, d.y_max_px).bind(9, std::string_view(d.meta.dump()));
-  if (!st.step()) throw InputError(impl_->name, "detections: insert returned no id");
+  if (!st.step()) throw base::core::InputError(impl_->name, "detections: insert returned no id");
   return st.int64(0);
 }
 
@@ -522,7 +522,7 @@ std::int64_t Store::add_track(const TrackRecord& t) {
   impl_->require_write_transaction();
   auto st = impl_->prepare("INSERT INTO tracks (session_id, label, meta_json) VALUES (?,?,?) RETURNING id");
   st.bind(1, t.session_id).bind(2, std::string_view(t.label)).bind(3, std::string_view(t.meta.dump()));
-  if (!st.step()) throw InputError(impl_->name, "tracks: insert returned no id");
+  if (!st.step()) throw base::core::InputError(impl_->name, "tracks: insert returned no id");
   return st.int64(0);
 }
 
@@ -534,7 +534,7 @@ std::int64_t Store::add_track_point(const TrackPointRecord& p) {
   st.bind(1, p.track_id).bind(2, p.world_id).bind(3, p.detection_id).bind(4, p.host_ns).bind(5, p.utc_ns);
   st.bind(6, p.p_W_m[0]).bind(7, p.p_W_m[1]).bind(8, p.p_W_m[2]).bind(9, p.device_id);
   st.bind(10, std::string_view(p.meta.dump()));
-  if (!st.step()) throw InputError(impl_->name, "track_points: insert returned no id");
+  if (!st.step()) throw base::core::InputError(impl_->name, "track_points: insert returned no id");
   return st.int64(0);
 }
 
@@ -646,9 +646,9 @@ std::int64_t Store::upsert_surface_texture(const SurfaceTextureRecord& t) {
   st.bind(1, t.world_id).bind(2, std::string_view(t.surface)).bind(3, t.width_px).bind(4, t.height_px);
   st.bind(5, std::string_view(t.colour_sha256)).bind(6, std::string_view(t.colour_ext));
   st.bind(7, std::string_view(t.sources_sha256)).bind(8, std::string_view(t.sources_ext));
-  st.bind(9, std::string_view(json_text(t.sources)));
+  st.bind(9, std::string_view(base::core::json_text(t.sources)));
   st.bind(10, t.updated_utc_ns != 0 ? t.updated_utc_ns : utc_now_ns());
-  if (!st.step()) throw InputError(impl_->name, "surface_textures: upsert returned no id");
+  if (!st.step()) throw base::core::InputError(impl_->name, "surface_textures: upsert returned no id");
   return st.int64(0);
 }
 
@@ -833,7 +833,7 @@ StoreInfo Store::info(bool verify_hashes) const {
       present.insert(name);
       if (!referenced.contains(name)) ++info.orphan_images;
     }
-    if (ec) throw InputError(impl_->images_dir.string(), std::string("cannot list the image store: ") + ec.message());
+    if (ec) throw base::core::InputError(impl_->images_dir.string(), std::string("cannot list the image store: ") + ec.message());
   }
   for (const auto& name : referenced) {
     if (!present.contains(name)) {
@@ -863,4 +863,4 @@ StoreInfo Store::info(bool verify_hashes) const {
   return info;
 }
 
-} // namespace ave::store
+} // namespace ave::ingest::store

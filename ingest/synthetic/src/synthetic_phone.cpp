@@ -1,7 +1,7 @@
-#include "ave/ingest/synthetic_phone.hpp"
+#include "ingest/synthetic/synthetic_phone.hpp"
 
-#include "ave/fusion/frame_pose.hpp"
-#include "ave/fusion/sim/simulator.hpp"
+#include "fusion/navigation/frame_pose.hpp"
+#include "fusion/sim/simulator.hpp"
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
@@ -11,7 +11,7 @@
 #include <cmath>
 #include <stdexcept>
 
-namespace ave::ingest {
+namespace ave::ingest::synthetic {
 
 namespace {
 struct Arrival {
@@ -30,7 +30,7 @@ SyntheticPhoneLog simulate_phone(const SyntheticPhoneOptions& o, const Synthetic
   if (!(o.photo_hfov_deg > 0 && o.photo_hfov_deg <= 179)) throw std::invalid_argument("synthetic phone: photo_hfov_deg must be in (0, 179]");
   if (!render) throw std::invalid_argument("synthetic phone: no frame renderer");
 
-  sim::SimOptions so;
+  fusion::sim::SimOptions so;
   so.scenario = o.scenario;
   so.duration_s = o.duration_s;
   so.seed = o.seed;
@@ -40,14 +40,14 @@ SyntheticPhoneLog simulate_phone(const SyntheticPhoneOptions& o, const Synthetic
   so.mag.hard_iron_sigma_uT = 0.0;
   so.mag.soft_iron_diagonal_sigma = 0.0;
   so.mag.soft_iron_off_diagonal_sigma = 0.0;
-  const sim::SimLog log = sim::simulate(so);
+  const fusion::sim::SimLog log = fusion::sim::simulate(so);
 
   SyntheticPhoneLog out;
   out.device = o.device.empty() ? fmt::format("sim-{}", o.seed) : o.device;
   out.host_epoch_ns = log.params.host_epoch_ns;
   out.utc_ns_at_host_epoch = o.start_utc_ns;
-  out.intrinsics = world::CameraIntrinsics::from_hfov(o.photo_width_px, o.photo_height_px, o.photo_hfov_deg);
-  const auto extrinsics = fusion::CameraExtrinsics::android(fusion::CameraFacing::back, fusion::ScreenRotation::rotation_0);
+  out.intrinsics = world::camera::CameraIntrinsics::from_hfov(o.photo_width_px, o.photo_height_px, o.photo_hfov_deg);
+  const auto extrinsics = fusion::navigation::CameraExtrinsics::android(fusion::navigation::CameraFacing::back, fusion::navigation::ScreenRotation::rotation_0);
 
   std::vector<bool> photo(log.frames.size(), false);
   double next_photo_s = o.convergence_s;
@@ -70,7 +70,7 @@ SyntheticPhoneLog simulate_phone(const SyntheticPhoneOptions& o, const Synthetic
     return a.host_ns != b.host_ns ? a.host_ns < b.host_ns : a.stream < b.stream;
   });
 
-  DeviceHello hello;
+  base::core::DeviceHello hello;
   hello.t.host_ns = arrivals.empty() ? log.params.host_epoch_ns : arrivals.front().host_ns;
   hello.kind = "phone";
   hello.make = "AVE";
@@ -87,11 +87,11 @@ SyntheticPhoneLog simulate_phone(const SyntheticPhoneOptions& o, const Synthetic
       case 2: out.messages.push_back({out.device, log.mag[a.index]}); break;
       case 3: out.messages.push_back({out.device, log.gnss[a.index]}); break;
       default: {
-        const sim::TruthSample truth = log.frame_truth(a.index);
-        world::CameraPose pose;
+        const fusion::sim::TruthSample truth = log.frame_truth(a.index);
+        world::camera::CameraPose pose;
         pose.q_W_C = Eigen::Quaterniond(truth.q_W_B.toRotationMatrix() * extrinsics.R_B_C).normalized();
         pose.p_W_m = truth.p_W_m + truth.q_W_B * extrinsics.t_B_C_m;
-        CameraFrame f;
+        base::core::CameraFrame f;
         f.timing = log.frames[a.index];
         f.width_px = out.intrinsics.width_px;
         f.height_px = out.intrinsics.height_px;
@@ -110,7 +110,7 @@ SyntheticPhoneLog simulate_phone(const SyntheticPhoneOptions& o, const Synthetic
   return out;
 }
 
-std::vector<std::uint8_t> pattern_jpeg(const world::CameraPose& pose, const world::CameraIntrinsics& k) {
+std::vector<std::uint8_t> pattern_jpeg(const world::camera::CameraPose& pose, const world::camera::CameraIntrinsics& k) {
   const int w = std::clamp(k.width_px, 8, 4096), h = std::clamp(k.height_px, 8, 4096);
   cv::Mat img(h, w, CV_8UC3);
   const Eigen::Vector3d p = pose.p_W_m;
@@ -127,4 +127,4 @@ std::vector<std::uint8_t> pattern_jpeg(const world::CameraPose& pose, const worl
   return jpeg;
 }
 
-} // namespace ave::ingest
+} // namespace ave::ingest::synthetic

@@ -1,7 +1,7 @@
 // Cursor-on-Target events for the tracks (docs/EXPORT.md).
-#include "ave/track_export/cot.hpp"
+#include "ingest/track_export/cot.hpp"
 
-#include "ave/core/atomic_file.hpp"
+#include "ave/base/core/atomic_file.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -11,7 +11,7 @@
 #include <cmath>
 #include <stdexcept>
 
-namespace ave::track_export {
+namespace ave::ingest::track_export {
 namespace {
 
 std::string lower(std::string_view s) {
@@ -139,10 +139,10 @@ CotWriteSummary write_cot(const std::filesystem::path& path, const ExportData& d
     if (e.find(fmt::format(R"(hae="{}")", fixed(cot_unknown, 1))) != std::string::npos) ++summary.events_without_hae;
   }
   summary.events = events.size();
-  write_file_atomically(path, text);
+  base::core::write_file_atomically(path, text);
   spdlog::info("{}: {} CoT events ({} without hae) from {} tracks of {}", path.string(), summary.events,
                summary.events_without_hae, data.tracks.size(), data.source);
   return summary;
 }
 
-} // namespace ave::track_export
+} // namespace ave::ingest::track_export

@@ -1,9 +1,9 @@
 // W -> WGS84 for exported points, and the error and motion figures both formats write.
-#include "ave/track_export/track_export.hpp"
+#include "ingest/track_export/track_export.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/geo/world_frame.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ave/base/geo/world_frame.hpp"
 
 #include <fmt/format.h>
 
@@ -12,7 +12,7 @@
 #include <numbers>
 #include <stdexcept>
 
-namespace ave::track_export {
+namespace ave::ingest::track_export {
 namespace {
 
 struct Horizontal {
@@ -55,13 +55,13 @@ void disc_probability(const Horizontal& h, double r, double& p, double& dp_dr) {
 
 } // namespace
 
-Geolocator::Geolocator(const ExportData& data, const geo::Egm96Geoid* geoid) : source_(data.source), geoid_(geoid) {
+Geolocator::Geolocator(const ExportData& data, const base::geo::Egm96Geoid* geoid) : source_(data.source), geoid_(geoid) {
   for (const auto& w : data.worlds) {
     try {
-      frames_.emplace(w.id, geo::WorldFrame(geo::Geodetic{w.anchor_lat_deg, w.anchor_lon_deg},
-                                            geo::UtmZone{w.utm_zone, w.northern}));
+      frames_.emplace(w.id, base::geo::WorldFrame(base::geo::Geodetic{w.anchor_lat_deg, w.anchor_lon_deg},
+                                            base::geo::UtmZone{w.utm_zone, w.northern}));
     } catch (const std::invalid_argument& e) {
-      throw InputError(fmt::format("{}: world {} \"{}\"", source_, w.id, w.name),
+      throw base::core::InputError(fmt::format("{}: world {} \"{}\"", source_, w.id, w.name),
                        fmt::format("cannot make its frame W: {}", e.what()));
     }
   }
@@ -70,18 +70,18 @@ Geolocator::Geolocator(const ExportData& data, const geo::Egm96Geoid* geoid) : s
 GeoPosition Geolocator::locate(const TrackPoint& point) const {
   const auto it = frames_.find(point.world_id);
   if (it == frames_.end())
-    throw InputError(fmt::format("{}: track point {}", source_, point.id), fmt::format("world {} is unknown", point.world_id));
+    throw base::core::InputError(fmt::format("{}: track point {}", source_, point.id), fmt::format("world {} is unknown", point.world_id));
   const auto& p = point.p_W_m;
   if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
-    throw InputError(fmt::format("{}: track point {}", source_, point.id), "position is not finite");
+    throw base::core::InputError(fmt::format("{}: track point {}", source_, point.id), "position is not finite");
   GeoPosition out;
   try {
-    const geo::Geodetic g = it->second.to_geodetic(Eigen::Vector2d(p[0], p[1]));
+    const base::geo::Geodetic g = it->second.to_geodetic(Eigen::Vector2d(p[0], p[1]));
     out.lat_deg = g.lat_deg;
     out.lon_deg = g.lon_deg;
     out.convergence_rad = it->second.grid_convergence_rad(g);
   } catch (const std::invalid_argument& e) {
-    throw InputError(fmt::format("{}: track point {}", source_, point.id),
+    throw base::core::InputError(fmt::format("{}: track point {}", source_, point.id),
                      fmt::format("cannot be placed on WGS84: {}", e.what()));
   }
   out.h_msl_m = p[2];
@@ -142,4 +142,4 @@ double course_true_deg(const std::array<double, 3>& v_W_mps, double convergence_
 
 double ground_speed_mps(const std::array<double, 3>& v_W_mps) { return std::hypot(v_W_mps[0], v_W_mps[1]); }
 
-} // namespace ave::track_export
+} // namespace ave::ingest::track_export

@@ -1,7 +1,7 @@
 // RFC 7946 GeoJSON for the tracks (docs/EXPORT.md).
-#include "ave/track_export/geojson.hpp"
+#include "ingest/track_export/geojson.hpp"
 
-#include "ave/core/atomic_file.hpp"
+#include "ave/base/core/atomic_file.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace ave::track_export {
+namespace ave::ingest::track_export {
 namespace {
 
 using Json = nlohmann::ordered_json;
@@ -137,11 +137,11 @@ GeoJsonWriteSummary write_geojson(const std::filesystem::path& path, const Expor
     }
   }
   // Labels come from detectors and files: invalid UTF-8 becomes U+FFFD instead of an exception.
-  write_file_atomically(path, j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n");
+  base::core::write_file_atomically(path, j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n");
   spdlog::info("{}: GeoJSON with {} track features ({} without height) and {} sighting features from {}",
                path.string(), summary.track_features, summary.features_without_height, summary.sighting_features,
                data.source);
   return summary;
 }
 
-} // namespace ave::track_export
+} // namespace ave::ingest::track_export

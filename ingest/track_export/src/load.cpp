@@ -1,7 +1,7 @@
 // Tracks and their points from the store, with their meta members checked.
-#include "ave/track_export/track_export.hpp"
+#include "ingest/track_export/track_export.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
@@ -11,7 +11,7 @@
 #include <cmath>
 #include <set>
 
-namespace ave::track_export {
+namespace ave::ingest::track_export {
 namespace {
 
 template <std::size_t N>
@@ -71,14 +71,14 @@ bool read_meta(const nlohmann::json& meta, TrackPoint& p) {
 
 } // namespace
 
-ExportData load_tracks(const store::Store& store, const LoadOptions& options, LoadReport* report) {
+ExportData load_tracks(const ingest::store::Store& store, const LoadOptions& options, LoadReport* report) {
   ExportData data;
   data.source = store.database_path().string();
   if (options.from_utc_ns && options.to_utc_ns && *options.from_utc_ns > *options.to_utc_ns)
-    throw InputError(data.source, fmt::format("time range is empty: from {} is after to {}",
+    throw base::core::InputError(data.source, fmt::format("time range is empty: from {} is after to {}",
                                               iso8601_utc_ms(*options.from_utc_ns), iso8601_utc_ms(*options.to_utc_ns)));
   LoadReport r;
-  const std::vector<store::TrackRecord> records =
+  const std::vector<ingest::store::TrackRecord> records =
       options.session_id ? store.tracks_of_session(*options.session_id) : store.tracks();
   r.tracks_read = records.size();
   std::set<std::int64_t> world_ids;
@@ -130,4 +130,4 @@ ExportData load_tracks(const store::Store& store, const LoadOptions& options, Lo
   return data;
 }
 
-} // namespace ave::track_export
+} // namespace ave::ingest::track_export

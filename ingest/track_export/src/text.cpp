@@ -1,7 +1,7 @@
 // ISO 8601 times and XML escaping for the exports.
-#include "ave/track_export/track_export.hpp"
+#include "ingest/track_export/track_export.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 
@@ -9,7 +9,7 @@
 #include <limits>
 #include <string>
 
-namespace ave::track_export {
+namespace ave::ingest::track_export {
 namespace {
 
 constexpr std::int64_t ns_per_s = 1'000'000'000;
@@ -116,7 +116,7 @@ bool allowed_in_xml(char32_t cp) {
 }
 
 [[noreturn]] void bad_time(std::string_view text, const std::string& why) {
-  throw InputError(std::string(text), "not an ISO 8601 UTC time (YYYY-MM-DDThh:mm:ss[.fff][Z|±hh:mm]): " + why);
+  throw base::core::InputError(std::string(text), "not an ISO 8601 UTC time (YYYY-MM-DDThh:mm:ss[.fff][Z|±hh:mm]): " + why);
 }
 
 } // namespace
@@ -222,4 +222,4 @@ std::string xml_escape(std::string_view text) {
   return out;
 }
 
-} // namespace ave::track_export
+} // namespace ave::ingest::track_export

@@ -1,7 +1,7 @@
 // AoaManager end to end through libusb against phones emulated with umockdev: hot-plug
 // arrivals, the handshake, re-enumeration into accessory mode, the bulk IN stream through the
 // callback, writes to bulk OUT, unplug and replug, handshake errors and bounded retries.
-#include "ave/devices/aoa.hpp"
+#include "devices/aoa/aoa.hpp"
 #include "usb_emulator.hpp"
 
 #include <gtest/gtest.h>
@@ -32,12 +32,12 @@ std::int64_t now_ns() {
 struct Event {
   enum class Kind { attach, data, detach, error };
   Kind kind = Kind::attach;
-  AoaDeviceIdentity id;
+  aoa::AoaDeviceIdentity id;
   std::vector<std::uint8_t> bytes;
   std::int64_t host_ns = 0;
-  AoaDetachReason reason = AoaDetachReason::stopped;
-  AoaError error;
-  static Event make(Kind k, const AoaDeviceIdentity& who) {
+  aoa::AoaDetachReason reason = aoa::AoaDetachReason::stopped;
+  aoa::AoaError error;
+  static Event make(Kind k, const aoa::AoaDeviceIdentity& who) {
     Event e;
     e.kind = k;
     e.id = who;
@@ -47,21 +47,21 @@ struct Event {
 
 class Recorder {
 public:
-  AoaCallbacks callbacks() {
-    AoaCallbacks cb;
-    cb.on_attach = [this](const AoaDeviceIdentity& id) { push(Event::make(Event::Kind::attach, id)); };
-    cb.on_data = [this](const AoaDeviceIdentity& id, std::span<const std::uint8_t> b, std::int64_t t) {
+  aoa::AoaCallbacks callbacks() {
+    aoa::AoaCallbacks cb;
+    cb.on_attach = [this](const aoa::AoaDeviceIdentity& id) { push(Event::make(Event::Kind::attach, id)); };
+    cb.on_data = [this](const aoa::AoaDeviceIdentity& id, std::span<const std::uint8_t> b, std::int64_t t) {
       Event e = Event::make(Event::Kind::data, id);
       e.bytes.assign(b.begin(), b.end());
       e.host_ns = t;
       push(std::move(e));
     };
-    cb.on_detach = [this](const AoaDeviceIdentity& id, AoaDetachReason r) {
+    cb.on_detach = [this](const aoa::AoaDeviceIdentity& id, aoa::AoaDetachReason r) {
       Event e = Event::make(Event::Kind::detach, id);
       e.reason = r;
       push(std::move(e));
     };
-    cb.on_error = [this](const AoaError& err) {
+    cb.on_error = [this](const aoa::AoaError& err) {
       Event e = Event::make(Event::Kind::error, {});
       e.error = err;
       push(std::move(e));
@@ -85,8 +85,8 @@ public:
       if (e.kind == Event::Kind::data) n += e.bytes.size();
     return n;
   }
-  std::vector<AoaError> errors() const {
-    std::vector<AoaError> out;
+  std::vector<aoa::AoaError> errors() const {
+    std::vector<aoa::AoaError> out;
     for (const Event& e : events())
       if (e.kind == Event::Kind::error) out.push_back(e.error);
     return out;
@@ -130,7 +130,7 @@ usb::DeviceSpec accessory(int devnum, const std::string& serial = "ABC123", bool
   s.devnum = devnum;
   std::vector<usb::InterfaceSpec> itfs{{0, 0xFF, 0x42, 0x01, {{0x81}, {0x01}}}};
   if (with_accessory_interface) itfs.push_back({1, 0xFF, 0xFF, 0x00, {{0x83}, {0x02}}});
-  s.descriptors = usb::make_descriptors(kAoaVendorId, kAoaAccessoryAdbPid, serial.empty() ? 0 : 3, itfs);
+  s.descriptors = usb::make_descriptors(aoa::kAoaVendorId, aoa::kAoaAccessoryAdbPid, serial.empty() ? 0 : 3, itfs);
   s.strings = {{1, "Google"}, {2, "Pixel 7"}};
   if (!serial.empty()) s.strings[3] = serial;
   return s;
@@ -138,7 +138,7 @@ usb::DeviceSpec accessory(int devnum, const std::string& serial = "ABC123", bool
 
 usb::ControlHandler aoa_phone(int protocol = 2) {
   return [protocol](const usb::ControlRecord& r) {
-    if (r.setup.request == kAoaGetProtocol)
+    if (r.setup.request == aoa::kAoaGetProtocol)
       return usb::ControlReply::ok({static_cast<std::uint8_t>(protocol), 0});
     return usb::ControlReply::ok();
   };
@@ -146,7 +146,7 @@ usb::ControlHandler aoa_phone(int protocol = 2) {
 
 bool saw_start(const usb::EmulatedDevice& d) {
   for (const auto& c : d.controls()) {
-    if (c.setup.request == kAoaStart) return true;
+    if (c.setup.request == aoa::kAoaStart) return true;
   }
   return false;
 }
@@ -174,21 +174,21 @@ protected:
     manager.reset();  // before the testbed: libusb must be done with the emulated nodes
     bed.reset();
   }
-  AoaManager& start() {
-    manager = std::make_unique<AoaManager>(options, rec.callbacks());
+  aoa::AoaManager& start() {
+    manager = std::make_unique<aoa::AoaManager>(options, rec.callbacks());
     manager->start();
     return *manager;
   }
   std::unique_ptr<usb::UsbTestbed> bed;
-  AoaManagerOptions options;
+  aoa::AoaManagerOptions options;
   Recorder rec;
-  std::unique_ptr<AoaManager> manager;
+  std::unique_ptr<aoa::AoaManager> manager;
 };
 
 TEST_F(AoaManagerUsb, HandshakeReenumerationStreamWriteUnplugReplug) {
   auto& normal = bed->add(phone(0x18D1, 0x4EE7, 5));
   normal.set_control_handler(aoa_phone(2));
-  AoaManager& m = start();
+  aoa::AoaManager& m = start();
   EXPECT_TRUE(m.uses_hotplug());
 
   // (a) the handshake, byte-exact with AVE's default identification.
@@ -196,7 +196,7 @@ TEST_F(AoaManagerUsb, HandshakeReenumerationStreamWriteUnplugReplug) {
   const auto controls = normal.controls();
   ASSERT_EQ(controls.size(), 8u);
   EXPECT_EQ(controls[0].setup_bytes, (std::vector<std::uint8_t>{0xC0, 51, 0, 0, 0, 0, 2, 0}));
-  const AoaIdentification id;
+  const aoa::AoaIdentification id;
   const std::array<std::string, 6> strings{id.manufacturer, id.model, id.description, id.version, id.uri, id.serial};
   for (std::size_t i = 0; i < 6; ++i) {
     std::vector<std::uint8_t> expected(strings[i].begin(), strings[i].end());
@@ -213,7 +213,7 @@ TEST_F(AoaManagerUsb, HandshakeReenumerationStreamWriteUnplugReplug) {
   bed->remove(normal);
   auto& acc = bed->add(accessory(6));
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::attach) == 1; }));
-  AoaDeviceIdentity ident;
+  aoa::AoaDeviceIdentity ident;
   for (const Event& e : rec.events())
     if (e.kind == Event::Kind::attach) ident = e.id;
   EXPECT_EQ(ident.id, "ABC123");
@@ -261,11 +261,11 @@ TEST_F(AoaManagerUsb, HandshakeReenumerationStreamWriteUnplugReplug) {
   // Bulk OUT to the descriptor's OUT endpoint.
   const auto payload = pattern(3000, 99);
   const auto w = m.write("ABC123", payload, 1s);
-  EXPECT_EQ(w.status, AoaWriteResult::Status::ok) << w.message;
+  EXPECT_EQ(w.status, aoa::AoaWriteResult::Status::ok) << w.message;
   EXPECT_EQ(w.written, payload.size());
   ASSERT_EQ(acc.bulk_out().size(), 1u);
   EXPECT_EQ(acc.bulk_out()[0], payload);
-  EXPECT_EQ(m.write("nobody", payload, 100ms).status, AoaWriteResult::Status::no_device);
+  EXPECT_EQ(m.write("nobody", payload, 100ms).status, aoa::AoaWriteResult::Status::no_device);
 
   // (e) unplug mid-stream: a detach, no crash, everything delivered before stays delivered.
   acc.push_bulk_in(pattern(500, 7));
@@ -275,12 +275,12 @@ TEST_F(AoaManagerUsb, HandshakeReenumerationStreamWriteUnplugReplug) {
   {
     const auto ev = rec.events();
     EXPECT_EQ(ev.back().kind, Event::Kind::detach);
-    EXPECT_EQ(ev.back().reason, AoaDetachReason::unplugged);
+    EXPECT_EQ(ev.back().reason, aoa::AoaDetachReason::unplugged);
     EXPECT_EQ(ev.back().id, ident);
     EXPECT_EQ(Recorder::data_bytes(ev), sent.size() + 500);
   }
   EXPECT_TRUE(m.attached().empty());
-  EXPECT_EQ(m.write("ABC123", payload, 100ms).status, AoaWriteResult::Status::no_device);
+  EXPECT_EQ(m.write("ABC123", payload, 100ms).status, aoa::AoaWriteResult::Status::no_device);
 
   // Replug: a new attach with the same identity, streaming again.
   auto& again = bed->add(accessory(7));
@@ -291,7 +291,7 @@ TEST_F(AoaManagerUsb, HandshakeReenumerationStreamWriteUnplugReplug) {
   const auto ev = rec.events();
   ASSERT_EQ(Recorder::count(ev, Event::Kind::detach), 2u);
   EXPECT_EQ(ev.back().kind, Event::Kind::detach);
-  EXPECT_EQ(ev.back().reason, AoaDetachReason::stopped);
+  EXPECT_EQ(ev.back().reason, aoa::AoaDetachReason::stopped);
   EXPECT_EQ(ev.back().id, ident);  // same identity after the replug
   EXPECT_EQ(Recorder::count(ev, Event::Kind::error), 0u);
   // Per session: attach, then data, then detach; nothing outside.
@@ -315,7 +315,7 @@ TEST_F(AoaManagerUsb, ProtocolZeroReportedOnceWithBusPath) {
   std::this_thread::sleep_for(300ms);  // no retry follows
   const auto errors = rec.errors();
   ASSERT_EQ(errors.size(), 1u);
-  EXPECT_EQ(errors[0].kind, AoaErrorKind::not_supported);
+  EXPECT_EQ(errors[0].kind, aoa::AoaErrorKind::not_supported);
   EXPECT_EQ(errors[0].bus_path, "usb:1-4");
   EXPECT_EQ(errors[0].vendor_id, 0x04E8);
   EXPECT_EQ(errors[0].product_id, 0x6860);
@@ -327,8 +327,8 @@ TEST_F(AoaManagerUsb, ProtocolZeroReportedOnceWithBusPath) {
 TEST_F(AoaManagerUsb, StallRetriedBoundedTimes) {
   auto& dev = bed->add(phone(0x18D1, 0x4EE7, 5));
   dev.set_control_handler([](const usb::ControlRecord& r) {
-    if (r.setup.request == kAoaGetProtocol) return usb::ControlReply::ok({2, 0});
-    if (r.setup.request == kAoaSendString && r.setup.index == 2) return usb::ControlReply::stall();
+    if (r.setup.request == aoa::kAoaGetProtocol) return usb::ControlReply::ok({2, 0});
+    if (r.setup.request == aoa::kAoaSendString && r.setup.index == 2) return usb::ControlReply::stall();
     return usb::ControlReply::ok();
   });
   options.max_handshake_attempts = 3;
@@ -338,7 +338,7 @@ TEST_F(AoaManagerUsb, StallRetriedBoundedTimes) {
   const auto errors = rec.errors();
   ASSERT_EQ(errors.size(), 3u);
   for (int i = 0; i < 3; ++i) {
-    EXPECT_EQ(errors[static_cast<std::size_t>(i)].kind, AoaErrorKind::stalled);
+    EXPECT_EQ(errors[static_cast<std::size_t>(i)].kind, aoa::AoaErrorKind::stalled);
     EXPECT_EQ(errors[static_cast<std::size_t>(i)].attempt, i + 1);
     EXPECT_EQ(errors[static_cast<std::size_t>(i)].final, i == 2);
     EXPECT_EQ(errors[static_cast<std::size_t>(i)].bus_path, "usb:1-4");
@@ -349,8 +349,8 @@ TEST_F(AoaManagerUsb, StallRetriedBoundedTimes) {
 TEST_F(AoaManagerUsb, TimeoutRetriedBoundedTimes) {
   auto& dev = bed->add(phone(0x18D1, 0x4EE7, 5));
   dev.set_control_handler([](const usb::ControlRecord& r) {
-    if (r.setup.request == kAoaGetProtocol) return usb::ControlReply::ok({2, 0});
-    if (r.setup.request == kAoaStart) return usb::ControlReply::never();
+    if (r.setup.request == aoa::kAoaGetProtocol) return usb::ControlReply::ok({2, 0});
+    if (r.setup.request == aoa::kAoaStart) return usb::ControlReply::never();
     return usb::ControlReply::ok();
   });
   options.max_handshake_attempts = 2;
@@ -360,9 +360,9 @@ TEST_F(AoaManagerUsb, TimeoutRetriedBoundedTimes) {
   std::this_thread::sleep_for(300ms);
   const auto errors = rec.errors();
   ASSERT_EQ(errors.size(), 2u);
-  EXPECT_EQ(errors[0].kind, AoaErrorKind::timed_out);
+  EXPECT_EQ(errors[0].kind, aoa::AoaErrorKind::timed_out);
   EXPECT_FALSE(errors[0].final);
-  EXPECT_EQ(errors[1].kind, AoaErrorKind::timed_out);
+  EXPECT_EQ(errors[1].kind, aoa::AoaErrorKind::timed_out);
   EXPECT_TRUE(errors[1].final);
   EXPECT_NE(errors[1].message.find("START"), std::string::npos);
 }
@@ -370,8 +370,8 @@ TEST_F(AoaManagerUsb, TimeoutRetriedBoundedTimes) {
 TEST_F(AoaManagerUsb, DisconnectMidHandshakeIsFinal) {
   auto& dev = bed->add(phone(0x18D1, 0x4EE7, 5));
   dev.set_control_handler([](const usb::ControlRecord& r) {
-    if (r.setup.request == kAoaGetProtocol) return usb::ControlReply::ok({2, 0});
-    if (r.setup.request == kAoaSendString && r.setup.index == 3) return usb::ControlReply::unplug();
+    if (r.setup.request == aoa::kAoaGetProtocol) return usb::ControlReply::ok({2, 0});
+    if (r.setup.request == aoa::kAoaSendString && r.setup.index == 3) return usb::ControlReply::unplug();
     return usb::ControlReply::ok();
   });
   start();
@@ -380,7 +380,7 @@ TEST_F(AoaManagerUsb, DisconnectMidHandshakeIsFinal) {
   std::this_thread::sleep_for(300ms);
   const auto errors = rec.errors();
   ASSERT_EQ(errors.size(), 1u);
-  EXPECT_EQ(errors[0].kind, AoaErrorKind::disconnected);
+  EXPECT_EQ(errors[0].kind, aoa::AoaErrorKind::disconnected);
   EXPECT_TRUE(errors[0].final);
   EXPECT_EQ(errors[0].bus_path, "usb:1-4");
 }
@@ -392,7 +392,7 @@ TEST_F(AoaManagerUsb, NoReenumerationReported) {
   start();
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::error) == 1; }));
   const auto errors = rec.errors();
-  EXPECT_EQ(errors[0].kind, AoaErrorKind::reenumeration_timeout);
+  EXPECT_EQ(errors[0].kind, aoa::AoaErrorKind::reenumeration_timeout);
   EXPECT_EQ(errors[0].bus_path, "usb:1-4");
 }
 
@@ -405,21 +405,21 @@ TEST_F(AoaManagerUsb, AllowListAndCallerDecide) {
   manager.reset();
 
   Recorder rec2;
-  AoaCallbacks cb = rec2.callbacks();
-  std::vector<AoaCandidate> asked;
+  aoa::AoaCallbacks cb = rec2.callbacks();
+  std::vector<aoa::AoaCandidate> asked;
   std::mutex mu;
-  cb.should_handshake = [&](const AoaCandidate& c) {
+  cb.should_handshake = [&](const aoa::AoaCandidate& c) {
     std::lock_guard lock(mu);
     asked.push_back(c);
     return c.vendor_id == 0x1234;
   };
-  AoaManager m(options, cb);
+  aoa::AoaManager m(options, cb);
   m.start();
   ASSERT_TRUE(eventually([&] { return saw_start(other); }));
   m.stop();
   std::lock_guard lock(mu);
   ASSERT_FALSE(asked.empty());
-  const auto it = std::find_if(asked.begin(), asked.end(), [](const AoaCandidate& c) { return c.vendor_id == 0x1234; });
+  const auto it = std::find_if(asked.begin(), asked.end(), [](const aoa::AoaCandidate& c) { return c.vendor_id == 0x1234; });
   ASSERT_NE(it, asked.end());
   EXPECT_EQ(it->product_id, 0x5678);
   EXPECT_EQ(it->bus_path, "usb:1-4");
@@ -429,7 +429,7 @@ TEST_F(AoaManagerUsb, AccessoryWithoutAccessoryInterface) {
   bed->add(accessory(6, "ABC123", false));
   start();
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::error) == 1; }));
-  EXPECT_EQ(rec.errors()[0].kind, AoaErrorKind::no_accessory_interface);
+  EXPECT_EQ(rec.errors()[0].kind, aoa::AoaErrorKind::no_accessory_interface);
   EXPECT_EQ(rec.errors()[0].bus_path, "usb:1-4");
   EXPECT_EQ(Recorder::count(rec.events(), Event::Kind::attach), 0u);
 }
@@ -438,7 +438,7 @@ TEST_F(AoaManagerUsb, EnumerationFallbackAndBusPathIdentity) {
   auto& acc = bed->add(accessory(6, ""));  // no serial number: identified by bus path
   options.use_hotplug = false;
   options.enumeration_interval = 50ms;
-  AoaManager& m = start();
+  aoa::AoaManager& m = start();
   EXPECT_FALSE(m.uses_hotplug());
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::attach) == 1; }));
   EXPECT_EQ(rec.events()[0].id.id, "usb:1-4");
@@ -447,7 +447,7 @@ TEST_F(AoaManagerUsb, EnumerationFallbackAndBusPathIdentity) {
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::data_bytes(ev) == 10000; }));
   bed->remove(acc);
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::detach) == 1; }));
-  EXPECT_EQ(rec.events().back().reason, AoaDetachReason::unplugged);
+  EXPECT_EQ(rec.events().back().reason, aoa::AoaDetachReason::unplugged);
   auto& back = bed->add(accessory(8, ""));
   (void)back;
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::attach) == 2; }));
@@ -466,7 +466,7 @@ TEST_F(AoaManagerUsb, StopWhileStreamingJoins) {
   const auto ev = rec.events();
   ASSERT_EQ(Recorder::count(ev, Event::Kind::detach), 1u);
   EXPECT_EQ(ev.back().kind, Event::Kind::detach);
-  EXPECT_EQ(ev.back().reason, AoaDetachReason::stopped);
+  EXPECT_EQ(ev.back().reason, aoa::AoaDetachReason::stopped);
 }
 
 // The hot-plug LEFT comes first and the reads are still pending: they are cancelled, and the
@@ -479,7 +479,7 @@ TEST_F(AoaManagerUsb, HotplugLeftCancelsPendingReads) {
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::data_bytes(ev) == 3000; }));
   bed->remove(acc, /*kill_urbs=*/false);
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::detach) == 1; }));
-  EXPECT_EQ(rec.events().back().reason, AoaDetachReason::unplugged);
+  EXPECT_EQ(rec.events().back().reason, aoa::AoaDetachReason::unplugged);
   EXPECT_EQ(Recorder::data_bytes(rec.events()), 3000u);
 }
 
@@ -494,7 +494,7 @@ TEST_F(AoaManagerUsb, UnplugGraceEndsStuckReads) {
   bed->remove(acc, /*kill_urbs=*/false);
   ASSERT_TRUE(rec.wait([](const auto& ev) { return Recorder::count(ev, Event::Kind::detach) == 1; }, 3s));
   EXPECT_GE(std::chrono::steady_clock::now() - t0, 180ms);
-  EXPECT_EQ(rec.events().back().reason, AoaDetachReason::unplugged);
+  EXPECT_EQ(rec.events().back().reason, aoa::AoaDetachReason::unplugged);
   manager.reset();  // closing with stuck transfers must not crash
 }
 

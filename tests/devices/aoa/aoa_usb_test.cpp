@@ -1,8 +1,8 @@
 // The AOA handshake and descriptor logic: pure parts on hand-built descriptors, the handshake
 // itself through libusb against a phone emulated at the usbdevfs boundary (umockdev).
-#include "ave/core/error.hpp"
-#include "ave/devices/aoa.hpp"
-#include "ave/devices/aoa_usb.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/aoa/aoa.hpp"
+#include "devices/aoa/aoa_usb.hpp"
 #include "usb_emulator.hpp"
 
 #include <gtest/gtest.h>
@@ -56,7 +56,7 @@ TEST(AoaDescriptor, FindsAccessoryInterfaceAfterAdb) {
   libusb_config_descriptor config{};
   config.bNumInterfaces = 2;
   config.interface = itfs.data();
-  const auto found = find_accessory_endpoints(config);
+  const auto found = aoa::find_accessory_endpoints(config);
   ASSERT_TRUE(found);
   EXPECT_EQ(found->interface_number, 1);
   EXPECT_EQ(found->in_address, 0x83);
@@ -75,7 +75,7 @@ TEST(AoaDescriptor, RejectsAdbOnlyAndIncompleteInterfaces) {
   libusb_config_descriptor config{};
   config.bNumInterfaces = 2;
   config.interface = itfs.data();
-  EXPECT_FALSE(find_accessory_endpoints(config));
+  EXPECT_FALSE(aoa::find_accessory_endpoints(config));
 }
 
 TEST(AoaDescriptor, FallsBackToOtherVendorInterface) {
@@ -89,7 +89,7 @@ TEST(AoaDescriptor, FallsBackToOtherVendorInterface) {
   libusb_config_descriptor config{};
   config.bNumInterfaces = 2;
   config.interface = itfs.data();
-  const auto found = find_accessory_endpoints(config);
+  const auto found = aoa::find_accessory_endpoints(config);
   ASSERT_TRUE(found);
   EXPECT_EQ(found->interface_number, 2);
   EXPECT_EQ(found->in_address, 0x86);
@@ -97,53 +97,53 @@ TEST(AoaDescriptor, FallsBackToOtherVendorInterface) {
 }
 
 TEST(AoaIds, AccessoryAndModePids) {
-  EXPECT_TRUE(is_aoa_accessory(0x18D1, 0x2D00));
-  EXPECT_TRUE(is_aoa_accessory(0x18D1, 0x2D01));
-  EXPECT_TRUE(is_aoa_accessory(0x18D1, 0x2D04));
-  EXPECT_TRUE(is_aoa_accessory(0x18D1, 0x2D05));
-  EXPECT_FALSE(is_aoa_accessory(0x18D1, 0x2D02));
-  EXPECT_FALSE(is_aoa_accessory(0x18D1, 0x4EE7));
-  EXPECT_FALSE(is_aoa_accessory(0x04E8, 0x2D00));
-  EXPECT_TRUE(is_aoa_mode(0x18D1, 0x2D03));
-  EXPECT_FALSE(is_aoa_mode(0x18D1, 0x2D06));
-  const auto vids = default_android_vendor_ids();
+  EXPECT_TRUE(aoa::is_aoa_accessory(0x18D1, 0x2D00));
+  EXPECT_TRUE(aoa::is_aoa_accessory(0x18D1, 0x2D01));
+  EXPECT_TRUE(aoa::is_aoa_accessory(0x18D1, 0x2D04));
+  EXPECT_TRUE(aoa::is_aoa_accessory(0x18D1, 0x2D05));
+  EXPECT_FALSE(aoa::is_aoa_accessory(0x18D1, 0x2D02));
+  EXPECT_FALSE(aoa::is_aoa_accessory(0x18D1, 0x4EE7));
+  EXPECT_FALSE(aoa::is_aoa_accessory(0x04E8, 0x2D00));
+  EXPECT_TRUE(aoa::is_aoa_mode(0x18D1, 0x2D03));
+  EXPECT_FALSE(aoa::is_aoa_mode(0x18D1, 0x2D06));
+  const auto vids = aoa::default_android_vendor_ids();
   EXPECT_NE(std::find(vids.begin(), vids.end(), 0x04E8), vids.end());
   EXPECT_NE(std::find(vids.begin(), vids.end(), 0x18D1), vids.end());
 }
 
 TEST(AoaIds, ErrorKindMapping) {
-  EXPECT_EQ(aoa_error_kind(LIBUSB_ERROR_PIPE), AoaErrorKind::stalled);
-  EXPECT_EQ(aoa_error_kind(LIBUSB_ERROR_TIMEOUT), AoaErrorKind::timed_out);
-  EXPECT_EQ(aoa_error_kind(LIBUSB_ERROR_NO_DEVICE), AoaErrorKind::disconnected);
-  EXPECT_EQ(aoa_error_kind(LIBUSB_ERROR_ACCESS), AoaErrorKind::access_denied);
-  EXPECT_EQ(aoa_error_kind(LIBUSB_ERROR_OVERFLOW), AoaErrorKind::io_error);
+  EXPECT_EQ(aoa::aoa_error_kind(LIBUSB_ERROR_PIPE), aoa::AoaErrorKind::stalled);
+  EXPECT_EQ(aoa::aoa_error_kind(LIBUSB_ERROR_TIMEOUT), aoa::AoaErrorKind::timed_out);
+  EXPECT_EQ(aoa::aoa_error_kind(LIBUSB_ERROR_NO_DEVICE), aoa::AoaErrorKind::disconnected);
+  EXPECT_EQ(aoa::aoa_error_kind(LIBUSB_ERROR_ACCESS), aoa::AoaErrorKind::access_denied);
+  EXPECT_EQ(aoa::aoa_error_kind(LIBUSB_ERROR_OVERFLOW), aoa::AoaErrorKind::io_error);
 }
 
 TEST(AoaOptions, IdentificationLimits) {
-  AoaIdentification id;
-  EXPECT_FALSE(check_identification(id));
+  aoa::AoaIdentification id;
+  EXPECT_FALSE(aoa::check_identification(id));
   id.model = std::string(255, 'm');
-  EXPECT_FALSE(check_identification(id));
+  EXPECT_FALSE(aoa::check_identification(id));
   id.model = std::string(256, 'm');
-  ASSERT_TRUE(check_identification(id));
-  EXPECT_NE(check_identification(id)->find("model"), std::string::npos);
+  ASSERT_TRUE(aoa::check_identification(id));
+  EXPECT_NE(aoa::check_identification(id)->find("model"), std::string::npos);
   id.model = "ok";
   id.serial = std::string("a\0b", 3);
-  ASSERT_TRUE(check_identification(id));
-  EXPECT_NE(check_identification(id)->find("serial"), std::string::npos);
+  ASSERT_TRUE(aoa::check_identification(id));
+  EXPECT_NE(aoa::check_identification(id)->find("serial"), std::string::npos);
 }
 
 TEST(AoaOptions, ManagerRejectsBadOptions) {
-  const auto expect_bad = [](AoaManagerOptions o, const std::string& field) {
+  const auto expect_bad = [](aoa::AoaManagerOptions o, const std::string& field) {
     try {
-      AoaManager m(std::move(o), {});
+      aoa::AoaManager m(std::move(o), {});
       ADD_FAILURE() << "accepted bad " << field;
-    } catch (const ave::InputError& e) {
+    } catch (const ave::base::core::InputError& e) {
       EXPECT_EQ(e.input(), "aoa options");
       EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
     }
   };
-  AoaManagerOptions o;
+  aoa::AoaManagerOptions o;
   o.transfer_size = 16;
   expect_bad(o, "transfer_size");
   o = {};
@@ -167,7 +167,7 @@ TEST(AoaOptions, ManagerRejectsBadOptions) {
   o = {};
   o.max_devices = 0;
   expect_bad(o, "max_devices");
-  EXPECT_NO_THROW(AoaManager(AoaManagerOptions{}, AoaCallbacks{}));
+  EXPECT_NO_THROW(aoa::AoaManager(aoa::AoaManagerOptions{}, aoa::AoaCallbacks{}));
 }
 
 // ---- through libusb and umockdev ----
@@ -215,14 +215,14 @@ TEST_F(AoaHandshakeUsb, SendsProtocolStringsAndStartByteExactly) {
     return usb::ControlReply::ok();
   });
   ASSERT_NE(handle, nullptr);
-  AoaIdentification id;
+  aoa::AoaIdentification id;
   id.manufacturer = "AVE";
   id.model = "AVE Sensor Link";
   id.description = "desc";
   id.version = "1.2";
   id.uri = "";
   id.serial = "HOST-7";
-  const auto result = aoa_handshake(handle, id, std::chrono::milliseconds(500));
+  const auto result = aoa::aoa_handshake(handle, id, std::chrono::milliseconds(500));
   ASSERT_TRUE(result.ok) << result.message;
   EXPECT_EQ(result.protocol, 2);
 
@@ -243,18 +243,18 @@ TEST_F(AoaHandshakeUsb, SendsProtocolStringsAndStartByteExactly) {
 TEST_F(AoaHandshakeUsb, ProtocolZeroIsNotSupportedAndSendsNothingElse) {
   auto& dev = add_phone([](const usb::ControlRecord&) { return usb::ControlReply::ok({0, 0}); });
   ASSERT_NE(handle, nullptr);
-  const auto result = aoa_handshake(handle, AoaIdentification{}, std::chrono::milliseconds(500));
+  const auto result = aoa::aoa_handshake(handle, aoa::AoaIdentification{}, std::chrono::milliseconds(500));
   EXPECT_FALSE(result.ok);
-  EXPECT_EQ(result.kind, AoaErrorKind::not_supported);
+  EXPECT_EQ(result.kind, aoa::AoaErrorKind::not_supported);
   EXPECT_EQ(dev.controls().size(), 1u);
 }
 
 TEST_F(AoaHandshakeUsb, StallOnGetProtocolIsNotSupported) {
   add_phone([](const usb::ControlRecord&) { return usb::ControlReply::stall(); });
   ASSERT_NE(handle, nullptr);
-  EXPECT_EQ(aoa_get_protocol(handle, std::chrono::milliseconds(500)), LIBUSB_ERROR_PIPE);
-  const auto result = aoa_handshake(handle, AoaIdentification{}, std::chrono::milliseconds(500));
-  EXPECT_EQ(result.kind, AoaErrorKind::not_supported);
+  EXPECT_EQ(aoa::aoa_get_protocol(handle, std::chrono::milliseconds(500)), LIBUSB_ERROR_PIPE);
+  const auto result = aoa::aoa_handshake(handle, aoa::AoaIdentification{}, std::chrono::milliseconds(500));
+  EXPECT_EQ(result.kind, aoa::AoaErrorKind::not_supported);
   EXPECT_NE(result.message.find("GET_PROTOCOL"), std::string::npos);
 }
 
@@ -265,8 +265,8 @@ TEST_F(AoaHandshakeUsb, StallOnAStringIsStalled) {
     return usb::ControlReply::ok();
   });
   ASSERT_NE(handle, nullptr);
-  const auto result = aoa_handshake(handle, AoaIdentification{}, std::chrono::milliseconds(500));
-  EXPECT_EQ(result.kind, AoaErrorKind::stalled);
+  const auto result = aoa::aoa_handshake(handle, aoa::AoaIdentification{}, std::chrono::milliseconds(500));
+  EXPECT_EQ(result.kind, aoa::AoaErrorKind::stalled);
   EXPECT_NE(result.message.find("index 2"), std::string::npos) << result.message;
   EXPECT_EQ(dev.controls().size(), 4u);  // protocol + strings 0, 1, 2; no START
 }
@@ -279,9 +279,9 @@ TEST_F(AoaHandshakeUsb, UnansweredStartTimesOut) {
   });
   ASSERT_NE(handle, nullptr);
   const auto t0 = std::chrono::steady_clock::now();
-  const auto result = aoa_handshake(handle, AoaIdentification{}, std::chrono::milliseconds(150));
+  const auto result = aoa::aoa_handshake(handle, aoa::AoaIdentification{}, std::chrono::milliseconds(150));
   const auto waited = std::chrono::steady_clock::now() - t0;
-  EXPECT_EQ(result.kind, AoaErrorKind::timed_out);
+  EXPECT_EQ(result.kind, aoa::AoaErrorKind::timed_out);
   EXPECT_NE(result.message.find("START"), std::string::npos) << result.message;
   EXPECT_GE(waited, std::chrono::milliseconds(140));
   EXPECT_LT(waited, std::chrono::seconds(3));
@@ -294,14 +294,14 @@ TEST_F(AoaHandshakeUsb, DisconnectMidHandshake) {
     return usb::ControlReply::ok();
   });
   ASSERT_NE(handle, nullptr);
-  const auto result = aoa_handshake(handle, AoaIdentification{}, std::chrono::milliseconds(500));
-  EXPECT_EQ(result.kind, AoaErrorKind::disconnected) << result.message;
+  const auto result = aoa::aoa_handshake(handle, aoa::AoaIdentification{}, std::chrono::milliseconds(500));
+  EXPECT_EQ(result.kind, aoa::AoaErrorKind::disconnected) << result.message;
 }
 
 TEST_F(AoaHandshakeUsb, BusPathFromPortChain) {
   add_phone([](const usb::ControlRecord&) { return usb::ControlReply::ok(); });
   ASSERT_NE(handle, nullptr);
-  EXPECT_EQ(usb_bus_path(libusb_get_device(handle)), "usb:1-4");
+  EXPECT_EQ(aoa::usb_bus_path(libusb_get_device(handle)), "usb:1-4");
 }
 
 } // namespace

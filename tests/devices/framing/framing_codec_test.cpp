@@ -92,12 +92,12 @@ TEST(FramingCodec, RoundTripEveryTypeBitExact) {
 TEST(FramingCodec, MaximumSizesRoundTrip) {
   ImuBatch big = sample_imu(0, static_cast<int>(max_imu_batch_samples), true);
   EXPECT_EQ(std::get<ImuBatch>(round_trip(big)), big);
-  CameraFrameRecord f = sample_frame(1, max_frame_bytes, true);
+  CameraFrameRecord f = sample_frame(1, base::core::max_frame_bytes, true);
   EXPECT_EQ(std::get<CameraFrameRecord>(round_trip(f)), f);
-  Hello h = sample_hello(std::string(max_device_id_bytes, 'S'));
+  Hello h = sample_hello(std::string(base::core::max_device_id_bytes, 'S'));
   h.make = std::string(max_message_text_bytes, 'm');
-  h.config_json = "{\"pad\":\"" + std::string(max_device_config_bytes - 10, 'x') + "\"}";
-  ASSERT_EQ(h.config_json.size(), max_device_config_bytes);
+  h.config_json = "{\"pad\":\"" + std::string(base::core::max_device_config_bytes - 10, 'x') + "\"}";
+  ASSERT_EQ(h.config_json.size(), base::core::max_device_config_bytes);
   h.auth_token = std::string(max_token_bytes, 't');
   EXPECT_EQ(std::get<Hello>(round_trip(h)), h);
 }
@@ -169,32 +169,32 @@ TEST(FramingCodec, DeviceMessagesCarryHostTimeAndDeviceId) {
   enc.encode(Heartbeat{1}, after);
   StreamDecoder d("tcp:127.0.0.1:5555");
   d.push(before, 111);
-  std::vector<DeviceMessage> got;
+  std::vector<base::core::DeviceMessage> got;
   while (auto m = d.pop()) got.push_back(std::move(*m));
   d.push(after, 222);
   while (auto m = d.pop()) got.push_back(std::move(*m));
   ASSERT_EQ(got.size(), 2U + 1 + 3 + 1 + 1);
   EXPECT_EQ(got[0].device, "tcp:127.0.0.1:5555");  // no HELLO yet: the fallback id
-  EXPECT_EQ(host_time_ns(got[0].payload), 111);
-  EXPECT_TRUE(std::holds_alternative<GyroSample>(got[0].payload));
-  EXPECT_TRUE(std::holds_alternative<AccelSample>(got[1].payload));
-  EXPECT_EQ(std::get<AccelSample>(got[1].payload).t.device_ns, 10 + 2'500'000);
-  const auto& hello = std::get<DeviceHello>(got[2].payload);
+  EXPECT_EQ(base::core::host_time_ns(got[0].payload), 111);
+  EXPECT_TRUE(std::holds_alternative<base::core::GyroSample>(got[0].payload));
+  EXPECT_TRUE(std::holds_alternative<base::core::AccelSample>(got[1].payload));
+  EXPECT_EQ(std::get<base::core::AccelSample>(got[1].payload).t.device_ns, 10 + 2'500'000);
+  const auto& hello = std::get<base::core::DeviceHello>(got[2].payload);
   EXPECT_EQ(got[2].device, "PIXEL7-XYZ");
   EXPECT_EQ(hello.serial, "PIXEL7-XYZ");
   EXPECT_EQ(hello.t.host_ns, 222);
   EXPECT_EQ(hello.t.device_ns, 123'456'789'000);
   for (std::size_t i = 2; i < got.size(); ++i) {
     EXPECT_EQ(got[i].device, "PIXEL7-XYZ");
-    EXPECT_EQ(host_time_ns(got[i].payload), 222);
+    EXPECT_EQ(base::core::host_time_ns(got[i].payload), 222);
   }
-  const auto& mag = std::get<MagSample>(got[5].payload);
+  const auto& mag = std::get<base::core::MagSample>(got[5].payload);
   EXPECT_EQ(mag.m_B_uT.z(), 48.5 / 8.0 + 3);
-  const auto& fix = std::get<GnssFix>(got[6].payload);
+  const auto& fix = std::get<base::core::GnssFix>(got[6].payload);
   ASSERT_TRUE(fix.velocity_enu_m_s.has_value());
   EXPECT_EQ(fix.velocity_enu_m_s->x(), 1.25);
   EXPECT_EQ(fix.lat_deg, 48.858370123456);
-  const auto& frame = std::get<CameraFrame>(got[7].payload);
+  const auto& frame = std::get<base::core::CameraFrame>(got[7].payload);
   EXPECT_EQ(frame.timing.frame_id, 4U);
   EXPECT_EQ(frame.timing.exposure_start.host_ns, 222);
   EXPECT_EQ(frame.encoding, "jpeg");
@@ -207,11 +207,11 @@ TEST(FramingCodec, DeviceMessagesCarryHostTimeAndDeviceId) {
   auto m = d.pop();
   ASSERT_TRUE(m);
   EXPECT_EQ(m->device, "tcp:127.0.0.1:5555");
-  EXPECT_EQ(std::get<DeviceHello>(m->payload).config_json, sample_hello().config_json);
+  EXPECT_EQ(std::get<base::core::DeviceHello>(m->payload).config_json, sample_hello().config_json);
 }
 
 TEST(FramingCodec, ToPacketFromDeviceMessagesRoundTrips) {
-  GnssFix fix;
+  base::core::GnssFix fix;
   fix.t.device_ns = 77;
   fix.lat_deg = -33.5;
   fix.lon_deg = 151.25;
@@ -220,22 +220,22 @@ TEST(FramingCodec, ToPacketFromDeviceMessagesRoundTrips) {
   fix.vertical_accuracy_m = 6;
   fix.velocity_enu_m_s = Eigen::Vector3d(1, 2, 3);
   fix.speed_accuracy_m_s = 0.5;
-  CameraFrame frame;
+  base::core::CameraFrame frame;
   frame.timing.frame_id = 9;
   frame.timing.exposure_start.device_ns = 1000;
   frame.timing.exposure_ns = 20;
   frame.width_px = 640;
   frame.height_px = 480;
   frame.data = fake_jpeg(50);
-  DeviceHello hello;
+  base::core::DeviceHello hello;
   hello.kind = "rig";
   hello.serial = "rig-01";
   hello.platform = "rig";
   hello.make = "AVE";
-  const std::vector<DevicePayload> payloads{hello,
-                                            GyroSample{{5, 0}, Eigen::Vector3d(0.1, 0.2, 0.3)},
-                                            AccelSample{{6, 0}, Eigen::Vector3d(0, 0, 9.81)},
-                                            MagSample{{7, 0}, Eigen::Vector3d(20, -5, 40)},
+  const std::vector<base::core::DevicePayload> payloads{hello,
+                                            base::core::GyroSample{{5, 0}, Eigen::Vector3d(0.1, 0.2, 0.3)},
+                                            base::core::AccelSample{{6, 0}, Eigen::Vector3d(0, 0, 9.81)},
+                                            base::core::MagSample{{7, 0}, Eigen::Vector3d(20, -5, 40)},
                                             fix,
                                             frame};
   std::vector<std::uint8_t> stream;
@@ -247,15 +247,15 @@ TEST(FramingCodec, ToPacketFromDeviceMessagesRoundTrips) {
   }
   StreamDecoder d("usb:1-2");
   d.push(stream, 0);
-  std::vector<DeviceMessage> got;
+  std::vector<base::core::DeviceMessage> got;
   while (auto m = d.pop()) got.push_back(std::move(*m));
   ASSERT_EQ(got.size(), payloads.size());
-  EXPECT_EQ(std::get<GyroSample>(got[1].payload).omega_B_rad_s, Eigen::Vector3d(0.1, 0.2, 0.3));
-  EXPECT_EQ(std::get<AccelSample>(got[2].payload).f_B_m_s2, Eigen::Vector3d(0, 0, 9.81));
-  EXPECT_EQ(std::get<MagSample>(got[3].payload).t.device_ns, 7);
-  EXPECT_EQ(*std::get<GnssFix>(got[4].payload).velocity_enu_m_s, Eigen::Vector3d(1, 2, 3));
-  EXPECT_EQ(std::get<CameraFrame>(got[5].payload).data, frame.data);
-  EXPECT_EQ(std::get<CameraFrame>(got[5].payload).fx_px, 0.0);  // unknown stays unknown
+  EXPECT_EQ(std::get<base::core::GyroSample>(got[1].payload).omega_B_rad_s, Eigen::Vector3d(0.1, 0.2, 0.3));
+  EXPECT_EQ(std::get<base::core::AccelSample>(got[2].payload).f_B_m_s2, Eigen::Vector3d(0, 0, 9.81));
+  EXPECT_EQ(std::get<base::core::MagSample>(got[3].payload).t.device_ns, 7);
+  EXPECT_EQ(*std::get<base::core::GnssFix>(got[4].payload).velocity_enu_m_s, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(std::get<base::core::CameraFrame>(got[5].payload).data, frame.data);
+  EXPECT_EQ(std::get<base::core::CameraFrame>(got[5].payload).fx_px, 0.0);  // unknown stays unknown
   EXPECT_EQ(got[5].device, "rig-01");
   frame.encoding = "heic";
   EXPECT_THROW(to_packet(frame), std::invalid_argument);
@@ -307,12 +307,12 @@ TEST(FramingCodec, BufferStaysBoundedUnderHugeAndGarbageInput) {
   EXPECT_LE(d.buffer_capacity(), d.max_buffer_bytes());
   EXPECT_LE(d.buffered_bytes(), 64U * 1024U);
   // A max-size frame pushed in one span: the buffer never passes one packet plus one chunk.
-  const auto big = encode_packet(sample_frame(1, max_frame_bytes, false), 1);
+  const auto big = encode_packet(sample_frame(1, base::core::max_frame_bytes, false), 1);
   d.push(big, 0);
   EXPECT_LE(d.buffer_capacity(), d.max_buffer_bytes());
   auto p = d.pop_packet();
   ASSERT_TRUE(p);
-  EXPECT_EQ(std::get<CameraFrameRecord>(p->packet).image.size(), max_frame_bytes);
+  EXPECT_EQ(std::get<CameraFrameRecord>(p->packet).image.size(), base::core::max_frame_bytes);
   // ...and gives the memory back once the frame is out.
   d.push(encode_packet(Heartbeat{}, 2), 0);
   EXPECT_LE(d.buffer_capacity(), 4U * 64U * 1024U);
@@ -450,11 +450,11 @@ TEST(FramingCodec, EncoderEnforcesWireLimits) {
   EXPECT_THROW(encode_packet(sample_imu(0, static_cast<int>(max_imu_batch_samples) + 1, false), 0, out),
                std::invalid_argument);
   CameraFrameRecord f = sample_frame(1, 10, false);
-  f.image.resize(max_frame_bytes + 1);
+  f.image.resize(base::core::max_frame_bytes + 1);
   EXPECT_THROW(encode_packet(f, 0, out), std::invalid_argument);
   f.image.clear();
   EXPECT_THROW(encode_packet(f, 0, out), std::invalid_argument);
-  Hello h = sample_hello(std::string(max_device_id_bytes + 1, 'x'));
+  Hello h = sample_hello(std::string(base::core::max_device_id_bytes + 1, 'x'));
   EXPECT_THROW(encode_packet(h, 0, out), std::invalid_argument);
   h = sample_hello();
   h.auth_token = std::string(max_token_bytes + 1, 't');

@@ -1,7 +1,7 @@
 #pragma once
 // Packets of every type and hand-made frames for the framing tests.
-#include "ave/devices/framing_decoder.hpp"
-#include "ave/devices/framing_protocol.hpp"
+#include "devices/framing/framing_decoder.hpp"
+#include "devices/framing/framing_protocol.hpp"
 
 #include <cstdint>
 #include <span>

@@ -1,8 +1,8 @@
 // The TCP transport over loopback: delivery in order and complete, authentication, hostile
 // peers (mid-packet disconnects, garbage, slowloris), several devices, reconnects.
-#include "ave/core/error.hpp"
-#include "ave/devices/tcp_device_client.hpp"
-#include "ave/devices/tcp_device_server.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/framing/tcp_device_client.hpp"
+#include "devices/framing/tcp_device_server.hpp"
 #include "framing_test_util.hpp"
 
 #include <gtest/gtest.h>
@@ -24,18 +24,18 @@ using namespace std::chrono_literals;
 struct Sink {
   std::mutex mu;
   std::condition_variable cv;
-  std::vector<DeviceMessage> messages;
-  std::vector<ConnectionEvent> events;
+  std::vector<base::core::DeviceMessage> messages;
+  std::vector<framing::ConnectionEvent> events;
 
-  TcpDeviceServer::MessageCallback on_message() {
-    return [this](DeviceMessage&& m) {
+  framing::TcpDeviceServer::MessageCallback on_message() {
+    return [this](base::core::DeviceMessage&& m) {
       std::lock_guard lock(mu);
       messages.push_back(std::move(m));
       cv.notify_all();
     };
   }
-  TcpDeviceServer::EventCallback on_event() {
-    return [this](const ConnectionEvent& e) {
+  framing::TcpDeviceServer::EventCallback on_event() {
+    return [this](const framing::ConnectionEvent& e) {
       std::lock_guard lock(mu);
       events.push_back(e);
       cv.notify_all();
@@ -45,13 +45,13 @@ struct Sink {
     std::unique_lock lock(mu);
     return cv.wait_for(lock, timeout, [&] { return messages.size() >= n; });
   }
-  std::optional<ConnectionEvent> wait_disconnect(std::size_t nth = 1, std::chrono::milliseconds timeout = 10s) {
+  std::optional<framing::ConnectionEvent> wait_disconnect(std::size_t nth = 1, std::chrono::milliseconds timeout = 10s) {
     std::unique_lock lock(mu);
-    std::optional<ConnectionEvent> found;
+    std::optional<framing::ConnectionEvent> found;
     cv.wait_for(lock, timeout, [&] {
       std::size_t seen = 0;
       for (const auto& e : events) {
-        if (e.kind == ConnectionEvent::Kind::disconnected && ++seen == nth) {
+        if (e.kind == framing::ConnectionEvent::Kind::disconnected && ++seen == nth) {
           found = e;
           return true;
         }
@@ -66,13 +66,13 @@ struct Sink {
   }
 };
 
-TcpDeviceServerOptions loopback_options() {
-  TcpDeviceServerOptions o;
+framing::TcpDeviceServerOptions loopback_options() {
+  framing::TcpDeviceServerOptions o;
   o.port = 0;
   return o;
 }
 
-HelloAck expect_ack(TcpDeviceClient& c, HelloStatus status) {
+HelloAck expect_ack(framing::TcpDeviceClient& c, HelloStatus status) {
   auto p = c.receive(5s);
   EXPECT_TRUE(p.has_value());
   if (!p) return {};
@@ -84,9 +84,9 @@ HelloAck expect_ack(TcpDeviceClient& c, HelloStatus status) {
 
 TEST(TcpDevice, DeliversTenThousandImuSamplesAndFramesInOrder) {
   Sink sink;
-  TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
+  framing::TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
   ASSERT_NE(server.port(), 0);
-  TcpDeviceClient client("127.0.0.1", server.port());
+  framing::TcpDeviceClient client("127.0.0.1", server.port());
   client.send(sample_hello("PHONE-1"));
   const auto ack = expect_ack(client, HelloStatus::accepted);
   EXPECT_EQ(ack.device_id, "PHONE-1");
@@ -102,7 +102,7 @@ TEST(TcpDevice, DeliversTenThousandImuSamplesAndFramesInOrder) {
   }
   for (const auto& p : sent) client.send(p);
   // Expected messages: HELLO, then each packet's device messages.
-  std::vector<DeviceMessage> expected;
+  std::vector<base::core::DeviceMessage> expected;
   append_device_messages(Packet(sample_hello("PHONE-1")), "PHONE-1", 0, expected);
   for (auto p : sent) append_device_messages(std::move(p), "PHONE-1", 0, expected);
   ASSERT_EQ(expected.size(), 1U + batches * per_batch + frames + 4);
@@ -115,24 +115,24 @@ TEST(TcpDevice, DeliversTenThousandImuSamplesAndFramesInOrder) {
     const auto& got = sink.messages[i];
     EXPECT_EQ(got.device, "PHONE-1");
     ASSERT_EQ(got.payload.index(), expected[i].payload.index()) << i;
-    const std::int64_t host = host_time_ns(got.payload);
+    const std::int64_t host = base::core::host_time_ns(got.payload);
     EXPECT_GE(host, last_host);
     last_host = host;
     std::visit(
         [&](const auto& g) {
           using T = std::decay_t<decltype(g)>;
           const auto& e = std::get<T>(expected[i].payload);
-          if constexpr (std::is_same_v<T, GyroSample>) {
+          if constexpr (std::is_same_v<T, base::core::GyroSample>) {
             EXPECT_EQ(g.t.device_ns, e.t.device_ns);
             EXPECT_EQ(g.omega_B_rad_s, e.omega_B_rad_s);
             ++imu;
-          } else if constexpr (std::is_same_v<T, AccelSample>) {
+          } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
             EXPECT_EQ(g.f_B_m_s2, e.f_B_m_s2);
             ++imu;
-          } else if constexpr (std::is_same_v<T, MagSample>) {
+          } else if constexpr (std::is_same_v<T, base::core::MagSample>) {
             EXPECT_EQ(g.m_B_uT, e.m_B_uT);
             ++imu;
-          } else if constexpr (std::is_same_v<T, CameraFrame>) {
+          } else if constexpr (std::is_same_v<T, base::core::CameraFrame>) {
             EXPECT_EQ(g.timing.frame_id, e.timing.frame_id);
             EXPECT_EQ(g.data, e.data);
             ++frame_count;
@@ -151,49 +151,49 @@ TEST(TcpDevice, DeliversTenThousandImuSamplesAndFramesInOrder) {
 
 TEST(TcpDevice, NonLoopbackBindRequiresAToken) {
   Sink sink;
-  TcpDeviceServerOptions o;
+  framing::TcpDeviceServerOptions o;
   o.bind_address = "0.0.0.0";
-  EXPECT_THROW(TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
+  EXPECT_THROW(framing::TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
   o.required_token = "short";
-  EXPECT_THROW(TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
+  EXPECT_THROW(framing::TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
   o.required_token = "0123456789abcdef0123";
-  TcpDeviceServer server(o, sink.on_message());
+  framing::TcpDeviceServer server(o, sink.on_message());
   EXPECT_NE(server.port(), 0);
   o.bind_address = "not-an-address";
-  EXPECT_THROW(TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
-  EXPECT_THROW(TcpDeviceServer(loopback_options(), {}), std::invalid_argument);
+  EXPECT_THROW(framing::TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
+  EXPECT_THROW(framing::TcpDeviceServer(loopback_options(), {}), std::invalid_argument);
 }
 
 TEST(TcpDevice, WrongTokenIsRefusedRightTokenAccepted) {
   Sink sink;
   auto o = loopback_options();
   o.required_token = "correct horse battery staple";
-  TcpDeviceServer server(o, sink.on_message(), sink.on_event());
+  framing::TcpDeviceServer server(o, sink.on_message(), sink.on_event());
   {
-    TcpDeviceClient bad("127.0.0.1", server.port());
+    framing::TcpDeviceClient bad("127.0.0.1", server.port());
     Hello h = sample_hello("BAD-1");
     h.auth_token = "correct horse battery stapl3";
     bad.send(h);
     expect_ack(bad, HelloStatus::bad_token);
     try {
       bad.send(sample_imu(0, 10, false));  // may still be buffered by the kernel, or fail
-    } catch (const OutputError&) {
+    } catch (const base::core::OutputError&) {
     }
     EXPECT_FALSE(bad.receive(3s).has_value());
     EXPECT_TRUE(bad.host_closed());
     const auto e = sink.wait_disconnect(1);
     ASSERT_TRUE(e);
-    EXPECT_EQ(e->reason, DisconnectReason::bad_token);
+    EXPECT_EQ(e->reason, framing::DisconnectReason::bad_token);
   }
   {
-    TcpDeviceClient early("127.0.0.1", server.port());
+    framing::TcpDeviceClient early("127.0.0.1", server.port());
     early.send(sample_imu(0, 3, false));  // data before the HELLO
     const auto e = sink.wait_disconnect(2);
     ASSERT_TRUE(e);
-    EXPECT_EQ(e->reason, DisconnectReason::not_authenticated);
+    EXPECT_EQ(e->reason, framing::DisconnectReason::not_authenticated);
   }
   EXPECT_EQ(sink.message_count(), 0U);
-  TcpDeviceClient good("127.0.0.1", server.port());
+  framing::TcpDeviceClient good("127.0.0.1", server.port());
   Hello h = sample_hello("GOOD-1");
   h.auth_token = o.required_token;
   good.send(h);
@@ -210,12 +210,12 @@ TEST(TcpDevice, SilentConnectionIsClosedAfterTheHelloTimeout) {
   auto o = loopback_options();
   o.required_token = "0123456789abcdef";
   o.hello_timeout = 200ms;
-  TcpDeviceServer server(o, sink.on_message(), sink.on_event());
-  TcpDeviceClient c("127.0.0.1", server.port());
+  framing::TcpDeviceServer server(o, sink.on_message(), sink.on_event());
+  framing::TcpDeviceClient c("127.0.0.1", server.port());
   const auto t0 = std::chrono::steady_clock::now();
   const auto e = sink.wait_disconnect(1, 5s);
   ASSERT_TRUE(e);
-  EXPECT_EQ(e->reason, DisconnectReason::hello_timeout);
+  EXPECT_EQ(e->reason, framing::DisconnectReason::hello_timeout);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 2s);
   EXPECT_FALSE(c.receive(2s).has_value());
   EXPECT_TRUE(c.host_closed());
@@ -223,8 +223,8 @@ TEST(TcpDevice, SilentConnectionIsClosedAfterTheHelloTimeout) {
 
 TEST(TcpDevice, DisconnectMidPacketKeepsWhatCameBefore) {
   Sink sink;
-  TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
-  TcpDeviceClient c("127.0.0.1", server.port());
+  framing::TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
+  framing::TcpDeviceClient c("127.0.0.1", server.port());
   c.send(sample_hello("MID-1"));
   // Take the HELLO_ACK: closing with it unread would make the kernel send a reset, not a FIN.
   ASSERT_TRUE(c.receive(5s).has_value());
@@ -235,7 +235,7 @@ TEST(TcpDevice, DisconnectMidPacketKeepsWhatCameBefore) {
   c.close();
   const auto e = sink.wait_disconnect();
   ASSERT_TRUE(e);
-  EXPECT_EQ(e->reason, DisconnectReason::peer_closed_mid_packet);
+  EXPECT_EQ(e->reason, framing::DisconnectReason::peer_closed_mid_packet);
   EXPECT_EQ(e->stats.device, "MID-1");
   EXPECT_EQ(e->stats.messages_delivered, 6U);
   EXPECT_EQ(sink.message_count(), 6U);
@@ -243,10 +243,10 @@ TEST(TcpDevice, DisconnectMidPacketKeepsWhatCameBefore) {
 
 TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHello) {
   Sink sink;
-  TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
-  TcpDeviceClient a("127.0.0.1", server.port());
-  TcpDeviceClient b("127.0.0.1", server.port());
-  TcpDeviceClient anon("127.0.0.1", server.port());
+  framing::TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
+  framing::TcpDeviceClient a("127.0.0.1", server.port());
+  framing::TcpDeviceClient b("127.0.0.1", server.port());
+  framing::TcpDeviceClient anon("127.0.0.1", server.port());
   a.send(sample_hello("DEV-A"));
   b.send(sample_hello("DEV-B"));
   std::thread ta([&] {
@@ -262,7 +262,7 @@ TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHello) {
   std::lock_guard lock(sink.mu);
   std::map<std::string, std::vector<std::int64_t>> times;
   for (const auto& m : sink.messages) {
-    if (!std::holds_alternative<DeviceHello>(m.payload)) {
+    if (!std::holds_alternative<base::core::DeviceHello>(m.payload)) {
       times[m.device].push_back(std::visit(
           [](const auto& p) -> std::int64_t {
             if constexpr (requires { p.t; }) return p.t.device_ns;
@@ -289,18 +289,18 @@ TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHello) {
 
 TEST(TcpDevice, ReconnectOfTheSameDeviceReplacesTheOldConnection) {
   Sink sink;
-  TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
-  TcpDeviceClient old_conn("127.0.0.1", server.port());
+  framing::TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
+  framing::TcpDeviceClient old_conn("127.0.0.1", server.port());
   old_conn.send(sample_hello("SAME-1"));
   expect_ack(old_conn, HelloStatus::accepted);
   old_conn.send(sample_imu(0, 2, false));
   ASSERT_TRUE(sink.wait_messages(3));
-  TcpDeviceClient fresh("127.0.0.1", server.port());  // the old socket is left open (a dead Wi-Fi link)
+  framing::TcpDeviceClient fresh("127.0.0.1", server.port());  // the old socket is left open (a dead Wi-Fi link)
   fresh.send(sample_hello("SAME-1"));
   expect_ack(fresh, HelloStatus::accepted);
   const auto e = sink.wait_disconnect();
   ASSERT_TRUE(e);
-  EXPECT_EQ(e->reason, DisconnectReason::replaced);
+  EXPECT_EQ(e->reason, framing::DisconnectReason::replaced);
   fresh.send(sample_imu(100, 2, false));
   ASSERT_TRUE(sink.wait_messages(6));
   std::lock_guard lock(sink.mu);
@@ -314,37 +314,37 @@ TEST(TcpDevice, SlowlorisAndGarbageFloodsAreClosed) {
   auto o = loopback_options();
   o.idle_timeout = 300ms;
   o.max_garbage_bytes = 64 * 1024;
-  TcpDeviceServer server(o, sink.on_message(), sink.on_event());
+  framing::TcpDeviceServer server(o, sink.on_message(), sink.on_event());
   {
-    TcpDeviceClient slow("127.0.0.1", server.port());
+    framing::TcpDeviceClient slow("127.0.0.1", server.port());
     slow.send(sample_hello("SLOW-1"));
     const auto p = encode_packet(sample_imu(0, 10, false), 1);
     const auto t0 = std::chrono::steady_clock::now();
     try {
       for (std::size_t i = 0; i < p.size() && !sink.wait_disconnect(1, 50ms); ++i) slow.send_raw(std::span(&p[i], 1));
-    } catch (const OutputError&) {
+    } catch (const base::core::OutputError&) {
     }
     const auto e = sink.wait_disconnect(1, 5s);
     ASSERT_TRUE(e);
-    EXPECT_EQ(e->reason, DisconnectReason::idle_timeout);
+    EXPECT_EQ(e->reason, framing::DisconnectReason::idle_timeout);
     EXPECT_LT(std::chrono::steady_clock::now() - t0, 3s);
   }
   {
-    TcpDeviceClient flood("127.0.0.1", server.port());
+    framing::TcpDeviceClient flood("127.0.0.1", server.port());
     std::mt19937 rng(5);
     std::vector<std::uint8_t> junk(1 << 20);
     for (auto& x : junk) x = static_cast<std::uint8_t>(rng());
     try {
       flood.send_raw(junk);
-    } catch (const OutputError&) {  // the server may close before all of it is sent
+    } catch (const base::core::OutputError&) {  // the server may close before all of it is sent
     }
     const auto e = sink.wait_disconnect(2, 5s);
     ASSERT_TRUE(e);
-    EXPECT_EQ(e->reason, DisconnectReason::garbage);
+    EXPECT_EQ(e->reason, framing::DisconnectReason::garbage);
     EXPECT_LE(e->stats.decoder.bytes_skipped, 64U * 1024U + o.read_buffer_bytes);
   }
   // The server still serves well-behaved devices.
-  TcpDeviceClient good("127.0.0.1", server.port());
+  framing::TcpDeviceClient good("127.0.0.1", server.port());
   good.send(sample_hello("GOOD-2"));
   expect_ack(good, HelloStatus::accepted);
 }
@@ -353,11 +353,11 @@ TEST(TcpDevice, ServerFullAndSendToAndStop) {
   Sink sink;
   auto o = loopback_options();
   o.max_connections = 1;
-  auto server = std::make_unique<TcpDeviceServer>(o, sink.on_message(), sink.on_event());
-  TcpDeviceClient first("127.0.0.1", server->port());
+  auto server = std::make_unique<framing::TcpDeviceServer>(o, sink.on_message(), sink.on_event());
+  framing::TcpDeviceClient first("127.0.0.1", server->port());
   first.send(sample_hello("ONLY-1"));
   expect_ack(first, HelloStatus::accepted);
-  TcpDeviceClient second("127.0.0.1", server->port());
+  framing::TcpDeviceClient second("127.0.0.1", server->port());
   EXPECT_FALSE(second.receive(3s).has_value());
   EXPECT_TRUE(second.host_closed());
   EXPECT_EQ(server->counters().connections_refused, 1U);
@@ -375,18 +375,18 @@ TEST(TcpDevice, ServerFullAndSendToAndStop) {
   EXPECT_TRUE(first.host_closed());
   std::lock_guard lock(sink.mu);
   ASSERT_FALSE(sink.events.empty());
-  EXPECT_EQ(sink.events.back().reason, DisconnectReason::server_stopped);
+  EXPECT_EQ(sink.events.back().reason, framing::DisconnectReason::server_stopped);
 }
 
 TEST(TcpDevice, BlockingCallbackThrottlesWithoutLoss) {
   std::mutex mu;
   std::size_t n = 0;
-  TcpDeviceServer server(loopback_options(), [&](DeviceMessage&&) {
+  framing::TcpDeviceServer server(loopback_options(), [&](base::core::DeviceMessage&&) {
     std::this_thread::sleep_for(std::chrono::microseconds(200));  // a slow pipeline
     std::lock_guard lock(mu);
     ++n;
   });
-  TcpDeviceClient c("127.0.0.1", server.port());
+  framing::TcpDeviceClient c("127.0.0.1", server.port());
   c.send(sample_hello("SLOWSINK"));
   for (int i = 0; i < 20; ++i) c.send(sample_frame(static_cast<std::uint64_t>(i), 400'000, false));  // 8 MB
   for (int i = 0; i < 20; ++i) c.send(sample_imu(i, 50, false));
@@ -403,15 +403,15 @@ TEST(TcpDevice, BlockingCallbackThrottlesWithoutLoss) {
 }
 
 TEST(TcpDevice, ClientReportsConnectFailures) {
-  EXPECT_THROW(TcpDeviceClient("no.such.host", 1), InputError);
+  EXPECT_THROW(framing::TcpDeviceClient("no.such.host", 1), base::core::InputError);
   // A port nobody listens on (bind one, close it, connect).
   std::uint16_t port = 0;
   {
     Sink sink;
-    TcpDeviceServer s(loopback_options(), sink.on_message());
+    framing::TcpDeviceServer s(loopback_options(), sink.on_message());
     port = s.port();
   }
-  EXPECT_THROW(TcpDeviceClient("127.0.0.1", port, 1s), InputError);
+  EXPECT_THROW(framing::TcpDeviceClient("127.0.0.1", port, 1s), base::core::InputError);
 }
 
 } // namespace

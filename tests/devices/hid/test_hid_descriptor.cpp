@@ -1,8 +1,8 @@
 // The HID report-descriptor parser against the four real descriptors of
 // ../shared/data/devices/hid-sensor-descriptors/ (their README lists what a parser must get),
 // against descriptors built here, and against malformed input.
-#include "ave/core/error.hpp"
-#include "ave/devices/hid_descriptor.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/hid/hid_descriptor.hpp"
 #include "hid_test_util.hpp"
 
 #include <gtest/gtest.h>
@@ -320,7 +320,7 @@ void expect_input_error(const std::vector<std::uint8_t>& bytes, const std::strin
   try {
     parse_report_descriptor(bytes, "evil.bin");
     ADD_FAILURE() << "no error; expected one containing '" << fragment << "'";
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_EQ(e.input(), "evil.bin");
     EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
   }
@@ -369,7 +369,7 @@ TEST(HidDescriptorMalformed, EveryTruncationOfTheRealDescriptorsIsHandled) {
     for (std::size_t n = 0; n < bytes.size(); ++n) {
       try {
         parse_report_descriptor(std::span(bytes).first(n), name);
-      } catch (const ave::InputError&) {
+      } catch (const ave::base::core::InputError&) {
         ++errors;
       }
     }
@@ -407,7 +407,7 @@ TEST(HidDescriptorMalformed, RandomBytesAndMutationsNeverCrash) {
           }
         }
       }
-    } catch (const ave::InputError& e) {
+    } catch (const ave::base::core::InputError& e) {
       EXPECT_EQ(e.input(), "random");
       ++rejected;
     }

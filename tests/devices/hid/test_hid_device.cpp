@@ -6,8 +6,8 @@
 // umockdev works through LD_PRELOAD, which must be in place when the process starts: each
 // UMockdev test re-runs this binary under `umockdev-run --` with a filter for itself, and the
 // child (umockdev_in_mock_environment() true) does the work.
-#include "ave/core/error.hpp"
-#include "ave/devices/hid_device.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/hid/hid_device.hpp"
 #include "hid_test_util.hpp"
 
 #include <gtest/gtest.h>
@@ -26,10 +26,10 @@ TEST(HidDevice, MissingNodeIsAnInputErrorNamingIt) {
   try {
     read_report_descriptor("/dev/hidraw-does-not-exist");
     FAIL() << "no error";
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_EQ(e.input(), "/dev/hidraw-does-not-exist");
   }
-  EXPECT_THROW(HidSensorDevice::open("/dev/hidraw-does-not-exist"), ave::InputError);
+  EXPECT_THROW(HidSensorDevice::open("/dev/hidraw-does-not-exist"), ave::base::core::InputError);
 }
 
 TEST(HidDevice, IdentityIsSerialElsePath) {
@@ -152,7 +152,7 @@ TEST(UMockdev, ReadsInputReportsFromTheEmulatedNode) {
     auto dev = HidSensorDevice::open("/dev/hidraw0");
     ADD_FAILURE() << "umockdev now answers HIDIOCGRDESCSIZE: extend this test to write reports into fd " << master
                   << " and read them through " << dev.info().path;
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     // umockdev 0.17 backs an emulated char device with a pty, which answers no hidraw ioctl;
     // hidapi 0.13.1's hid_open_path needs HIDIOCGRDESCSIZE to succeed (and crashes when it
     // does not, which HidSensorDevice::open guards against). Reading reports through hidapi

@@ -2,8 +2,8 @@
 // hub exist (the shared README says so), so every report here is BUILT from the real
 // descriptors' field layout: values are written with write_field at the offsets the parser
 // found, and the decoder must turn them back into the SI values computed here by hand.
-#include "ave/core/error.hpp"
-#include "ave/devices/hid_sensors.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/hid/hid_sensors.hpp"
 #include "hid_test_util.hpp"
 
 #include <gtest/gtest.h>
@@ -92,7 +92,7 @@ TEST(HidSensors, SurfacePro2AccelDecodesToMetresPerSecondSquared) {
   put(payload, *acc->axis[2], -1003);   // -1.003 g (s16, exponent -3, default unit g)
   const auto readings = hub.decode(report, 777);
   ASSERT_EQ(readings.size(), 1u);
-  const auto& a = std::get<ave::AccelSample>(readings[0]);
+  const auto& a = std::get<ave::base::core::AccelSample>(readings[0]);
   EXPECT_NEAR(a.f_B_m_s2.x(), 0.012 * g0, 1e-12);
   EXPECT_NEAR(a.f_B_m_s2.y(), -0.250 * g0, 1e-12);
   EXPECT_NEAR(a.f_B_m_s2.z(), -1.003 * g0, 1e-12);
@@ -112,7 +112,7 @@ TEST(HidSensors, SurfacePro2GyroDecodesToRadiansPerSecond) {
   put(payload, *gyr->axis[2], 0);
   const auto readings = hub.decode(report, 1);
   ASSERT_EQ(readings.size(), 1u);
-  const auto& w = std::get<ave::GyroSample>(readings[0]);
+  const auto& w = std::get<ave::base::core::GyroSample>(readings[0]);
   EXPECT_NEAR(w.omega_B_rad_s.x(), 90.0 * deg, 1e-12);
   EXPECT_NEAR(w.omega_B_rad_s.y(), -1.5 * deg, 1e-12);
   EXPECT_EQ(w.omega_B_rad_s.z(), 0.0);
@@ -156,7 +156,7 @@ TEST(HidSensors, LaptopStudioGyroIsS32ExponentMinus6) {
   put(payload, *gyr->axis[2], 1);             // 1e-6 deg/s
   const auto readings = hub.decode(report, 9);
   ASSERT_EQ(readings.size(), 1u);
-  const auto& w = std::get<ave::GyroSample>(readings[0]);
+  const auto& w = std::get<ave::base::core::GyroSample>(readings[0]);
   EXPECT_NEAR(w.omega_B_rad_s.x(), 123.456789 * deg, 1e-12);
   EXPECT_NEAR(w.omega_B_rad_s.y(), -2.0 * deg, 1e-12);
   EXPECT_NEAR(w.omega_B_rad_s.z(), 1e-6 * deg, 1e-15);
@@ -186,8 +186,8 @@ TEST(HidSensors, ChromebookPenSensorFieldsOutsideACollectionAreMapped) {
   put(payload, *gyr->axis[2], 0);
   const auto readings = hub.decode(report, 3);
   ASSERT_EQ(readings.size(), 2u);
-  const auto& a = std::get<ave::AccelSample>(readings[0]);
-  const auto& w = std::get<ave::GyroSample>(readings[1]);
+  const auto& a = std::get<ave::base::core::AccelSample>(readings[0]);
+  const auto& w = std::get<ave::base::core::GyroSample>(readings[1]);
   EXPECT_NEAR(a.f_B_m_s2.x(), 1.0 * g0, 1e-12);
   EXPECT_NEAR(a.f_B_m_s2.y(), -0.5 * g0, 1e-12);
   EXPECT_NEAR(a.f_B_m_s2.z(), 20.47 * g0, 1e-12);
@@ -207,8 +207,8 @@ TEST(HidSensors, OutOfLogicalRangeMeansNoSampleAndShortReportsThrow) {
   put(payload_of(hub, report), *acc->axis[1], -32768);  // outside -32767..32767
   EXPECT_TRUE(hub.decode(report, 0).empty());
   report.resize(10);
-  EXPECT_THROW(hub.decode(report, 0), ave::InputError);
-  EXPECT_THROW(hub.decode(std::vector<std::uint8_t>{}, 0), ave::InputError);
+  EXPECT_THROW(hub.decode(report, 0), ave::base::core::InputError);
+  EXPECT_THROW(hub.decode(std::vector<std::uint8_t>{}, 0), ave::base::core::InputError);
 }
 
 // A descriptor of our own with explicit units and exponents, a timestamp, a modifier usage that
@@ -286,7 +286,7 @@ TEST(HidSensorsGenerated, ExplicitUnitsAndExponents) {
   put(p1, *acc->timestamp_ns, 1'234'567'890'123);  // µs
   auto readings = hub.decode(r1, 42);
   ASSERT_EQ(readings.size(), 1u);
-  const auto& a = std::get<ave::AccelSample>(readings[0]);
+  const auto& a = std::get<ave::base::core::AccelSample>(readings[0]);
   EXPECT_NEAR(a.f_B_m_s2.x(), 9.81, 1e-12);
   EXPECT_NEAR(a.f_B_m_s2.y(), -0.01, 1e-12);
   EXPECT_NEAR(a.f_B_m_s2.z(), 327.67, 1e-12);
@@ -303,7 +303,7 @@ TEST(HidSensorsGenerated, ExplicitUnitsAndExponents) {
   put(p2, *gyr->axis[2], 10000);
   readings = hub.decode(r2, 0);
   ASSERT_EQ(readings.size(), 1u);
-  const auto& w = std::get<ave::GyroSample>(readings[0]);
+  const auto& w = std::get<ave::base::core::GyroSample>(readings[0]);
   EXPECT_NEAR(w.omega_B_rad_s.x(), 3.1416, 1e-12);
   EXPECT_NEAR(w.omega_B_rad_s.y(), -0.0005, 1e-12);
   EXPECT_NEAR(w.omega_B_rad_s.z(), 1.0, 1e-12);
@@ -317,7 +317,7 @@ TEST(HidSensorsGenerated, ExplicitUnitsAndExponents) {
   put(p3, *mag->axis[2], 1);
   readings = hub.decode(r3, 0);
   ASSERT_EQ(readings.size(), 1u);
-  const auto& m = std::get<ave::MagSample>(readings[0]);
+  const auto& m = std::get<ave::base::core::MagSample>(readings[0]);
   EXPECT_NEAR(m.m_B_uT.x(), 25.0, 1e-9);
   EXPECT_NEAR(m.m_B_uT.y(), -40.0, 1e-9);
   EXPECT_NEAR(m.m_B_uT.z(), 0.1, 1e-12);
@@ -332,7 +332,7 @@ TEST(HidSensorsGenerated, ExplicitUnitsAndExponents) {
   put(p4, *gps->error_radius_m, 35);           // 3.5 m
   readings = hub.decode(r4, 0);
   ASSERT_EQ(readings.size(), 1u);
-  const auto& fix = std::get<ave::GnssFix>(readings[0]);
+  const auto& fix = std::get<ave::base::core::GnssFix>(readings[0]);
   EXPECT_NEAR(fix.lat_deg, 47.5566123, 1e-12);
   EXPECT_NEAR(fix.lon_deg, -122.3456789, 1e-12);
   EXPECT_NEAR(fix.h_ellipsoid_m, 123.45, 1e-9);
@@ -389,9 +389,9 @@ TEST(HidSensorsGenerated, PropertiesGetModifySet) {
   bad = {};
   bad.report_interval_ms = -1;
   EXPECT_THROW(hub.write_properties(acc, current, bad), std::invalid_argument);
-  EXPECT_THROW(hub.write_properties(acc, std::vector<std::uint8_t>{1, 2, 3}, want), ave::InputError);
-  EXPECT_THROW(hub.write_properties(acc, std::vector<std::uint8_t>{2, 100, 0, 0, 0, 0x61, 0x5A}, want), ave::InputError);
-  EXPECT_THROW(hub.read_properties(acc, std::vector<std::uint8_t>{1, 2}), ave::InputError);
+  EXPECT_THROW(hub.write_properties(acc, std::vector<std::uint8_t>{1, 2, 3}, want), ave::base::core::InputError);
+  EXPECT_THROW(hub.write_properties(acc, std::vector<std::uint8_t>{2, 100, 0, 0, 0, 0x61, 0x5A}, want), ave::base::core::InputError);
+  EXPECT_THROW(hub.read_properties(acc, std::vector<std::uint8_t>{1, 2}), ave::base::core::InputError);
 }
 
 // Get-modify-set on the real Surface Pro 2 accelerometer feature report: every bit outside the

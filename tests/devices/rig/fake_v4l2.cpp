@@ -45,7 +45,7 @@ int FakeV4l2::try_format(v4l2_format& fmt) {
   }
   pix.width = static_cast<std::uint32_t>(best.first);
   pix.height = static_cast<std::uint32_t>(best.second);
-  const bool yuyv = pix.pixelformat == devices::fourcc_yuyv;
+  const bool yuyv = pix.pixelformat == devices::rig::fourcc_yuyv;
   pix.bytesperline = yuyv ? pix.width * 2 : 0;
   pix.sizeimage = pix.width * pix.height * 2;
   return 0;

@@ -1,7 +1,7 @@
 #pragma once
 // A scripted V4L2 driver behind the V4l2Io boundary: it negotiates like a real driver (snaps to
 // its own sizes and rates, falls back to its first format) and delivers the frames a test gives.
-#include "ave/devices/v4l2_io.hpp"
+#include "devices/rig/v4l2_io.hpp"
 
 #include <cstdint>
 #include <map>
@@ -41,7 +41,7 @@ inline FakeFrame fake_frame(std::vector<std::uint8_t> data, std::uint32_t sequen
 
 struct FakeDriverState {
   // What the driver offers.
-  std::vector<std::uint32_t> formats{devices::fourcc_mjpeg, devices::fourcc_yuyv};
+  std::vector<std::uint32_t> formats{devices::rig::fourcc_mjpeg, devices::rig::fourcc_yuyv};
   std::vector<std::pair<int, int>> sizes{{640, 480}, {1280, 720}};
   std::vector<double> rates{30.0, 15.0};
   bool timeperframe = true;   // V4L2_CAP_TIMEPERFRAME
@@ -64,7 +64,7 @@ struct FakeDriverState {
   int maps = 0, unmaps = 0;
 };
 
-class FakeV4l2 final : public devices::V4l2Io {
+class FakeV4l2 final : public devices::rig::V4l2Io {
 public:
   explicit FakeV4l2(std::shared_ptr<FakeDriverState> state) : s_(std::move(state)) {}
   int open(const std::string& path) override;

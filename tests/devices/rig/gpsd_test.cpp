@@ -1,5 +1,5 @@
 // GpsdClient against a real gpsd fed NMEA through a pseudo-terminal, and the bounded reconnect.
-#include "ave/devices/gpsd_client.hpp"
+#include "devices/rig/gpsd_client.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -119,17 +119,17 @@ private:
 
 struct Fixes {
   std::mutex m;
-  std::vector<DeviceMessage> all;
-  MessageSink sink() {
-    return [this](DeviceMessage&& msg) {
+  std::vector<base::core::DeviceMessage> all;
+  rig::MessageSink sink() {
+    return [this](base::core::DeviceMessage&& msg) {
       std::lock_guard lock(m);
       all.push_back(std::move(msg));
     };
   }
   std::size_t count_fixes() {
     std::lock_guard lock(m);
-    return static_cast<std::size_t>(std::count_if(all.begin(), all.end(), [](const DeviceMessage& d) {
-      return std::holds_alternative<GnssFix>(d.payload);
+    return static_cast<std::size_t>(std::count_if(all.begin(), all.end(), [](const base::core::DeviceMessage& d) {
+      return std::holds_alternative<base::core::GnssFix>(d.payload);
     }));
   }
 };
@@ -171,7 +171,7 @@ TEST(Gpsd, RealGpsdFedNmeaGivesFixesAndReconnects) {
   const int port = free_tcp_port();
   auto daemon = std::make_unique<Gpsd>(*exe, port, dir.path(), pty.path());
 
-  GpsdClientConfig cfg;
+  rig::GpsdClientConfig cfg;
   cfg.host = "127.0.0.1";
   cfg.port = std::to_string(port);
   cfg.poll_interval = 50ms;
@@ -179,7 +179,7 @@ TEST(Gpsd, RealGpsdFedNmeaGivesFixesAndReconnects) {
   cfg.reconnect_max = 200ms;
   cfg.max_reconnect_attempts = 100;
   cfg.convert.fallback_speed_sigma_m_s = 0.5;
-  GpsdClient client(cfg);
+  rig::GpsdClient client(cfg);
   Fixes out;
   client.start(out.sink());
 
@@ -204,9 +204,9 @@ TEST(Gpsd, RealGpsdFedNmeaGivesFixesAndReconnects) {
   }
   {
     std::lock_guard lock(out.m);
-    ASSERT_TRUE(std::holds_alternative<DeviceHello>(out.all.front().payload));
-    EXPECT_EQ(std::get<DeviceHello>(out.all.front().payload).kind, "gnss");
-    const GnssFix& fix = std::get<GnssFix>(out.all.back().payload);
+    ASSERT_TRUE(std::holds_alternative<base::core::DeviceHello>(out.all.front().payload));
+    EXPECT_EQ(std::get<base::core::DeviceHello>(out.all.front().payload).kind, "gnss");
+    const base::core::GnssFix& fix = std::get<base::core::GnssFix>(out.all.back().payload);
     EXPECT_EQ(out.all.back().device, pty.path());
     EXPECT_NEAR(fix.lat_deg, 48.0 + 7.038 / 60.0, 1e-7);
     EXPECT_NEAR(fix.lon_deg, 11.0 + 31.0 / 60.0, 1e-7);
@@ -240,32 +240,32 @@ TEST(Gpsd, RealGpsdFedNmeaGivesFixesAndReconnects) {
   EXPECT_GE(st.connects, 2u);
   EXPECT_GE(st.disconnects, 1u);
   client.stop();
-  EXPECT_EQ(client.stop_reason(), GpsdStopReason::stopped);
+  EXPECT_EQ(client.stop_reason(), rig::GpsdStopReason::stopped);
 }
 
 TEST(Gpsd, GivesUpAfterTheBoundedAttempts) {
-  GpsdClientConfig cfg;
+  rig::GpsdClientConfig cfg;
   cfg.host = "127.0.0.1";
   cfg.port = std::to_string(free_tcp_port());  // nothing listens there
   cfg.max_reconnect_attempts = 3;
   cfg.reconnect_initial = 10ms;
   cfg.reconnect_max = 20ms;
-  GpsdClient client(cfg);
+  rig::GpsdClient client(cfg);
   Fixes out;
   const auto t0 = std::chrono::steady_clock::now();
-  EXPECT_EQ(client.run(std::stop_token{}, out.sink()), GpsdStopReason::gave_up);
+  EXPECT_EQ(client.run(std::stop_token{}, out.sink()), rig::GpsdStopReason::gave_up);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s);
   EXPECT_EQ(client.stats().connect_failures, 3u);
   EXPECT_EQ(out.count_fixes(), 0u);
 }
 
 TEST(Gpsd, ConfigIsChecked) {
-  GpsdClientConfig cfg;
+  rig::GpsdClientConfig cfg;
   cfg.host = "";
-  EXPECT_THROW(GpsdClient{cfg}, std::invalid_argument);
+  EXPECT_THROW(rig::GpsdClient{cfg}, std::invalid_argument);
   cfg = {};
   cfg.reconnect_initial = 0ms;
-  EXPECT_THROW(GpsdClient{cfg}, std::invalid_argument);
+  EXPECT_THROW(rig::GpsdClient{cfg}, std::invalid_argument);
 }
 
 } // namespace

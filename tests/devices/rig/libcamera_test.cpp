@@ -1,6 +1,6 @@
 // libcamera on a machine without a camera: the real manager, the real "no such camera" path.
-#include "ave/core/error.hpp"
-#include "ave/devices/libcamera_camera.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/rig/libcamera_camera.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,16 +8,16 @@ namespace ave::devices {
 namespace {
 
 TEST(Libcamera, ManagerStartsAndNamesAMissingCamera) {
-  LibcameraManager manager;
-  EXPECT_FALSE(LibcameraManager::version().empty());
+  rig::LibcameraManager manager;
+  EXPECT_FALSE(rig::LibcameraManager::version().empty());
   const auto cams = manager.cameras();
   for (const auto& c : cams) std::cout << "libcamera camera: " << c.id << " " << c.model << "\n";
-  LibcameraCameraConfig cfg;
+  rig::LibcameraCameraConfig cfg;
   cfg.camera_id = "/base/ave/no-such-camera";
   try {
-    LibcameraCamera cam(manager, cfg);
+    rig::LibcameraCamera cam(manager, cfg);
     FAIL() << "opened a camera that does not exist";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), cfg.camera_id);
     const std::string what = e.what();
     EXPECT_NE(what.find("no such libcamera camera"), std::string::npos) << what;
@@ -27,16 +27,16 @@ TEST(Libcamera, ManagerStartsAndNamesAMissingCamera) {
 }
 
 TEST(Libcamera, OneManagerPerProcess) {
-  LibcameraManager first;
-  EXPECT_THROW(LibcameraManager second, std::logic_error);
+  rig::LibcameraManager first;
+  EXPECT_THROW(rig::LibcameraManager second, std::logic_error);
 }
 
 TEST(Libcamera, ConfigIsChecked) {
-  LibcameraManager manager;
-  LibcameraCameraConfig cfg;
+  rig::LibcameraManager manager;
+  rig::LibcameraCameraConfig cfg;
   cfg.camera_id = "x";
   cfg.buffer_count = 1;
-  EXPECT_THROW(LibcameraCamera(manager, cfg), std::invalid_argument);
+  EXPECT_THROW(rig::LibcameraCamera(manager, cfg), std::invalid_argument);
 }
 
 } // namespace

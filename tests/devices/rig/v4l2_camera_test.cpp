@@ -1,6 +1,6 @@
 // V4l2Camera against the scripted driver: negotiation, streaming, timestamps, drops, bad buffers.
-#include "ave/core/error.hpp"
-#include "ave/devices/v4l2_camera.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/rig/v4l2_camera.hpp"
 #include "fake_v4l2.hpp"
 
 #include <gtest/gtest.h>
@@ -67,25 +67,25 @@ std::vector<std::uint8_t> to_yuyv(const cv::Mat& bgr) {
 
 struct Collector {
   std::mutex m;
-  std::vector<DeviceMessage> messages;
-  MessageSink sink() {
-    return [this](DeviceMessage&& msg) {
+  std::vector<base::core::DeviceMessage> messages;
+  rig::MessageSink sink() {
+    return [this](base::core::DeviceMessage&& msg) {
       std::lock_guard lock(m);
       messages.push_back(std::move(msg));
     };
   }
-  std::vector<CameraFrame> frames() {
+  std::vector<base::core::CameraFrame> frames() {
     std::lock_guard lock(m);
-    std::vector<CameraFrame> out;
+    std::vector<base::core::CameraFrame> out;
     for (const auto& msg : messages) {
-      if (const auto* f = std::get_if<CameraFrame>(&msg.payload)) out.push_back(*f);
+      if (const auto* f = std::get_if<base::core::CameraFrame>(&msg.payload)) out.push_back(*f);
     }
     return out;
   }
 };
 
-V4l2CameraConfig config(int w = 1280, int h = 720, double fps = 30) {
-  V4l2CameraConfig c;
+rig::V4l2CameraConfig config(int w = 1280, int h = 720, double fps = 30) {
+  rig::V4l2CameraConfig c;
   c.path = "/dev/video-fake";
   c.width_px = w;
   c.height_px = h;
@@ -95,14 +95,14 @@ V4l2CameraConfig config(int w = 1280, int h = 720, double fps = 30) {
 
 std::shared_ptr<FakeDriverState> driver() { return std::make_shared<FakeDriverState>(); }
 
-V4l2Camera make(const std::shared_ptr<FakeDriverState>& d, V4l2CameraConfig c = config()) {
-  return V4l2Camera(std::move(c), std::make_unique<test::FakeV4l2>(d));
+rig::V4l2Camera make(const std::shared_ptr<FakeDriverState>& d, rig::V4l2CameraConfig c = config()) {
+  return rig::V4l2Camera(std::move(c), std::make_unique<test::FakeV4l2>(d));
 }
 
 TEST(V4l2Negotiation, PrefersMjpegAtTheRequestedSizeAndRate) {
   auto d = driver();
-  V4l2Camera cam(config(1280, 720, 15), std::make_unique<test::FakeV4l2>(d));
-  EXPECT_EQ(cam.negotiated().fourcc, fourcc_mjpeg);
+  rig::V4l2Camera cam(config(1280, 720, 15), std::make_unique<test::FakeV4l2>(d));
+  EXPECT_EQ(cam.negotiated().fourcc, rig::fourcc_mjpeg);
   EXPECT_EQ(cam.negotiated().width_px, 1280);
   EXPECT_EQ(cam.negotiated().height_px, 720);
   EXPECT_DOUBLE_EQ(cam.negotiated().fps, 15.0);
@@ -115,15 +115,15 @@ TEST(V4l2Negotiation, PrefersMjpegAtTheRequestedSizeAndRate) {
 
 TEST(V4l2Negotiation, DriverOffersOnlyYuyv) {
   auto d = driver();
-  d->formats = {fourcc_yuyv};
-  V4l2Camera cam(config(), std::make_unique<test::FakeV4l2>(d));
-  EXPECT_EQ(cam.negotiated().fourcc, fourcc_yuyv);
+  d->formats = {rig::fourcc_yuyv};
+  rig::V4l2Camera cam(config(), std::make_unique<test::FakeV4l2>(d));
+  EXPECT_EQ(cam.negotiated().fourcc, rig::fourcc_yuyv);
   EXPECT_EQ(cam.negotiated().bytes_per_line, 1280u * 2);
 }
 
 TEST(V4l2Negotiation, DriverOffersADifferentSize) {
   auto d = driver();
-  V4l2Camera cam(config(800, 500, 30), std::make_unique<test::FakeV4l2>(d));
+  rig::V4l2Camera cam(config(800, 500, 30), std::make_unique<test::FakeV4l2>(d));
   EXPECT_EQ(cam.negotiated().width_px, 640);  // the driver's nearest; taken, and logged
   EXPECT_EQ(cam.negotiated().height_px, 480);
 }
@@ -132,40 +132,40 @@ TEST(V4l2Negotiation, DriverRefusesOrAdjustsTheFrameRate) {
   {
     auto d = driver();
     d->timeperframe = false;  // no V4L2_CAP_TIMEPERFRAME
-    V4l2Camera cam(config(1280, 720, 60), std::make_unique<test::FakeV4l2>(d));
+    rig::V4l2Camera cam(config(1280, 720, 60), std::make_unique<test::FakeV4l2>(d));
     EXPECT_FALSE(cam.negotiated().fps_settable);
     EXPECT_DOUBLE_EQ(cam.negotiated().fps, 30.0);
   }
   {
     auto d = driver();
     d->refuse_parm = true;  // S_PARM fails
-    V4l2Camera cam(config(1280, 720, 60), std::make_unique<test::FakeV4l2>(d));
+    rig::V4l2Camera cam(config(1280, 720, 60), std::make_unique<test::FakeV4l2>(d));
     EXPECT_DOUBLE_EQ(cam.negotiated().fps, 30.0);
   }
   {
     auto d = driver();
-    V4l2Camera cam(config(1280, 720, 20), std::make_unique<test::FakeV4l2>(d));
+    rig::V4l2Camera cam(config(1280, 720, 20), std::make_unique<test::FakeV4l2>(d));
     EXPECT_DOUBLE_EQ(cam.negotiated().fps, 15.0);  // nearest the driver has
   }
 }
 
 TEST(V4l2Negotiation, ErrorsNameTheDevice) {
-  auto expect_input_error = [](const std::shared_ptr<FakeDriverState>& d, V4l2CameraConfig c, const char* text) {
+  auto expect_input_error = [](const std::shared_ptr<FakeDriverState>& d, rig::V4l2CameraConfig c, const char* text) {
     try {
-      V4l2Camera cam(std::move(c), std::make_unique<test::FakeV4l2>(d));
+      rig::V4l2Camera cam(std::move(c), std::make_unique<test::FakeV4l2>(d));
       ADD_FAILURE() << "no error; expected " << text;
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       EXPECT_EQ(e.input(), "/dev/video-fake");
       EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
     }
   };
   auto d = driver();
-  d->formats = {make_fourcc('G', 'R', 'E', 'Y')};
+  d->formats = {rig::make_fourcc('G', 'R', 'E', 'Y')};
   expect_input_error(d, config(), "offers GREY");
   d = driver();
-  d->formats = {fourcc_yuyv};
+  d->formats = {rig::fourcc_yuyv};
   auto c = config();
-  c.format = V4l2FormatPreference::mjpeg;
+  c.format = rig::V4l2FormatPreference::mjpeg;
   expect_input_error(d, c, "not MJPEG");
   d = driver();
   d->open_error = ENOENT;
@@ -196,9 +196,9 @@ TEST(V4l2Streaming, DeliversMjpegFramesWithMonotonicTimestamps) {
   }
   auto cam = make(d);
   Collector out;
-  EXPECT_EQ(cam.run(std::stop_token{}, out.sink()), V4l2StopReason::device_gone);  // the script ends with ENODEV
+  EXPECT_EQ(cam.run(std::stop_token{}, out.sink()), rig::V4l2StopReason::device_gone);  // the script ends with ENODEV
   ASSERT_FALSE(out.messages.empty());
-  const auto* hello = std::get_if<DeviceHello>(&out.messages.front().payload);
+  const auto* hello = std::get_if<base::core::DeviceHello>(&out.messages.front().payload);
   ASSERT_NE(hello, nullptr);
   EXPECT_EQ(hello->kind, "camera");
   EXPECT_EQ(hello->model, "Fake Camera");
@@ -223,13 +223,13 @@ TEST(V4l2Streaming, DeliversMjpegFramesWithMonotonicTimestamps) {
 
 TEST(V4l2Streaming, YuyvIsEncodedToJpegThatDecodesBackToThePixels) {
   auto d = driver();
-  d->formats = {fourcc_yuyv};
+  d->formats = {rig::fourcc_yuyv};
   d->sizes = {{320, 240}};
   const cv::Mat pattern = test_pattern(320, 240);
   const auto yuyv = to_yuyv(pattern);
   d->frames.push_back(fake_frame(yuyv, 7, 1'000'000'000));
   auto c = config(320, 240);
-  c.encoder = make_jpeg_encoder(95);
+  c.encoder = rig::make_jpeg_encoder(95);
   auto cam = make(d, c);
   Collector out;
   cam.run(std::stop_token{}, out.sink());
@@ -268,7 +268,7 @@ TEST(V4l2Streaming, CountsDropsAndSkipsBadBuffers) {
   };
   auto cam = make(d);
   Collector out;
-  EXPECT_EQ(cam.run(std::stop_token{}, out.sink()), V4l2StopReason::device_gone);
+  EXPECT_EQ(cam.run(std::stop_token{}, out.sink()), rig::V4l2StopReason::device_gone);
   const auto frames = out.frames();
   ASSERT_EQ(frames.size(), 3u);
   EXPECT_EQ(frames[0].timing.frame_id, 0u);
@@ -290,9 +290,9 @@ TEST(V4l2Streaming, NonMonotonicTimestampsBecomeTheDequeueTime) {
                fake_frame(good, 1, 0, V4L2_BUF_FLAG_TIMESTAMP_UNKNOWN)};
   auto cam = make(d);
   Collector out;
-  const std::int64_t before = host_monotonic_ns();
+  const std::int64_t before = rig::host_monotonic_ns();
   cam.run(std::stop_token{}, out.sink());
-  const std::int64_t after = host_monotonic_ns();
+  const std::int64_t after = rig::host_monotonic_ns();
   const auto frames = out.frames();
   ASSERT_EQ(frames.size(), 2u);
   for (const auto& f : frames) {
@@ -310,7 +310,7 @@ TEST(V4l2Streaming, DeviceGoneMidStreamEndsTheLoop) {
                fake_frame(good, 2, 3'000'000)};
   auto cam = make(d);
   Collector out;
-  EXPECT_EQ(cam.run(std::stop_token{}, out.sink()), V4l2StopReason::device_gone);
+  EXPECT_EQ(cam.run(std::stop_token{}, out.sink()), rig::V4l2StopReason::device_gone);
   EXPECT_EQ(out.frames().size(), 1u);
   EXPECT_EQ(d->stream_offs, 0);  // nothing to stream off on a vanished device
 }
@@ -331,7 +331,7 @@ TEST(V4l2Streaming, StartStopOnItsOwnThreadAndTimeoutLimit) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   cam.stop();
-  EXPECT_EQ(cam.stop_reason(), V4l2StopReason::stopped);
+  EXPECT_EQ(cam.stop_reason(), rig::V4l2StopReason::stopped);
   EXPECT_EQ(out.frames().size(), 1u);
   EXPECT_GT(cam.stats().poll_timeouts, 0u);
   EXPECT_EQ(d->stream_offs, 1);
@@ -340,13 +340,13 @@ TEST(V4l2Streaming, StartStopOnItsOwnThreadAndTimeoutLimit) {
   d2->end_error = ETIMEDOUT;
   c.max_consecutive_timeouts = 3;
   auto cam2 = make(d2, c);
-  EXPECT_EQ(cam2.run(std::stop_token{}, out.sink()), V4l2StopReason::too_many_timeouts);
+  EXPECT_EQ(cam2.run(std::stop_token{}, out.sink()), rig::V4l2StopReason::too_many_timeouts);
   EXPECT_EQ(cam2.stats().poll_timeouts, 3u);
 }
 
 TEST(V4l2Streaming, ShortYuyvBufferIsCountedNotEncoded) {
   auto d = driver();
-  d->formats = {fourcc_yuyv};
+  d->formats = {rig::fourcc_yuyv};
   d->sizes = {{64, 48}};
   const auto yuyv = to_yuyv(test_pattern(64, 48));
   d->frames = {fake_frame(std::vector<std::uint8_t>(yuyv.begin(), yuyv.begin() + 1000), 0, 1'000),
@@ -360,11 +360,11 @@ TEST(V4l2Streaming, ShortYuyvBufferIsCountedNotEncoded) {
 
 TEST(V4l2Streaming, EncoderFailureIsCountedAndSkipped) {
   auto d = driver();
-  d->formats = {fourcc_yuyv};
+  d->formats = {rig::fourcc_yuyv};
   d->sizes = {{64, 48}};
   d->frames = {fake_frame(to_yuyv(test_pattern(64, 48)), 0, 1'000)};
   auto c = config(64, 48);
-  c.encoder = [](const RawImage&) -> std::vector<std::uint8_t> { throw std::runtime_error("encoder broke"); };
+  c.encoder = [](const rig::RawImage&) -> std::vector<std::uint8_t> { throw std::runtime_error("encoder broke"); };
   auto cam = make(d, c);
   Collector out;
   cam.run(std::stop_token{}, out.sink());

@@ -1,6 +1,6 @@
 // V4l2Camera at the real kernel boundary, as far as this machine allows.
-#include "ave/core/error.hpp"
-#include "ave/devices/v4l2_camera.hpp"
+#include "ave/base/core/error.hpp"
+#include "devices/rig/v4l2_camera.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,12 +10,12 @@ namespace ave::devices {
 namespace {
 
 TEST(V4l2Kernel, DevNullIsNotAV4l2Device) {
-  V4l2CameraConfig c;
+  rig::V4l2CameraConfig c;
   c.path = "/dev/null";
   try {
-    V4l2Camera cam(c);
+    rig::V4l2Camera cam(c);
     FAIL() << "/dev/null opened as a camera";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), "/dev/null");
     const std::string what = e.what();
     EXPECT_NE(what.find("/dev/null"), std::string::npos) << what;
@@ -24,12 +24,12 @@ TEST(V4l2Kernel, DevNullIsNotAV4l2Device) {
 }
 
 TEST(V4l2Kernel, MissingPathNamesIt) {
-  V4l2CameraConfig c;
+  rig::V4l2CameraConfig c;
   c.path = "/dev/video-ave-does-not-exist";
   try {
-    V4l2Camera cam(c);
+    rig::V4l2Camera cam(c);
     FAIL() << "a missing path opened";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), c.path);
     EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos) << e.what();
   }
@@ -41,7 +41,7 @@ TEST(V4l2Kernel, EnumeratesVideoNodes) {
     if (entry.path().filename().string().rfind("video", 0) == 0) any = true;
   }
   if (!any) GTEST_SKIP() << "no /dev/video* on this machine";
-  const auto devices = list_v4l2_devices();
+  const auto devices = rig::list_v4l2_devices();
   for (const auto& d : devices) {
     EXPECT_EQ(d.path.rfind("/dev/video", 0), 0u);
     EXPECT_FALSE(d.card.empty()) << d.path;

@@ -1,4 +1,4 @@
-# tests for ave_assignment
+# tests for ave_fusion_assignment
 ave_add_gtest(test_fusion_assignment
   SOURCES test_assignment.cpp
-  LIBS ave_assignment)
+  LIBS ave_fusion_assignment)

@@ -1,6 +1,6 @@
 // ave_assignment against exhaustive search: the optimum is the largest matching over allowed
 // pairs, then the least cost among those.
-#include "ave/assignment/assignment.hpp"
+#include "fusion/assignment/assignment.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,8 +14,8 @@
 
 namespace {
 
-using ave::assignment::assignment_cost;
-using ave::assignment::solve_min_cost_assignment;
+using ave::fusion::assignment::assignment_cost;
+using ave::fusion::assignment::solve_min_cost_assignment;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 

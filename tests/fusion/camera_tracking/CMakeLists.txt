@@ -1,1 +1,1 @@
-ave_add_gtest(test_camera_tracking SOURCES test_camera_tracking.cpp LIBS ave_camera_tracking ave_mot)
+ave_add_gtest(test_camera_tracking SOURCES test_camera_tracking.cpp LIBS ave_fusion_camera_tracking ave_fusion_mot)

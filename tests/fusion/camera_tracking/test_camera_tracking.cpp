@@ -1,8 +1,8 @@
-#include "ave/camera_tracking/camera_tracking.hpp"
+#include "fusion/camera_tracking/camera_tracking.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/mot/mot_metrics.hpp"
-#include "ave/world/tsai_camera.hpp"
+#include "ave/base/core/error.hpp"
+#include "fusion/mot/mot_metrics.hpp"
+#include "ave/world/camera/tsai_camera.hpp"
 
 #include "test_support.hpp"
 
@@ -18,7 +18,7 @@ TEST(NumberedFrames, ListsImagesByTheirNumberAndNamesTheDirectoryOnErrors) {
   test::ScratchDir dir;
   for (const char* name : {"000010.jpg", "000002.png", "000001.jpg", "notes.txt", "thumb.jpg"})
     std::ofstream(dir / name) << "x";
-  const auto frames = camera_tracking::list_numbered_frames(dir.path());
+  const auto frames = fusion::camera_tracking::list_numbered_frames(dir.path());
   ASSERT_EQ(frames.size(), 3u);
   EXPECT_EQ(frames[0].frame, 1);
   EXPECT_EQ(frames[1].frame, 2);
@@ -26,39 +26,39 @@ TEST(NumberedFrames, ListsImagesByTheirNumberAndNamesTheDirectoryOnErrors) {
 
   std::ofstream(dir / "10.jpeg") << "x";
   try {
-    camera_tracking::list_numbered_frames(dir.path());
+    fusion::camera_tracking::list_numbered_frames(dir.path());
     FAIL() << "two files with frame number 10 must be refused";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("frame number 10"), std::string::npos) << e.what();
   }
   test::ScratchDir empty;
-  EXPECT_THROW(camera_tracking::list_numbered_frames(empty.path()), InputError);
-  EXPECT_THROW(camera_tracking::list_numbered_frames(empty / "absent"), InputError);
+  EXPECT_THROW(fusion::camera_tracking::list_numbered_frames(empty.path()), base::core::InputError);
+  EXPECT_THROW(fusion::camera_tracking::list_numbered_frames(empty / "absent"), base::core::InputError);
 }
 
 TEST(NumberedFrames, AnUnreadableFrameIsAnErrorNamingIt) {
   test::ScratchDir dir;
   std::ofstream(dir / "000001.jpg") << "not a jpeg";
-  const auto frames = camera_tracking::list_numbered_frames(dir.path());
+  const auto frames = fusion::camera_tracking::list_numbered_frames(dir.path());
   try {
-    camera_tracking::detect_frames(frames, {}, 1);  // HOG: no model needed
+    fusion::camera_tracking::detect_frames(frames, {}, 1);  // HOG: no model needed
     FAIL() << "a broken image must be an error";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("000001.jpg"), std::string::npos) << e.what();
   }
 }
 
 // A camera 10 m up looking down at the ground plane, and a person walking through its view.
 struct SyntheticCamera {
-  world::CameraIntrinsics intrinsics = world::CameraIntrinsics::from_hfov(640, 480, 60);
-  world::CameraPose pose;
+  world::camera::CameraIntrinsics intrinsics = world::camera::CameraIntrinsics::from_hfov(640, 480, 60);
+  world::camera::CameraPose pose;
   SyntheticCamera() {
     // Looking north and 30 degrees down: camera z forward, y down.
     const Eigen::Matrix3d level = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, -1, 0).finished();
     pose.q_W_C = Eigen::Quaterniond(level * Eigen::AngleAxisd(-30.0 * M_PI / 180.0, Eigen::Vector3d::UnitX()));
     pose.p_W_m = {0, 0, 10};
   }
-  detect::BoxPx person_box(const Eigen::Vector3d& foot_W) const {
+  perception::detect::BoxPx person_box(const Eigen::Vector3d& foot_W) const {
     const auto foot = intrinsics.project(pose.to_camera(foot_W));
     const auto head = intrinsics.project(pose.to_camera(foot_W + Eigen::Vector3d(0, 0, 1.75)));
     const double h = foot->y() - head->y();
@@ -68,17 +68,17 @@ struct SyntheticCamera {
 
 TEST(CameraTracking, FillsShortGapsAndLeavesOutBoxesCutByTheImageBorder) {
   const SyntheticCamera cam;
-  const placement::PinholePixelCamera camera(cam.intrinsics, cam.pose);
-  const auto ground = world::WorldRaycaster::ground_plane(0.0);
-  std::vector<camera_tracking::FrameDetections> frames;
+  const fusion::placement::PinholePixelCamera camera(cam.intrinsics, cam.pose);
+  const auto ground = world::raycast::WorldRaycaster::ground_plane(0.0);
+  std::vector<fusion::camera_tracking::FrameDetections> frames;
   for (int f = 1; f <= 70; ++f) {
-    camera_tracking::FrameDetections fd;
+    fusion::camera_tracking::FrameDetections fd;
     fd.frame = f;
     // Walking east at 2 m/s, 25 m ahead, from inside the view to beyond its right edge.
     const Eigen::Vector3d foot(-2.0 + 2.0 * (f - 1) / 7.0, 22.0, 0.0);
     const bool missed = f >= 10 && f <= 13;  // hidden for 4 frames
     if (!missed) {
-      detect::Detection d;
+      perception::detect::Detection d;
       d.label = "person";
       d.confidence = 0.9;
       d.box = cam.person_box(foot);
@@ -89,9 +89,9 @@ TEST(CameraTracking, FillsShortGapsAndLeavesOutBoxesCutByTheImageBorder) {
     }
     frames.push_back(fd);
   }
-  camera_tracking::CameraTrackingOptions options;
+  fusion::camera_tracking::CameraTrackingOptions options;
   options.fps = 7;
-  const auto out = camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(), ground, frames, options);
+  const auto out = fusion::camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(), ground, frames, options);
   EXPECT_EQ(out.stats.tracks, 1u);
   EXPECT_EQ(out.stats.interpolated, 4u);
   EXPECT_GT(out.stats.truncated, 0u) << "the walk must leave the image";
@@ -105,7 +105,7 @@ TEST(CameraTracking, FillsShortGapsAndLeavesOutBoxesCutByTheImageBorder) {
   }
   // With report_truncated the boxes at the border come back.
   options.report_truncated = true;
-  const auto all = camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(), ground, frames, options);
+  const auto all = fusion::camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(), ground, frames, options);
   EXPECT_EQ(all.boxes.size(), out.boxes.size() + out.stats.truncated);
 }
 
@@ -114,39 +114,39 @@ TEST(CameraTracking, TracksThePeopleOfPets2009InImageAndWorldCoordinates) {
   AVE_REQUIRE_SHARED_FILE(gt_file, "data/tracking/pets09-s2l1/gt/gt.txt");
   AVE_REQUIRE_SHARED_FILE(model, "models/yolo-fastest-1.1-xl/yolo-fastest-1.1-xl.weights");
   AVE_REQUIRE_SHARED_FILE(first_frame, "data/tracking/pets09-s2l1/frames/View_001/000001.jpg");
-  auto frames = camera_tracking::list_numbered_frames(first_frame.parent_path());
+  auto frames = fusion::camera_tracking::list_numbered_frames(first_frame.parent_path());
   frames.resize(std::min<std::size_t>(frames.size(), 60));  // 8.5 s of the sequence
 
-  detect::DetectorOptions detector;
+  perception::detect::DetectorOptions detector;
   detector.model_path = model;
   detector.input_size_px = 416;
   detector.confidence_threshold = 0.3;
   detector.class_agnostic_nms = true;
   detector.classes = {"person"};
   std::size_t progress_calls = 0;
-  const auto detections = camera_tracking::detect_frames(frames, detector, 2, [&](std::size_t, std::size_t) { ++progress_calls; });
+  const auto detections = fusion::camera_tracking::detect_frames(frames, detector, 2, [&](std::size_t, std::size_t) { ++progress_calls; });
   ASSERT_EQ(detections.size(), frames.size());
   EXPECT_GT(progress_calls, 0u);
   for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(detections[i].frame, frames[i].frame);
 
-  camera_tracking::CameraTrackingOptions options;
+  fusion::camera_tracking::CameraTrackingOptions options;
   options.placement.range_tolerance_fraction = 0.1;
-  const placement::TsaiPixelCamera camera(world::TsaiCamera::from_xml_file(calib));
-  const auto out = camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(),
-                                                        world::WorldRaycaster::ground_plane(0.0), detections, options);
+  const fusion::placement::TsaiPixelCamera camera(world::camera::TsaiCamera::from_xml_file(calib));
+  const auto out = fusion::camera_tracking::track_camera_frames(camera, Eigen::Matrix<double, 6, 6>::Zero(),
+                                                        world::raycast::WorldRaycaster::ground_plane(0.0), detections, options);
   EXPECT_GT(out.stats.dropped_range, 0u) << "the sign post at the top left is not a person";
 
-  mot::MotSequence result{"ave", {}};
+  fusion::mot::MotSequence result{"ave", {}};
   for (const auto& b : out.boxes)
     result.rows.push_back({b.frame, int(b.track_id), b.box.x_px, b.box.y_px, b.box.w_px, b.box.h_px, b.confidence,
                            b.p_W_m.x(), b.p_W_m.y(), 0.0, true, 0});
-  const auto gt = mot::read_mot_file(gt_file);
-  mot::EvalOptions eval;
+  const auto gt = fusion::mot::read_mot_file(gt_file);
+  fusion::mot::EvalOptions eval;
   eval.first_frame = frames.front().frame;
   eval.last_frame = frames.back().frame;
-  const auto image = mot::evaluate_mot(gt, result, eval);
-  eval.mode = mot::MatchMode::world;
-  const auto world = mot::evaluate_mot(gt, result, eval);
+  const auto image = fusion::mot::evaluate_mot(gt, result, eval);
+  eval.mode = fusion::mot::MatchMode::world;
+  const auto world = fusion::mot::evaluate_mot(gt, result, eval);
   std::printf("PETS frames 1-%d: image MOTA %.3f IDF1 %.3f; world MOTA %.3f MOTP %.3f m IDF1 %.3f\n", frames.back().frame,
               image.mota, image.idf1, world.mota, world.motp, world.idf1);
   // Measured 2026-12-18 with this model: see the closing note of issue 7; margins for box jitter.

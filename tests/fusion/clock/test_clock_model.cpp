@@ -8,7 +8,7 @@
 // is off by tens of µs at most. 0.2 ms is a loose bound over the whole run (every sample,
 // evaluated live at its own time); the RMS bound of 50 µs is the tighter check. A mean fit
 // is biased by the mean delay (10 ms), 50 times the bound.
-#include "ave/fusion/clock_model.hpp"
+#include "fusion/clock/clock_model.hpp"
 
 #include <gtest/gtest.h>
 
@@ -39,7 +39,7 @@ struct TrueClock {
 };
 
 struct Sample {
-  SampleTime t;
+  base::core::SampleTime t;
   std::int64_t true_host_ns;
 };
 
@@ -65,7 +65,7 @@ struct ErrorStats {
 
 // Feeds the stream and measures the live error (the mapping of each sample's own device time,
 // right after observing it) from `from_s` on.
-ErrorStats run(ClockModel& model, const std::vector<Sample>& stream, double from_s) {
+ErrorStats run(clock::ClockModel& model, const std::vector<Sample>& stream, double from_s) {
   ErrorStats e;
   double sum2 = 0.0;
   std::size_t n = 0;
@@ -88,7 +88,7 @@ ErrorStats run(ClockModel& model, const std::vector<Sample>& stream, double from
 TEST(ClockModel, ExponentialJitterWithinBoundAndDriftRecovered) {
   const TrueClock clock;
   const auto stream = make_stream(clock, 120.0, [](std::mt19937_64& r) { return exponential(r, 10e6); }, 1);
-  ClockModel model;
+  clock::ClockModel model;
   const ErrorStats e = run(model, stream, 5.0);
   EXPECT_LT(e.max_abs_ns, 0.2e6);
   EXPECT_LT(e.rms_ns, 50e3);
@@ -102,7 +102,7 @@ TEST(ClockModel, ExponentialJitterWithinBoundAndDriftRecovered) {
 TEST(ClockModel, UniformJitterWithinBound) {
   const TrueClock clock;
   const auto stream = make_stream(clock, 90.0, [](std::mt19937_64& r) { return 20e6 * uniform01(r); }, 2);
-  ClockModel model;
+  clock::ClockModel model;
   const ErrorStats e = run(model, stream, 5.0);
   // The delay density at 0 is 1/(20 ms), half the exponential's 1/(10 ms), so bin minima are
   // twice as high (~1 ms); the bounds stay, the RMS one a little looser.
@@ -131,7 +131,7 @@ TEST(ClockModel, MeanFitIsBiasedWhereLowerEnvelopeIsNot) {
   EXPECT_GT(mean_err, 8e6);   // biased by the mean delay, ~10 ms
   EXPECT_LT(mean_err, 12e6);
 
-  ClockModel model;
+  clock::ClockModel model;
   for (const Sample& s : stream) model.observe(s.t);
   const double ours = static_cast<double>(*model.to_host_ns(last.t.device_ns) - last.true_host_ns);
   EXPECT_LT(std::abs(ours), 0.2e6);
@@ -152,7 +152,7 @@ TEST(ClockModel, BurstsAfterGaps) {
     if (phase < 400) delay += (400 - phase) * kMs;  // held until the flush at 400 ms
     stream.push_back({{d, h + delay}, h});
   }
-  ClockModel model;
+  clock::ClockModel model;
   const ErrorStats e = run(model, stream, 5.0);
   EXPECT_LT(e.max_abs_ns, 0.2e6);
   EXPECT_EQ(model.counters().jumps_detected, 0u);
@@ -169,7 +169,7 @@ TEST(ClockModel, LongStallIsNotAJump) {
       s.t.host_ns = clock.host_of(stall_end) + 1 * kMs;
     }
   }
-  ClockModel model;
+  clock::ClockModel model;
   const ErrorStats e = run(model, stream, 5.0);
   EXPECT_EQ(model.counters().jumps_detected, 0u);
   EXPECT_LT(e.max_abs_ns, 0.2e6);
@@ -187,8 +187,8 @@ TEST(ClockModel, HostSuspendIsDetectedAsJump) {
       s.true_host_ns -= 10 * kS;
     }
   }
-  ClockModel model;
-  std::vector<ClockModel::Observation> verdicts;
+  clock::ClockModel model;
+  std::vector<clock::ClockModel::Observation> verdicts;
   for (const Sample& s : stream) verdicts.push_back(model.observe(s.t));
   EXPECT_EQ(model.counters().jumps_detected, 1u);
   EXPECT_EQ(model.counters().rejected_undercut, 2u);  // jump_confirm_points - 1 held back
@@ -206,7 +206,7 @@ TEST(ClockModel, DeviceRebootIsDetectedAsJump) {
   b.device0_ns = 2 * kS;
   b.host0_ns = a.host_of(before.back().t.device_ns) + 3 * kS;
   const auto after = make_stream(b, 30.0, [](std::mt19937_64& r) { return exponential(r, 10e6); }, 8);
-  ClockModel model;
+  clock::ClockModel model;
   for (const Sample& s : before) model.observe(s.t);
   const ErrorStats e = run(model, after, 10.0);
   EXPECT_EQ(model.counters().jumps_detected, 1u);
@@ -225,7 +225,7 @@ TEST(ClockModel, PersistentPositiveStepIsDetectedAfterConfirmation) {
       s.true_host_ns += 10 * kS;
     }
   }
-  ClockModel model;
+  clock::ClockModel model;
   for (const Sample& s : stream) model.observe(s.t);
   EXPECT_EQ(model.counters().jumps_detected, 1u);
   const Sample& last = stream.back();
@@ -235,20 +235,20 @@ TEST(ClockModel, PersistentPositiveStepIsDetectedAfterConfirmation) {
 TEST(ClockModel, SingleCorruptStampsAreRejectedAndCounted) {
   const TrueClock clock;
   auto stream = make_stream(clock, 40.0, [](std::mt19937_64& r) { return exponential(r, 10e6); }, 10);
-  ClockModel model;
+  clock::ClockModel model;
   std::size_t i = 0;
   for (const Sample& s : stream) {
-    SampleTime t = s.t;
+    base::core::SampleTime t = s.t;
     if (i == 3000) t.host_ns -= 1 * kS;          // a stamp from another clock: below the envelope
     if (i == 4000) t.device_ns -= 5 * kS;        // a stray old device time
     if (i == 5000) t.host_ns = 0;                // unknown arrival time
     const auto verdict = model.observe(t);
     if (i == 3000) {
-      EXPECT_EQ(verdict, ClockModel::Observation::rejected_undercut);
+      EXPECT_EQ(verdict, clock::ClockModel::Observation::rejected_undercut);
     } else if (i == 4000) {
-      EXPECT_EQ(verdict, ClockModel::Observation::rejected_out_of_order);
+      EXPECT_EQ(verdict, clock::ClockModel::Observation::rejected_out_of_order);
     } else if (i == 5000) {
-      EXPECT_EQ(verdict, ClockModel::Observation::rejected_no_host_time);
+      EXPECT_EQ(verdict, clock::ClockModel::Observation::rejected_no_host_time);
     }
     ++i;
   }
@@ -256,7 +256,7 @@ TEST(ClockModel, SingleCorruptStampsAreRejectedAndCounted) {
   EXPECT_EQ(model.counters().rejected_out_of_order, 1u);
   EXPECT_EQ(model.counters().rejected_no_host_time, 1u);
   EXPECT_EQ(model.counters().jumps_detected, 0u);
-  EXPECT_EQ(model.observe({std::int64_t{1} << 62 | 1, 5}), ClockModel::Observation::rejected_out_of_range);
+  EXPECT_EQ(model.observe({std::int64_t{1} << 62 | 1, 5}), clock::ClockModel::Observation::rejected_out_of_range);
   const Sample& last = stream.back();
   EXPECT_LT(std::abs(static_cast<double>(*model.to_host_ns(last.t.device_ns) - last.true_host_ns)), 0.2e6);
 }
@@ -265,7 +265,7 @@ TEST(ClockModel, SingleCorruptStampsAreRejectedAndCounted) {
 TEST(ClockModel, SmallReorderingIsAccepted) {
   const TrueClock clock;
   const auto stream = make_stream(clock, 30.0, [](std::mt19937_64& r) { return exponential(r, 10e6); }, 11);
-  ClockModel model;
+  clock::ClockModel model;
   for (std::size_t i = 0; i + 1 < stream.size(); i += 2) {
     model.observe(stream[i + 1].t);
     model.observe(stream[i].t);
@@ -278,7 +278,7 @@ TEST(ClockModel, SmallReorderingIsAccepted) {
 TEST(ClockModel, InverseMappingRoundTrips) {
   const TrueClock clock;
   const auto stream = make_stream(clock, 30.0, [](std::mt19937_64& r) { return exponential(r, 10e6); }, 12);
-  ClockModel model;
+  clock::ClockModel model;
   EXPECT_FALSE(model.to_host_ns(0).has_value());
   EXPECT_FALSE(model.to_device_ns(0).has_value());
   for (const Sample& s : stream) model.observe(s.t);
@@ -292,7 +292,7 @@ TEST(ClockModel, Deterministic) {
   const TrueClock clock;
   const auto stream = make_stream(clock, 30.0, [](std::mt19937_64& r) { return exponential(r, 10e6); }, 13);
   auto digest = [&] {
-    ClockModel model;
+    clock::ClockModel model;
     std::uint64_t h = 1469598103934665603ull;
     for (const Sample& s : stream) {
       model.observe(s.t);

@@ -2,4 +2,4 @@
 # arrival order into PoseEstimator (and OrientationFilter), checked against the simulator's truth.
 ave_add_gtest(test_fusion_closed_loop
   SOURCES test_closed_loop.cpp
-  LIBS ave_fusion_sim ave_fusion_navigation ave_fusion_orientation ave_fusion_clock ave_geo)
+  LIBS ave_fusion_sim ave_fusion_navigation ave_fusion_orientation ave_fusion_clock ave_base_geo)

@@ -2,12 +2,12 @@
 // in host arrival order as a daemon receives them, into PoseEstimator (and, for the heading, into
 // a bare OrientationFilter); the frame poses are compared to the truth at each frame's true
 // mid-exposure time.
-#include "ave/fusion/orientation_filter.hpp"
-#include "ave/fusion/pose_estimator.hpp"
-#include "ave/fusion/sim/simulator.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/geo/magnetic_model.hpp"
-#include "ave/geo/world_frame.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
+#include "fusion/navigation/pose_estimator.hpp"
+#include "fusion/sim/simulator.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ave/base/geo/magnetic_model.hpp"
+#include "ave/base/geo/world_frame.hpp"
 
 #include <gtest/gtest.h>
 
@@ -30,8 +30,8 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 #define AVE_REQUIRE_EGM96_GRID()                                                  \
-  if (!std::filesystem::exists(::ave::geo::default_egm96_grid_path()))            \
-  GTEST_SKIP() << ::ave::geo::default_egm96_grid_path() << " is absent (Debian package proj-data)"
+  if (!std::filesystem::exists(::ave::base::geo::default_egm96_grid_path()))            \
+  GTEST_SKIP() << ::ave::base::geo::default_egm96_grid_path() << " is absent (Debian package proj-data)"
 
 double to_s(std::int64_t ns) { return static_cast<double>(ns) * 1e-9; }
 
@@ -71,10 +71,10 @@ struct Arrival {
   std::int64_t host_ns;
   int stream;
   std::size_t index;
-  std::variant<GyroSample, AccelSample, MagSample, GnssFix, FrameTiming> sample;
+  std::variant<base::core::GyroSample, base::core::AccelSample, base::core::MagSample, base::core::GnssFix, base::core::FrameTiming> sample;
 };
 
-std::vector<Arrival> arrivals(const sim::SimLog& log) {
+std::vector<Arrival> arrivals(const fusion::sim::SimLog& log) {
   std::vector<Arrival> out;
   out.reserve(log.gyro.size() + log.accel.size() + log.mag.size() + log.gnss.size() + log.frames.size());
   for (std::size_t i = 0; i < log.gyro.size(); ++i) out.push_back({log.gyro[i].t.host_ns, 0, i, log.gyro[i]});
@@ -89,9 +89,9 @@ std::vector<Arrival> arrivals(const sim::SimLog& log) {
   return out;
 }
 
-MagneticReference wmm_reference(const sim::SimLog& log) {
+orientation::MagneticReference wmm_reference(const fusion::sim::SimLog& log) {
   const auto& o = log.options;
-  const auto f = geo::MagneticModel::wmm2025().field(o.anchor.lat_deg, o.anchor.lon_deg,
+  const auto f = base::geo::MagneticModel::wmm2025().field(o.anchor.lat_deg, o.anchor.lon_deg,
                                                      o.start_W_m.z() + log.params.geoid_undulation_m, o.decimal_year);
   return {f.total_uT, f.inclination_rad, f.declination_rad};
 }
@@ -116,7 +116,7 @@ struct Figures {
 };
 
 struct ClosedLoopRun {
-  sim::SimLog log;
+  fusion::sim::SimLog log;
   Figures fig;
 };
 
@@ -128,9 +128,9 @@ constexpr double kConvergence_s = 30.0;
 enum class Mag { raw, calibrated };
 
 // `offline`: PoseEstimatorOptions::offline, and the poses are finish()'s (both RTS smoothers).
-ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s, const std::vector<sim::TimeWindow>& outages = {},
+ClosedLoopRun run(fusion::sim::Scenario scenario, std::uint64_t seed, double duration_s, const std::vector<fusion::sim::TimeWindow>& outages = {},
                   Mag mag = Mag::raw, bool offline = false) {
-  sim::SimOptions o;
+  fusion::sim::SimOptions o;
   if (mag == Mag::calibrated) {
     o.mag.hard_iron_sigma_uT = 0.0;
     o.mag.soft_iron_diagonal_sigma = 0.0;
@@ -140,21 +140,21 @@ ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s,
   o.seed = seed;
   o.duration_s = duration_s;
   o.gnss.outages = outages;
-  ClosedLoopRun r{sim::simulate(o), {}};
-  const sim::SimLog& log = r.log;
+  ClosedLoopRun r{fusion::sim::simulate(o), {}};
+  const fusion::sim::SimLog& log = r.log;
   Figures& fig = r.fig;
-  const MagneticReference ref = wmm_reference(log);
+  const orientation::MagneticReference ref = wmm_reference(log);
   const double gamma = log.params.grid_convergence_rad;
   const Eigen::Quaterniond q_grid_true(Eigen::AngleAxisd(gamma, Eigen::Vector3d::UnitZ()));
 
-  PoseEstimatorOptions po;
+  navigation::PoseEstimatorOptions po;
   po.imu_device = "phone";
-  po.vehicle = scenario == sim::Scenario::vehicle;  // the platform is configured, as a deployment would
+  po.vehicle = scenario == fusion::sim::Scenario::vehicle;  // the platform is configured, as a deployment would
   po.offline = offline;
-  auto geoid = std::make_shared<const geo::Egm96Geoid>(o.geoid_grid);
-  PoseEstimator est(po, geo::WorldFrame(o.anchor), geoid);
+  auto geoid = std::make_shared<const base::geo::Egm96Geoid>(o.geoid_grid);
+  navigation::PoseEstimator est(po, base::geo::WorldFrame(o.anchor), geoid);
   est.set_magnetic_reference(ref);
-  OrientationFilter orient(po.orientation);
+  orientation::OrientationFilter orient(po.orientation);
   orient.set_magnetic_reference(ref);
 
   auto in_disturbance = [&](double t_s) {
@@ -167,7 +167,7 @@ ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s,
     const auto e = orient.current();
     if (!e || e->device_ns == last_checked) return;
     last_checked = e->device_ns;
-    const sim::TruthSample tr = log.truth_at_device(e->device_ns);
+    const fusion::sim::TruthSample tr = log.truth_at_device(e->device_ns);
     const double t = to_s(tr.true_ns);
     if (t < kConvergence_s) return;
     const Eigen::Vector3d d = world_error(tr.q_W_B, (q_grid_true * e->q_W_B).normalized());
@@ -176,32 +176,32 @@ ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s,
     else fig.heading.push_back(d.z());
   };
 
-  std::vector<FramePose> poses;
+  std::vector<navigation::FramePose> poses;
   for (const Arrival& a : arrivals(log)) {
     std::visit(
         [&](const auto& s) {
           using T = std::decay_t<decltype(s)>;
-          if constexpr (std::is_same_v<T, GyroSample>) {
+          if constexpr (std::is_same_v<T, base::core::GyroSample>) {
             est.add_gyro("phone", s);
             orient.add_gyro(s);
             check_orientation();
-          } else if constexpr (std::is_same_v<T, AccelSample>) {
+          } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
             est.add_accel("phone", s);
             orient.add_accel(s);
-          } else if constexpr (std::is_same_v<T, MagSample>) {
+          } else if constexpr (std::is_same_v<T, base::core::MagSample>) {
             est.add_mag("phone", s);
             orient.add_mag(s);
-          } else if constexpr (std::is_same_v<T, GnssFix>) {
+          } else if constexpr (std::is_same_v<T, base::core::GnssFix>) {
             est.add_gnss("phone", s);
           } else {
             est.add_frame("phone", s);
           }
         },
         a.sample);
-    for (FramePose& p : est.take_poses())
+    for (navigation::FramePose& p : est.take_poses())
       if (!offline) poses.push_back(std::move(p));  // offline: finish() returns every pose again
   }
-  for (FramePose& p : est.finish()) poses.push_back(std::move(p));
+  for (navigation::FramePose& p : est.finish()) poses.push_back(std::move(p));
   fig.frames = log.frames.size();
   fig.poses = poses.size();
   fig.mag_rejected = orient.warnings().mag_rejected;
@@ -211,16 +211,16 @@ ClosedLoopRun run(sim::Scenario scenario, std::uint64_t seed, double duration_s,
   // Dead reckoning ends when the first fix after each outage window has ARRIVED (true time of its
   // host arrival, ~0.15 s after its epoch): frames posed before that are dead-reckoned poses.
   std::vector<double> resume(outages.size(), std::numeric_limits<double>::infinity());
-  for (const GnssFix& g : log.gnss) {
+  for (const base::core::GnssFix& g : log.gnss) {
     const double epoch = to_s(log.truth_at_device(g.t.device_ns).true_ns);
     const double arrival = to_s(g.t.host_ns - log.params.host_epoch_ns);
     for (std::size_t k = 0; k < outages.size(); ++k)
       if (epoch >= outages[k].start_s + outages[k].duration_s) resume[k] = std::min(resume[k], arrival);
   }
   const Eigen::Matrix3d R_B_C = po.extrinsics.R_B_C;
-  for (const FramePose& p : poses) {
+  for (const navigation::FramePose& p : poses) {
     const std::size_t i = p.frame_id;  // frame ids count from 0 and index log.frames
-    const sim::TruthSample tr = log.frame_truth(i);
+    const fusion::sim::TruthSample tr = log.frame_truth(i);
     fig.time_err.push_back(to_s(p.device_ns - tr.device_ns));
     const double t = to_s(tr.true_ns);
     const Eigen::Matrix3d R_true = tr.q_W_B.toRotationMatrix() * R_B_C;
@@ -299,15 +299,15 @@ void report(const char* name, const ClosedLoopRun& r) {
 constexpr double kTanDip = 1.72;  // tan(59.8°), WMM dip at Monaco (checked below)
 constexpr double kStampSigma_s = 1.0e-4;
 
-double tilt_floor_rad(const sim::SimLog& log) { return log.params.accel.turn_on_bias.norm() / log.params.gravity_m_s2 + 0.35 * kDeg; }
+double tilt_floor_rad(const fusion::sim::SimLog& log) { return log.params.accel.turn_on_bias.norm() / log.params.gravity_m_s2 + 0.35 * kDeg; }
 
-const std::vector<sim::TimeWindow> kNoOutage{};
+const std::vector<fusion::sim::TimeWindow> kNoOutage{};
 
 void record(const std::string& key, double v) {
   ::testing::Test::RecordProperty(key, std::to_string(v));
 }
 
-class ClosedLoop : public ::testing::TestWithParam<std::tuple<sim::Scenario, std::uint64_t>> {
+class ClosedLoop : public ::testing::TestWithParam<std::tuple<fusion::sim::Scenario, std::uint64_t>> {
 protected:
   void SetUp() override { AVE_REQUIRE_EGM96_GRID(); }
 };
@@ -317,7 +317,7 @@ TEST_P(ClosedLoop, HeadingTiltPositionTime) {
   const auto [scenario, seed] = GetParam();
   const ClosedLoopRun r = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated);
   const Figures& f = r.fig;
-  const std::string name(sim::to_string(scenario));
+  const std::string name(fusion::sim::to_string(scenario));
   report((name + "-cal").c_str(), r);
   const double dip = std::atan2(-r.log.params.earth_field_enu_uT.z(), r.log.params.earth_field_enu_uT.head<2>().norm());
   ASSERT_NEAR(std::tan(dip), kTanDip, 0.05);
@@ -343,12 +343,12 @@ TEST_P(ClosedLoop, HeadingTiltPositionTime) {
 }
 
 INSTANTIATE_TEST_SUITE_P(WalkPan, ClosedLoop,
-                         ::testing::Combine(::testing::Values(sim::Scenario::walk, sim::Scenario::pan),
+                         ::testing::Combine(::testing::Values(fusion::sim::Scenario::walk, fusion::sim::Scenario::pan),
                                             ::testing::Values(std::uint64_t{1}, std::uint64_t{2}, std::uint64_t{3})));
 
 // The walk's random magnetic disturbances (one per started minute): the gate holds the heading.
 void check_disturbance(std::uint64_t seed) {
-  const ClosedLoopRun r = run(sim::Scenario::walk, seed, 120.0, kNoOutage, Mag::calibrated);
+  const ClosedLoopRun r = run(fusion::sim::Scenario::walk, seed, 120.0, kNoOutage, Mag::calibrated);
   ASSERT_GE(r.log.params.mag_disturbances.size(), 2u);
   ASSERT_GT(r.fig.heading_disturbed.size(), 1000u);
   ASSERT_GT(r.fig.mag_rejected, 100u);  // the gate saw them
@@ -377,8 +377,8 @@ struct SmootherFigures {
 // `matched`: the simulator's errors that the orientation model lacks (accelerometer turn-on bias,
 // scale and misalignment; gyro scale and misalignment) are switched off, so the filter's model is
 // the truth's; otherwise the default phone-grade sensors.
-SmootherFigures run_orientation_smoother(sim::Scenario scenario, std::uint64_t seed, bool matched) {
-  sim::SimOptions o;
+SmootherFigures run_orientation_smoother(fusion::sim::Scenario scenario, std::uint64_t seed, bool matched) {
+  fusion::sim::SimOptions o;
   if (matched) {
     o.accel.turn_on_bias_sigma_m_s2 = 0.0;
     o.accel.scale_factor_sigma = 0.0;
@@ -392,17 +392,17 @@ SmootherFigures run_orientation_smoother(sim::Scenario scenario, std::uint64_t s
   o.scenario = scenario;
   o.seed = seed;
   o.duration_s = 120.0;
-  const sim::SimLog log = sim::simulate(o);
-  const MagneticReference ref = wmm_reference(log);
+  const fusion::sim::SimLog log = fusion::sim::simulate(o);
+  const orientation::MagneticReference ref = wmm_reference(log);
   const Eigen::Quaterniond q_grid_true(Eigen::AngleAxisd(log.params.grid_convergence_rad, Eigen::Vector3d::UnitZ()));
-  OrientationFilterOptions fo;
+  orientation::OrientationFilterOptions fo;
   fo.keep_smoother_history = true;
-  OrientationFilter f(fo);
-  OrientationFilter plain{OrientationFilterOptions{}};
+  orientation::OrientationFilter f(fo);
+  orientation::OrientationFilter plain{orientation::OrientationFilterOptions{}};
   f.set_magnetic_reference(ref);
   plain.set_magnetic_reference(ref);
   SmootherFigures fig;
-  std::vector<OrientationEstimate> forward;
+  std::vector<orientation::OrientationEstimate> forward;
   auto keep = [&] {
     const auto e = f.current();
     const auto p = plain.current();
@@ -414,13 +414,13 @@ SmootherFigures run_orientation_smoother(sim::Scenario scenario, std::uint64_t s
     std::visit(
         [&](const auto& s) {
           using T = std::decay_t<decltype(s)>;
-          if constexpr (std::is_same_v<T, GyroSample>) {
+          if constexpr (std::is_same_v<T, base::core::GyroSample>) {
             f.add_gyro(s);
             plain.add_gyro(s);
-          } else if constexpr (std::is_same_v<T, AccelSample>) {
+          } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
             f.add_accel(s);
             plain.add_accel(s);
-          } else if constexpr (std::is_same_v<T, MagSample>) {
+          } else if constexpr (std::is_same_v<T, base::core::MagSample>) {
             f.add_mag(s);
             plain.add_mag(s);
           }
@@ -431,12 +431,12 @@ SmootherFigures run_orientation_smoother(sim::Scenario scenario, std::uint64_t s
   f.flush();
   plain.flush();
   keep();
-  const std::vector<OrientationEstimate> smoothed = f.smooth();
+  const std::vector<orientation::OrientationEstimate> smoothed = f.smooth();
   fig.states = smoothed.size();
-  for (const OrientationEstimate& e : forward) {
-    const sim::TruthSample tr = log.truth_at_device(e.device_ns);
+  for (const orientation::OrientationEstimate& e : forward) {
+    const fusion::sim::TruthSample tr = log.truth_at_device(e.device_ns);
     if (to_s(tr.true_ns) < kConvergence_s) continue;
-    const auto s = interpolate_estimate(smoothed, e.device_ns);
+    const auto s = orientation::interpolate_estimate(smoothed, e.device_ns);
     if (!s) continue;
     const Eigen::Vector3d d = world_error(tr.q_W_B, (q_grid_true * e.q_W_B).normalized());
     const Eigen::Vector3d ds = world_error(tr.q_W_B, (q_grid_true * s->q_W_B).normalized());
@@ -471,7 +471,7 @@ TEST(ClosedLoopSmoother, OrientationRtsBeatsForward) {
   AVE_REQUIRE_EGM96_GRID();
   for (const bool matched : {true, false}) {
     double fh = 0, sh = 0, ft = 0, st = 0;
-    for (const auto scenario : {sim::Scenario::walk, sim::Scenario::pan}) {
+    for (const auto scenario : {fusion::sim::Scenario::walk, fusion::sim::Scenario::pan}) {
       for (std::uint64_t seed : {1u, 2u, 3u}) {
         const SmootherFigures f = run_orientation_smoother(scenario, seed, matched);
         EXPECT_TRUE(f.forward_identical);
@@ -479,7 +479,7 @@ TEST(ClosedLoopSmoother, OrientationRtsBeatsForward) {
         const double rh = rms(f.sm_heading) / rms(f.fwd_heading), rt = rms(f.sm_tilt) / rms(f.fwd_tilt);
         std::printf("smoother %-7s %-5s seed %llu | heading rms fwd %.3f sm %.3f deg (ratio %.2f) | tilt rms fwd "
                     "%.3f sm %.3f deg (ratio %.2f) | smoothed NEES rot %.2f | states %zu\n",
-                    matched ? "matched" : "phone", std::string(sim::to_string(scenario)).c_str(),
+                    matched ? "matched" : "phone", std::string(fusion::sim::to_string(scenario)).c_str(),
                     static_cast<unsigned long long>(seed), rms(f.fwd_heading) / kDeg, rms(f.sm_heading) / kDeg, rh,
                     rms(f.fwd_tilt) / kDeg, rms(f.sm_tilt) / kDeg, rt, mean(f.nees_sm), f.states);
         if (matched) {
@@ -509,14 +509,14 @@ TEST(ClosedLoopSmoother, OrientationRtsBeatsForward) {
 TEST(ClosedLoopSmoother, OfflineFramePosesBeatOnline) {
   AVE_REQUIRE_EGM96_GRID();
   double fh = 0, sh = 0, ft = 0, st = 0;
-  for (const auto scenario : {sim::Scenario::walk, sim::Scenario::pan}) {
+  for (const auto scenario : {fusion::sim::Scenario::walk, fusion::sim::Scenario::pan}) {
     for (std::uint64_t seed : {1u, 2u, 3u}) {
       const ClosedLoopRun on = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated, false);
       const ClosedLoopRun off = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated, true);
       EXPECT_EQ(off.fig.poses, on.fig.poses);
       std::printf("offline %-5s seed %llu | frame heading rms online %.3f offline %.3f | tilt %.3f %.3f deg | "
                   "pos h rms %.2f %.2f m\n",
-                  std::string(sim::to_string(scenario)).c_str(), static_cast<unsigned long long>(seed),
+                  std::string(fusion::sim::to_string(scenario)).c_str(), static_cast<unsigned long long>(seed),
                   rms(on.fig.frame_heading) / kDeg, rms(off.fig.frame_heading) / kDeg, rms(on.fig.frame_tilt) / kDeg,
                   rms(off.fig.frame_tilt) / kDeg, rms(on.fig.pos_h), rms(off.fig.pos_h));
       fh += std::pow(rms(on.fig.frame_heading), 2);
@@ -544,7 +544,7 @@ TEST(ClosedLoopSmoother, OfflineFramePosesBeatOnline) {
 TEST(ClosedLoopGaps, DISABLED_RawMagnetometerHeading) {
   AVE_REQUIRE_EGM96_GRID();
   for (std::uint64_t seed : {1u, 2u, 3u}) {
-    const ClosedLoopRun r = run(sim::Scenario::walk, seed, 120.0);
+    const ClosedLoopRun r = run(fusion::sim::Scenario::walk, seed, 120.0);
     report("walk-raw", r);
     EXPECT_LT(rms(r.fig.heading), kTanDip * tilt_floor_rad(r.log) + 1.0 * kDeg);
   }
@@ -571,7 +571,7 @@ TEST(ClosedLoopNees, WithinBand) {
   AVE_REQUIRE_EGM96_GRID();
   double rot = 0.0, pos = 0.0;
   int n = 0;
-  for (const auto scenario : {sim::Scenario::walk, sim::Scenario::pan}) {
+  for (const auto scenario : {fusion::sim::Scenario::walk, fusion::sim::Scenario::pan}) {
     for (std::uint64_t seed : {1u, 2u, 3u}) {
       const ClosedLoopRun r = run(scenario, seed, 120.0, kNoOutage, Mag::calibrated);
       report("nees", r);
@@ -598,7 +598,7 @@ TEST(ClosedLoopNees, WithinBand) {
 TEST(ClosedLoopVehicle, HeadingAndFrameTime) {
   AVE_REQUIRE_EGM96_GRID();
   for (std::uint64_t seed : {1u, 2u, 3u}) {
-    const ClosedLoopRun r = run(sim::Scenario::vehicle, seed, 120.0, kNoOutage, Mag::calibrated);
+    const ClosedLoopRun r = run(fusion::sim::Scenario::vehicle, seed, 120.0, kNoOutage, Mag::calibrated);
     report("vehicle-cal", r);
     ASSERT_GT(r.fig.poses, r.fig.frames * 95 / 100);
     // Heading: the tilt floor does not apply (see the gap); the bound uses the measured tilt RMS.
@@ -632,7 +632,7 @@ TEST(ClosedLoopVehicle, HeadingAndFrameTime) {
 TEST(ClosedLoopVehicle, TiltPositionOutage) {
   AVE_REQUIRE_EGM96_GRID();
   for (std::uint64_t seed : {1u, 2u, 3u}) {
-    const ClosedLoopRun r = run(sim::Scenario::vehicle, seed, 120.0, {{70.0, 20.0}}, Mag::calibrated);
+    const ClosedLoopRun r = run(fusion::sim::Scenario::vehicle, seed, 120.0, {{70.0, 20.0}}, Mag::calibrated);
     report("veh-outage", r);
     const double tilt0 = tilt_floor_rad(r.log);
     ASSERT_GT(r.fig.pos_outage.size(), 500u);

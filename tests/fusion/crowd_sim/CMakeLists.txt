@@ -1,3 +1,3 @@
 ave_add_gtest(test_fusion_crowd_sim
   SOURCES crowd_sim_test.cpp
-  LIBS ave_crowd_sim ave_world_build ave_world_raycast ave_placement ave_tracking ave_mot)
+  LIBS ave_fusion_crowd_sim ave_world_build ave_world_raycast ave_fusion_placement ave_fusion_tracking ave_fusion_mot)

@@ -1,10 +1,10 @@
 // The crowd simulator on real Monaco data (OSM buildings + SRTM), its detector error model, and
 // the placement → world tracking → world MOT scores run on it.
-#include "ave/crowd_sim/crowd_sim.hpp"
-#include "ave/crowd_sim/pipeline.hpp"
-#include "ave/world/world_builder.hpp"
+#include "fusion/crowd_sim/crowd_sim.hpp"
+#include "fusion/crowd_sim/pipeline.hpp"
+#include "ave/world/build/world_builder.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -17,7 +17,7 @@
 #include <memory>
 #include <numbers>
 
-namespace ave::crowd_sim {
+namespace ave::fusion::crowd_sim {
 namespace {
 
 constexpr char kOsm[] = "data/geo/monaco-latest.osm.pbf";
@@ -41,7 +41,7 @@ struct SimRun {
   PipelineResult result;
 };
 
-SimRun run_all(const world::WorldRaycaster& rc, std::uint64_t scenario_seed, std::uint64_t detector_seed) {
+SimRun run_all(const world::raycast::WorldRaycaster& rc, std::uint64_t scenario_seed, std::uint64_t detector_seed) {
   SimRun r;
   r.scenario = make_scenario(rc, test_scenario_options(scenario_seed));
   r.simulation = simulate(r.scenario, rc, DetectorErrorModel{}, detector_seed);
@@ -58,13 +58,13 @@ protected:
     const auto dem = test::shared_file(kDem);
     if (!osm || !dem) return;
     const auto t0 = std::chrono::steady_clock::now();
-    world::SquareAreaOptions a;
+    world::build::SquareAreaOptions a;
     a.osm_file = *osm;
     a.dem_file = *dem;
     a.centre_lat_deg = kMonacoCentreLatDeg;
     a.centre_lon_deg = kMonacoCentreLonDeg;
-    world_ = std::make_unique<world::WorldModel>(world::build_square_area(a));
-    rc_ = std::make_unique<world::WorldRaycaster>(*world_);
+    world_ = std::make_unique<world::model::WorldModel>(world::build::build_square_area(a));
+    rc_ = std::make_unique<world::raycast::WorldRaycaster>(*world_);
     const auto t1 = std::chrono::steady_clock::now();
     run_ = std::make_unique<SimRun>(run_all(*rc_, 7, 11));
     const auto t2 = std::chrono::steady_clock::now();
@@ -83,8 +83,8 @@ protected:
     AVE_REQUIRE_SHARED_FILE(dem, kDem);
     ASSERT_NE(run_, nullptr);
   }
-  static inline std::unique_ptr<world::WorldModel> world_;
-  static inline std::unique_ptr<world::WorldRaycaster> rc_;
+  static inline std::unique_ptr<world::model::WorldModel> world_;
+  static inline std::unique_ptr<world::raycast::WorldRaycaster> rc_;
   static inline std::unique_ptr<SimRun> run_;
 };
 
@@ -126,7 +126,7 @@ TEST_F(CrowdSimMonaco, ObjectsMoveOnOpenGroundAtTheirSpeeds) {
       ASSERT_TRUE(z);
       EXPECT_GE(c.fixed_pose_W_C.p_W_m.z() - *z, 4.0 - 1e-6);
       EXPECT_LE(c.fixed_pose_W_C.p_W_m.z() - *z, 8.0 + 1e-6);
-      const double elevation = world::optical_axis_direction(c.fixed_pose_W_C).elevation_deg;
+      const double elevation = world::camera::optical_axis_direction(c.fixed_pose_W_C).elevation_deg;
       EXPECT_LE(elevation, -15.0 + 1e-6);
       EXPECT_GE(elevation, -30.0 - 1e-6);
     } else {
@@ -178,7 +178,7 @@ TEST_F(CrowdSimMonaco, ErrorModelCountsMatchTheStatedRates) {
     const auto& K = run_->scenario.cameras[static_cast<std::size_t>(f.camera)].intrinsics;
     for (const SimDetection& d : f.detections) {
       if (d.truth_object < 0) continue;
-      const detect::BoxPx& t = d.truth_box;
+      const perception::detect::BoxPx& t = d.truth_box;
       if (t.x_px < 20 || t.y_px < 20 || t.right_px() > K.width_px - 20 || t.bottom_px() > K.height_px - 20) continue;
       for (const double e : {d.detection.box.x_px - t.x_px, d.detection.box.y_px - t.y_px,
                              d.detection.box.right_px() - t.right_px(), d.detection.box.bottom_px() - t.bottom_px()}) {
@@ -317,14 +317,14 @@ TEST_F(CrowdSimMonaco, SameSeedSameResultsOtherSeedOthers) {
 }
 
 TEST(CrowdSim, BadOptionsAreRejected) {
-  const world::WorldRaycaster plane = world::WorldRaycaster::ground_plane(0.0);
+  const world::raycast::WorldRaycaster plane = world::raycast::WorldRaycaster::ground_plane(0.0);
   ScenarioOptions o;
   o.people = -1;
   EXPECT_THROW((void)make_scenario(plane, o), std::invalid_argument);
   // A world without open ground (only a plane: no terrain triangles to stand on).
-  EXPECT_THROW((void)make_scenario(plane, ScenarioOptions{}), InputError);
+  EXPECT_THROW((void)make_scenario(plane, ScenarioOptions{}), base::core::InputError);
   EXPECT_FALSE(ground_height_m(plane, 0, 0));
 }
 
 } // namespace
-} // namespace ave::crowd_sim
+} // namespace ave::fusion::crowd_sim

@@ -1,7 +1,7 @@
 // MOTChallenge text I/O: tolerant reading, errors that name file and line, fixed-format writing.
-#include "ave/mot/mot_file.hpp"
+#include "fusion/mot/mot_file.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -11,11 +11,11 @@
 
 namespace {
 
-using ave::mot::format_mot_text;
-using ave::mot::MotRow;
-using ave::mot::parse_mot_text;
-using ave::mot::read_mot_file;
-using ave::mot::write_mot_file;
+using ave::fusion::mot::format_mot_text;
+using ave::fusion::mot::MotRow;
+using ave::fusion::mot::parse_mot_text;
+using ave::fusion::mot::read_mot_file;
+using ave::fusion::mot::write_mot_file;
 
 TEST(MotFile, ParsesCommasSpacesAndShortRows) {
   const std::string text =
@@ -60,7 +60,7 @@ void expect_error(const std::string& text, const std::string& needle) {
   try {
     (void)parse_mot_text(text, "res.txt");
     ADD_FAILURE() << "no error for: " << text;
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     const std::string what = e.what();
     EXPECT_EQ(e.input(), "res.txt");
     EXPECT_NE(what.find(needle), std::string::npos) << what;
@@ -97,8 +97,8 @@ TEST(MotFile, WriteReadRoundTrip) {
   EXPECT_TRUE(back.rows[0].has_world);
   EXPECT_FALSE(back.rows[1].has_world);
   EXPECT_DOUBLE_EQ(back.rows[1].conf, 0.875);
-  EXPECT_THROW(read_mot_file(dir / "missing.txt"), ave::InputError);
-  EXPECT_THROW(write_mot_file(dir / "no_such_dir" / "x.txt", rows), ave::OutputError);
+  EXPECT_THROW(read_mot_file(dir / "missing.txt"), ave::base::core::InputError);
+  EXPECT_THROW(write_mot_file(dir / "no_such_dir" / "x.txt", rows), ave::base::core::OutputError);
 }
 
 TEST(MotFile, ReadsThePetsGroundTruth) {

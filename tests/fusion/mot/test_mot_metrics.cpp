@@ -1,9 +1,9 @@
 // CLEAR MOT and IDF1: tiny sequences whose counts are worked out by hand in the comments, the
 // devkit's rules (kept matches, id switches only after a present previous frame), world mode, and
 // the PETS09-S2L1 cross-check against figures computed independently with the devkit protocol.
-#include "ave/mot/mot_metrics.hpp"
+#include "fusion/mot/mot_metrics.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -15,12 +15,12 @@
 
 namespace {
 
-using ave::mot::EvalOptions;
-using ave::mot::evaluate_mot;
-using ave::mot::MatchMode;
-using ave::mot::MotMetrics;
-using ave::mot::MotRow;
-using ave::mot::MotSequence;
+using ave::fusion::mot::EvalOptions;
+using ave::fusion::mot::evaluate_mot;
+using ave::fusion::mot::MatchMode;
+using ave::fusion::mot::MotMetrics;
+using ave::fusion::mot::MotRow;
+using ave::fusion::mot::MotSequence;
 
 // A 10x10 px box at x = left (top 0). Two such boxes shifted by s px overlap with
 // IoU = (10 - s) / (10 + s): s = 2.5 gives 0.6, s = 10/3 gives exactly 0.5.
@@ -231,13 +231,13 @@ TEST(MotMetrics, BadSequencesAreInputErrors) {
   try {
     (void)evaluate_mot(gt, seq({}));
     FAIL() << "duplicate id accepted";
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_EQ(e.input(), "gt.txt");
     EXPECT_NE(std::string(e.what()).find("line 2: id 1 appears twice in frame 1"), std::string::npos) << e.what();
   }
   EvalOptions w;
   w.mode = MatchMode::world;
-  EXPECT_THROW(evaluate_mot(seq({box(1, 1, 0)}), seq({box(1, 1, 0)}), w), ave::InputError);
+  EXPECT_THROW(evaluate_mot(seq({box(1, 1, 0)}), seq({box(1, 1, 0)}), w), ave::base::core::InputError);
 }
 
 TEST(MotMetrics, EmptyInputs) {
@@ -264,7 +264,7 @@ TEST(MotMetrics, WorldModeHandMade) {
   EXPECT_EQ(evaluate_mot(gt, res, w).matches, 2);
 }
 
-ave::mot::MotSequence shifted(const MotSequence& s, double dx_m, double dy_m) {
+ave::fusion::mot::MotSequence shifted(const MotSequence& s, double dx_m, double dy_m) {
   MotSequence out = s;
   for (auto& r : out.rows) {
     r.x_m += dx_m;
@@ -275,7 +275,7 @@ ave::mot::MotSequence shifted(const MotSequence& s, double dx_m, double dy_m) {
 
 TEST(MotMetrics, WorldModePetsGroundTruth) {
   AVE_REQUIRE_SHARED_FILE(gt_path, "data/tracking/pets09-s2l1/gt/gt.txt");
-  const auto gt = ave::mot::read_mot_file(gt_path);
+  const auto gt = ave::fusion::mot::read_mot_file(gt_path);
   EvalOptions w;
   w.mode = MatchMode::world;
   const MotMetrics self = evaluate_mot(gt, gt, w);
@@ -321,12 +321,12 @@ TEST(MotMetrics, WorldModePetsGroundTruth) {
 TEST(MotMetrics, PetsCemCrossCheck) {
   AVE_REQUIRE_SHARED_FILE(gt_path, "data/tracking/pets09-s2l1/gt/gt.txt");
   AVE_REQUIRE_SHARED_FILE(res_path, "data/tracking/pets09-s2l1/reference/cem-devkit-result-PETS09-S2L1.txt");
-  const auto gt = ave::mot::read_mot_file(gt_path);
-  const auto res = ave::mot::read_mot_file(res_path);
+  const auto gt = ave::fusion::mot::read_mot_file(gt_path);
+  const auto res = ave::fusion::mot::read_mot_file(res_path);
   EXPECT_EQ(res.rows.size(), 4477u);
 
   const MotMetrics m = evaluate_mot(gt, res);
-  std::cout << ave::mot::format_metrics_table(m);
+  std::cout << ave::fusion::mot::format_metrics_table(m);
   EXPECT_EQ(m.first_frame, 1);
   EXPECT_EQ(m.last_frame, 795);
   EXPECT_EQ(m.gt_boxes, 4476);
@@ -359,7 +359,7 @@ TEST(MotMetrics, PetsCemCrossCheck) {
   first300.first_frame = 1;
   first300.last_frame = 300;
   const MotMetrics p = evaluate_mot(gt, res, first300);
-  std::cout << ave::mot::format_metrics_table(p);
+  std::cout << ave::fusion::mot::format_metrics_table(p);
   EXPECT_EQ(p.gt_boxes, 1700);
   EXPECT_NEAR(100.0 * p.mota, 73.7, 0.15);  // 1 - (229 FP + 205 FN + 13) / 1700 = 73.71
   // IDTP 1153: 2 * 1153 / (1700 + 1724) = 67.35, printed 67.3; the README's 67.4 is 0.05 away

@@ -2,7 +2,7 @@
 // Synthetic GNSS/INS data with ground truth for the navigation tests: a trajectory given as
 // position/velocity/acceleration/attitude functions of time, an accelerometer with white noise
 // and a constant bias, and GNSS fixes with white noise.
-#include "ave/fusion/navigation_filter.hpp"
+#include "fusion/navigation/navigation_filter.hpp"
 
 #include <Eigen/Geometry>
 
@@ -67,7 +67,7 @@ struct SimEvent {
   std::int64_t t_ns = 0;
   Eigen::Vector3d f_B = Eigen::Vector3d::Zero();
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-  PositionFix fix;
+  navigation::PositionFix fix;
 };
 
 inline std::int64_t to_ns(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
@@ -103,7 +103,7 @@ inline std::vector<SimEvent> simulate(const Trajectory& tr, const SimOptions& o)
 
 inline const Eigen::Matrix3d kAttitudeCov = Eigen::Matrix3d::Identity() * 1e-6;
 
-inline void feed(NavigationFilter& nav, const SimEvent& e) {
+inline void feed(navigation::NavigationFilter& nav, const SimEvent& e) {
   if (e.is_fix) nav.add_fix(e.fix);
   else nav.add_accel(e.t_ns, e.f_B, e.q, kAttitudeCov);
 }

@@ -1,6 +1,6 @@
-#include "ave/fusion/navigation_filter.hpp"
+#include "fusion/navigation/navigation_filter.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "nav_sim.hpp"
 
 #include <Eigen/Cholesky>
@@ -23,11 +23,11 @@ struct Errors {
   double mean_nees = 0.0;       // mean of dᵀ P⁻¹ d over the states: 3 for a consistent filter
 };
 
-Errors position_errors(const std::vector<NavState>& states, const test::Trajectory& tr, double from_s) {
+Errors position_errors(const std::vector<navigation::NavState>& states, const test::Trajectory& tr, double from_s) {
   Errors e;
   double sum2 = 0.0, sum2_h = 0.0;
   std::size_t n = 0;
-  for (const NavState& s : states) {
+  for (const navigation::NavState& s : states) {
     const double t = static_cast<double>(s.t_ns) * 1e-9;
     if (t < from_s) continue;
     const Eigen::Vector3d d = s.p_W_m - tr.p(t);
@@ -56,50 +56,50 @@ double raw_fix_horizontal_rms(const std::vector<SimEvent>& events, const test::T
   return std::sqrt(sum2 / static_cast<double>(n));
 }
 
-NavigationOptions full_history() {
-  NavigationOptions o;
+navigation::NavigationOptions full_history() {
+  navigation::NavigationOptions o;
   o.keep_full_history = true;
   o.gnss_correlated_fraction = 0.0;  // nav_sim's fixes are white: nothing correlated to carry
   return o;
 }
 
 TEST(ChiSquare, KnownQuantiles) {
-  EXPECT_NEAR(chi_square_quantile(1, 0.95), 3.841459, 1e-5);
-  EXPECT_NEAR(chi_square_quantile(3, 0.95), 7.814728, 1e-5);
-  EXPECT_NEAR(chi_square_quantile(3, 0.9999), 21.10751, 1e-4);
-  EXPECT_NEAR(chi_square_quantile(6, 0.9999), 27.85634, 1e-4);
-  EXPECT_NEAR(chi_square_quantile(2, 0.99), -2.0 * std::log(0.01), 1e-9);
-  EXPECT_THROW(chi_square_quantile(0, 0.5), std::invalid_argument);
-  EXPECT_THROW(chi_square_quantile(3, 1.0), std::invalid_argument);
+  EXPECT_NEAR(navigation::chi_square_quantile(1, 0.95), 3.841459, 1e-5);
+  EXPECT_NEAR(navigation::chi_square_quantile(3, 0.95), 7.814728, 1e-5);
+  EXPECT_NEAR(navigation::chi_square_quantile(3, 0.9999), 21.10751, 1e-4);
+  EXPECT_NEAR(navigation::chi_square_quantile(6, 0.9999), 27.85634, 1e-4);
+  EXPECT_NEAR(navigation::chi_square_quantile(2, 0.99), -2.0 * std::log(0.01), 1e-9);
+  EXPECT_THROW(navigation::chi_square_quantile(0, 0.5), std::invalid_argument);
+  EXPECT_THROW(navigation::chi_square_quantile(3, 1.0), std::invalid_argument);
 }
 
 TEST(NavigationOptions, RoundTripAndErrors) {
-  NavigationOptions o;
+  navigation::NavigationOptions o;
   o.accel_noise_density_m_s2_rt_hz = 0.0123;
   o.keep_full_history = true;
   o.max_consecutive_rejections = 9;
-  const NavigationOptions p = NavigationOptions::parse(o.to_string());
+  const navigation::NavigationOptions p = navigation::NavigationOptions::parse(o.to_string());
   EXPECT_EQ(p.to_string(), o.to_string());
   EXPECT_EQ(p.accel_noise_density_m_s2_rt_hz, o.accel_noise_density_m_s2_rt_hz);
-  EXPECT_THROW(NavigationOptions::parse("gate_probability=1.5\n"), InputError);
-  EXPECT_THROW(NavigationOptions::parse("no_such_key=1\n"), InputError);
-  NavigationOptions bad;
+  EXPECT_THROW(navigation::NavigationOptions::parse("gate_probability=1.5\n"), base::core::InputError);
+  EXPECT_THROW(navigation::NavigationOptions::parse("no_such_key=1\n"), base::core::InputError);
+  navigation::NavigationOptions bad;
   bad.history_ns = 0;
-  EXPECT_THROW(NavigationFilter{bad}, std::invalid_argument);
+  EXPECT_THROW(navigation::NavigationFilter{bad}, std::invalid_argument);
 }
 
 TEST(NavState, HermiteInterpolationIsExactForConstantAcceleration) {
   const Eigen::Vector3d p0(1, 2, 3), v0(4, -5, 6), a(0.7, -0.2, 1.1);
   auto state = [&](double t) {
-    NavState s;
+    navigation::NavState s;
     s.t_ns = test::to_ns(t);
     s.p_W_m = p0 + v0 * t + 0.5 * a * t * t;
     s.v_W_m_s = v0 + a * t;
     return s;
   };
-  const NavState s0 = state(2.0), s1 = state(2.5);
+  const navigation::NavState s0 = state(2.0), s1 = state(2.5);
   for (double t : {2.0, 2.1, 2.25, 2.4999, 2.5}) {
-    const NavState m = interpolate(s0, s1, test::to_ns(t));
+    const navigation::NavState m = navigation::interpolate(s0, s1, test::to_ns(t));
     EXPECT_LT((m.p_W_m - state(t).p_W_m).norm(), 1e-12);
     EXPECT_LT((m.v_W_m_s - state(t).v_W_m_s).norm(), 1e-12);
   }
@@ -113,7 +113,7 @@ TEST(NavState, HermiteInterpolationIsExactForConstantAcceleration) {
 TEST(NavigationFilter, ConstantVelocity) {
   const auto tr = test::constant_velocity({100, -50, 20}, {10, 5, 0.5});
   const auto events = test::simulate(tr, SimOptions{});
-  NavigationFilter nav(full_history());
+  navigation::NavigationFilter nav(full_history());
   for (const SimEvent& e : events) test::feed(nav, e);
   const Errors e = position_errors(nav.filtered_states(), tr, 20.0);
   EXPECT_LT(e.horizontal_rms_m, 0.7 * raw_fix_horizontal_rms(events, tr, 20.0));
@@ -121,7 +121,7 @@ TEST(NavigationFilter, ConstantVelocity) {
   // are correlated in time, so one run's mean scatters; [1, 6] catches a factor-2 mismatch).
   EXPECT_GT(e.mean_nees, 1.0);
   EXPECT_LT(e.mean_nees, 6.0);
-  const NavState last = *nav.current();
+  const navigation::NavState last = *nav.current();
   EXPECT_LT((last.v_W_m_s - tr.v(60.0)).norm(), 0.3);
   EXPECT_EQ(nav.counters().fixes_accepted, 61u);
   EXPECT_EQ(nav.warnings().total(), 0u);
@@ -132,7 +132,7 @@ TEST(NavigationFilter, Circle) {
   SimOptions o;
   o.duration_s = 120.0;
   const auto events = test::simulate(tr, o);
-  NavigationFilter nav(full_history());
+  navigation::NavigationFilter nav(full_history());
   for (const SimEvent& e : events) test::feed(nav, e);
   const Errors e = position_errors(nav.filtered_states(), tr, 20.0);
   EXPECT_LT(e.horizontal_rms_m, 0.7 * raw_fix_horizontal_rms(events, tr, 20.0));
@@ -153,14 +153,14 @@ TEST(NavigationFilter, OutageDeadReckoningErrorBounded) {
   o.duration_s = 120.0;
   o.outage_from_s = 60.0;
   o.outage_to_s = 90.0;
-  NavigationFilter nav(full_history());
+  navigation::NavigationFilter nav(full_history());
   double sigma_at_start = 0.0, last_sigma = 0.0;
   bool monotone = true;
   for (const SimEvent& e : test::simulate(tr, o)) {
     test::feed(nav, e);
     if (e.is_fix) continue;
     const double t = static_cast<double>(e.t_ns) * 1e-9;
-    const NavState s = *nav.current();
+    const navigation::NavState s = *nav.current();
     const double sigma = std::sqrt(s.P(0, 0) + s.P(1, 1));
     if (t >= 60.0 && t < 90.0) {
       if (sigma_at_start == 0.0) sigma_at_start = sigma;
@@ -186,9 +186,9 @@ TEST(NavigationFilter, VelocityDampingBoundsDriftOfAStationaryDevice) {
   o.outage_from_s = 20.0;
   o.outage_to_s = 1e9;
   o.accel_bias_B = {0.05, 0.05, 0.0};  // unobservable without rotation: a drift source
-  NavigationOptions damped = full_history();
+  navigation::NavigationOptions damped = full_history();
   damped.dead_reckoning_velocity_tau_s = 2.0;
-  NavigationFilter a(full_history()), b(damped);
+  navigation::NavigationFilter a(full_history()), b(damped);
   for (const SimEvent& e : test::simulate(tr, o)) {
     test::feed(a, e);
     test::feed(b, e);
@@ -214,12 +214,12 @@ TEST(NavigationFilter, OutlierFixIsRejected) {
     without.push_back(e);
   }
   ASSERT_EQ(outliers, 1);
-  NavigationFilter nav(full_history()), clean(full_history());
+  navigation::NavigationFilter nav(full_history()), clean(full_history());
   for (const SimEvent& e : events) test::feed(nav, e);
   for (const SimEvent& e : without) test::feed(clean, e);
   EXPECT_EQ(nav.warnings().fixes_rejected, 1u);
   EXPECT_EQ(nav.counters().fixes_accepted, 60u);
-  const NavState a = *nav.current(), b = *clean.current();
+  const navigation::NavState a = *nav.current(), b = *clean.current();
   EXPECT_EQ(std::memcmp(a.p_W_m.data(), b.p_W_m.data(), sizeof(double) * 3), 0);
   EXPECT_EQ(std::memcmp(a.P.data(), b.P.data(), sizeof(double) * 81), 0);
 }
@@ -232,12 +232,12 @@ TEST(NavigationFilter, ReanchorsAfterConsecutiveRejections) {
   for (SimEvent& e : events) {
     if (e.is_fix && e.t_ns >= 30 * kS) e.fix.p_W_m.y() += 500.0;  // the truth "teleports"
   }
-  NavigationFilter nav(full_history());
+  navigation::NavigationFilter nav(full_history());
   for (const SimEvent& e : events) test::feed(nav, e);
   EXPECT_EQ(nav.warnings().fixes_rejected, 5u);  // max_consecutive_rejections
   EXPECT_EQ(nav.warnings().fixes_reanchored, 1u);
   EXPECT_NEAR(nav.current()->p_W_m.y(), 500.0, 5.0);
-  for (const NavState& s : nav.smooth()) EXPECT_TRUE(s.p_W_m.allFinite() && s.P.allFinite());
+  for (const navigation::NavState& s : nav.smooth()) EXPECT_TRUE(s.p_W_m.allFinite() && s.P.allFinite());
 }
 
 // Every fix arrives 0.7 s late: the filter re-runs from its history and ends bit-identical to a
@@ -245,8 +245,8 @@ TEST(NavigationFilter, ReanchorsAfterConsecutiveRejections) {
 TEST(NavigationFilter, LateFixesAreCompensatedExactly) {
   const auto tr = test::circle(50.0, 5.0);
   const auto events = test::simulate(tr, SimOptions{});
-  NavigationFilter on_time, late;
-  std::vector<PositionFix> waiting;
+  navigation::NavigationFilter on_time, late;
+  std::vector<navigation::PositionFix> waiting;
   for (const SimEvent& e : events) {
     test::feed(on_time, e);
     if (e.is_fix) {
@@ -255,12 +255,12 @@ TEST(NavigationFilter, LateFixesAreCompensatedExactly) {
     }
     late.add_accel(e.t_ns, e.f_B, e.q, test::kAttitudeCov);
     while (!waiting.empty() && waiting.front().t_ns + 700'000'000 <= e.t_ns) {
-      EXPECT_EQ(late.add_fix(waiting.front()), NavigationFilter::FixStatus::processed);
+      EXPECT_EQ(late.add_fix(waiting.front()), navigation::NavigationFilter::FixStatus::processed);
       waiting.erase(waiting.begin());
     }
   }
-  for (const PositionFix& f : waiting) late.add_fix(f);
-  const NavState a = *on_time.current(), b = *late.current();
+  for (const navigation::PositionFix& f : waiting) late.add_fix(f);
+  const navigation::NavState a = *on_time.current(), b = *late.current();
   EXPECT_EQ(a.t_ns, b.t_ns);
   EXPECT_EQ(std::memcmp(a.p_W_m.data(), b.p_W_m.data(), sizeof(double) * 3), 0);
   EXPECT_EQ(std::memcmp(a.P.data(), b.P.data(), sizeof(double) * 81), 0);
@@ -270,16 +270,16 @@ TEST(NavigationFilter, LateFixesAreCompensatedExactly) {
 }
 
 TEST(NavigationFilter, FixAheadOfInputsWaits) {
-  NavigationFilter nav;
+  navigation::NavigationFilter nav;
   for (int k = 0; k <= 10; ++k) {
     nav.add_accel(k * 10'000'000, Eigen::Vector3d(0, 0, 9.80665), Eigen::Quaterniond::Identity(), test::kAttitudeCov);
   }
-  PositionFix f;
+  navigation::PositionFix f;
   f.t_ns = 0;
-  EXPECT_EQ(nav.add_fix(f), NavigationFilter::FixStatus::processed);  // initialises
+  EXPECT_EQ(nav.add_fix(f), navigation::NavigationFilter::FixStatus::processed);  // initialises
   f.t_ns = 250'000'000;
   f.p_W_m = {0.1, 0, 0};
-  EXPECT_EQ(nav.add_fix(f), NavigationFilter::FixStatus::pending);
+  EXPECT_EQ(nav.add_fix(f), navigation::NavigationFilter::FixStatus::pending);
   EXPECT_EQ(nav.counters().fixes_accepted, 1u);
   for (int k = 11; k <= 30; ++k) {
     nav.add_accel(k * 10'000'000, Eigen::Vector3d(0, 0, 9.80665), Eigen::Quaterniond::Identity(), test::kAttitudeCov);
@@ -290,7 +290,7 @@ TEST(NavigationFilter, FixAheadOfInputsWaits) {
 }
 
 TEST(NavigationFilter, BadInputsAreCountedNeverNaN) {
-  NavigationFilter nav;
+  navigation::NavigationFilter nav;
   const Eigen::Vector3d g(0, 0, 9.80665);
   nav.add_accel(0, g, Eigen::Quaterniond::Identity(), test::kAttitudeCov);
   nav.add_accel(10'000'000, Eigen::Vector3d(NAN, 0, 0), Eigen::Quaterniond::Identity(), test::kAttitudeCov);
@@ -299,12 +299,12 @@ TEST(NavigationFilter, BadInputsAreCountedNeverNaN) {
   nav.add_accel(0, g, Eigen::Quaterniond::Identity(), test::kAttitudeCov);  // not newer
   EXPECT_EQ(nav.warnings().inputs_invalid, 3u);
   EXPECT_EQ(nav.warnings().inputs_out_of_order, 1u);
-  PositionFix f;
+  navigation::PositionFix f;
   f.cov_p_m2 = -Eigen::Matrix3d::Identity();
-  EXPECT_EQ(nav.add_fix(f), NavigationFilter::FixStatus::rejected_invalid);
+  EXPECT_EQ(nav.add_fix(f), navigation::NavigationFilter::FixStatus::rejected_invalid);
   f.cov_p_m2 = Eigen::Matrix3d::Identity();
   f.p_W_m.x() = INFINITY;
-  EXPECT_EQ(nav.add_fix(f), NavigationFilter::FixStatus::rejected_invalid);
+  EXPECT_EQ(nav.add_fix(f), navigation::NavigationFilter::FixStatus::rejected_invalid);
   EXPECT_EQ(nav.warnings().fixes_invalid, 2u);
   // A gap in the inputs: counted, the velocity uncertainty grows, nothing becomes NaN.
   f.p_W_m.x() = 0.0;
@@ -312,22 +312,22 @@ TEST(NavigationFilter, BadInputsAreCountedNeverNaN) {
   nav.add_fix(f);
   nav.add_accel(2 * kS, g, Eigen::Quaterniond::Identity(), test::kAttitudeCov);
   EXPECT_EQ(nav.warnings().input_gaps, 1u);
-  const NavState s = *nav.current();
+  const navigation::NavState s = *nav.current();
   EXPECT_TRUE(s.P.allFinite() && s.p_W_m.allFinite());
   EXPECT_GT(s.P(3, 3), 25.0);
 }
 
 TEST(NavigationFilter, HistoryIsBoundedOnline) {
-  NavigationOptions o;
+  navigation::NavigationOptions o;
   o.history_ns = 5 * kS;
-  NavigationFilter nav(o);
+  navigation::NavigationFilter nav(o);
   const auto tr = test::constant_velocity({0, 0, 0}, {1, 0, 0});
   for (const SimEvent& e : test::simulate(tr, SimOptions{})) test::feed(nav, e);
   EXPECT_LE(nav.filtered_states().size(), 5u * 100u + 10u);
   EXPECT_GE(*nav.newest_state_ns() - *nav.oldest_state_ns(), 5 * kS - 10'000'000);
-  PositionFix old;
+  navigation::PositionFix old;
   old.t_ns = 10 * kS;
-  EXPECT_EQ(nav.add_fix(old), NavigationFilter::FixStatus::rejected_too_old);
+  EXPECT_EQ(nav.add_fix(old), navigation::NavigationFilter::FixStatus::rejected_too_old);
   EXPECT_EQ(nav.warnings().fixes_too_old, 1u);
 }
 
@@ -338,10 +338,10 @@ TEST(NavigationFilter, RtsSmootherLowersError) {
   o.duration_s = 120.0;
   o.outage_from_s = 60.0;
   o.outage_to_s = 75.0;
-  NavigationFilter nav(full_history());
+  navigation::NavigationFilter nav(full_history());
   for (const SimEvent& e : test::simulate(tr, o)) test::feed(nav, e);
   const Errors fwd = position_errors(nav.filtered_states(), tr, 5.0);
-  const std::vector<NavState> smoothed = nav.smooth();
+  const std::vector<navigation::NavState> smoothed = nav.smooth();
   const Errors rts = position_errors(smoothed, tr, 5.0);
   EXPECT_LT(rts.rms_m, 0.7 * fwd.rms_m);
   EXPECT_GT(rts.mean_nees, 0.5);
@@ -357,10 +357,10 @@ TEST(NavigationFilter, Deterministic) {
   const auto tr = test::circle(30.0, 3.0);
   const auto events = test::simulate(tr, SimOptions{});
   auto digest = [&] {
-    NavigationFilter nav(full_history());
+    navigation::NavigationFilter nav(full_history());
     for (const SimEvent& e : events) test::feed(nav, e);
     std::uint64_t h = 1469598103934665603ull;
-    for (const NavState& s : nav.smooth()) {
+    for (const navigation::NavState& s : nav.smooth()) {
       for (int i = 0; i < 3; ++i) {
         std::uint64_t bits = 0;
         std::memcpy(&bits, &s.p_W_m(i), sizeof bits);

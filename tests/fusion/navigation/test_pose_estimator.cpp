@@ -2,9 +2,9 @@
 // constant rate, its own IMU and GNSS on one clock, a camera on a second device with its own
 // clock (offset and drift), every sample delivered late by a random delay and fed in arrival
 // order, as a daemon sees it.
-#include "ave/fusion/pose_estimator.hpp"
+#include "fusion/navigation/pose_estimator.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "nav_sim.hpp"
 #include "test_support.hpp"
 
@@ -25,7 +25,7 @@ namespace fs = std::filesystem;
 using test::kS;
 
 constexpr double kUndulation_m = 48.0;
-const geo::Geodetic kAnchor{47.0, 8.0};  // UTM 32: γ ≈ -0.73°
+const base::geo::Geodetic kAnchor{47.0, 8.0};  // UTM 32: γ ≈ -0.73°
 
 void put_be(std::vector<unsigned char>& out, std::uint64_t v, int bytes) {
   for (int i = bytes - 1; i >= 0; --i) out.push_back(static_cast<unsigned char>(v >> (8 * i)));
@@ -46,7 +46,7 @@ fs::path write_geoid(const fs::path& dir) {
 
 struct Truth {
   double omega = 0.2;  // rad/s about up
-  geo::Geodetic where{47.0005, 8.0008};
+  base::geo::Geodetic where{47.0005, 8.0008};
   double h_ellipsoid_m = 500.0;
   // Upright portrait phone facing north, turned by omega·t about up (counter-clockwise from above).
   Eigen::Matrix3d R_ENU_B(double t) const {
@@ -63,10 +63,10 @@ std::int64_t cam_of(double t) { return 3 * kS + test::to_ns(t * (1.0 + 20e-6)); 
 struct Arrival {
   std::int64_t host_ns;
   std::uint64_t order;
-  std::variant<GyroSample, AccelSample, MagSample, GnssFix, FrameTiming> sample;
+  std::variant<base::core::GyroSample, base::core::AccelSample, base::core::MagSample, base::core::GnssFix, base::core::FrameTiming> sample;
 };
 
-const MagneticReference kField{50.0, 1.0, 0.0};
+const orientation::MagneticReference kField{50.0, 1.0, 0.0};
 
 std::vector<Arrival> make_capture(const Truth& truth, double seconds, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -78,22 +78,22 @@ std::vector<Arrival> make_capture(const Truth& truth, double seconds, std::uint6
     const double t = k / 200.0;
     const std::int64_t d = test::to_ns(t);
     const Eigen::Matrix3d R = truth.R_ENU_B(t);
-    GyroSample g;
+    base::core::GyroSample g;
     g.t = {d, host_of(t) + delay(4e6)};
     g.omega_B_rad_s = R.transpose() * Eigen::Vector3d(0, 0, truth.omega);
     out.push_back({g.t.host_ns, order++, g});
-    AccelSample a;
+    base::core::AccelSample a;
     a.t = {d, host_of(t) + delay(4e6)};
     a.f_B_m_s2 = R.transpose() * Eigen::Vector3d(0, 0, 9.80665) + 0.01 * test::gauss3(rng);
     out.push_back({a.t.host_ns, order++, a});
     if (k % 4 == 0) {
-      MagSample m;
+      base::core::MagSample m;
       m.t = {d, host_of(t) + delay(4e6)};
       m.m_B_uT = R.transpose() * m_W;
       out.push_back({m.t.host_ns, order++, m});
     }
     if (k % 200 == 0) {
-      GnssFix f;
+      base::core::GnssFix f;
       f.t = {d, host_of(t) + 300'000'000 + delay(50e6)};  // receivers report ~0.3 s late
       f.lat_deg = truth.where.lat_deg + 1.5 / 111'000.0 * test::gauss(rng);
       f.lon_deg = truth.where.lon_deg + 1.5 / 76'000.0 * test::gauss(rng);
@@ -105,7 +105,7 @@ std::vector<Arrival> make_capture(const Truth& truth, double seconds, std::uint6
   }
   for (int k = 0; k < static_cast<int>(seconds * 30); ++k) {
     const double t0 = 0.5 + k / 30.0 + 0.0013;  // exposure start, off the IMU grid
-    FrameTiming fr;
+    base::core::FrameTiming fr;
     fr.frame_id = static_cast<std::uint64_t>(k);
     fr.exposure_ns = 10'000'000;
     // Host stamps of frames must carry no constant latency: a clock model cannot tell a constant
@@ -119,15 +119,15 @@ std::vector<Arrival> make_capture(const Truth& truth, double seconds, std::uint6
   return out;
 }
 
-void feed(PoseEstimator& est, const std::vector<Arrival>& capture) {
+void feed(navigation::PoseEstimator& est, const std::vector<Arrival>& capture) {
   for (const Arrival& a : capture) {
     std::visit(
         [&](const auto& s) {
           using T = std::decay_t<decltype(s)>;
-          if constexpr (std::is_same_v<T, GyroSample>) est.add_gyro("phone", s);
-          else if constexpr (std::is_same_v<T, AccelSample>) est.add_accel("phone", s);
-          else if constexpr (std::is_same_v<T, MagSample>) est.add_mag("phone", s);
-          else if constexpr (std::is_same_v<T, GnssFix>) est.add_gnss("phone", s);
+          if constexpr (std::is_same_v<T, base::core::GyroSample>) est.add_gyro("phone", s);
+          else if constexpr (std::is_same_v<T, base::core::AccelSample>) est.add_accel("phone", s);
+          else if constexpr (std::is_same_v<T, base::core::MagSample>) est.add_mag("phone", s);
+          else if constexpr (std::is_same_v<T, base::core::GnssFix>) est.add_gnss("phone", s);
           else est.add_frame("camera", s);
         },
         a.sample);
@@ -136,19 +136,19 @@ void feed(PoseEstimator& est, const std::vector<Arrival>& capture) {
 
 class PoseEstimatorTest : public ::testing::Test {
 protected:
-  void SetUp() override { geoid_ = std::make_shared<geo::Egm96Geoid>(write_geoid(dir_.path())); }
-  PoseEstimatorOptions options() const {
-    PoseEstimatorOptions o;
+  void SetUp() override { geoid_ = std::make_shared<base::geo::Egm96Geoid>(write_geoid(dir_.path())); }
+  navigation::PoseEstimatorOptions options() const {
+    navigation::PoseEstimatorOptions o;
     o.imu_device = "phone";
     return o;
   }
-  PoseEstimator make(PoseEstimatorOptions o) const {
-    PoseEstimator est(std::move(o), geo::WorldFrame(kAnchor), geoid_);
+  navigation::PoseEstimator make(navigation::PoseEstimatorOptions o) const {
+    navigation::PoseEstimator est(std::move(o), base::geo::WorldFrame(kAnchor), geoid_);
     est.set_magnetic_reference(kField);
     return est;
   }
   ave::test::ScratchDir dir_;
-  std::shared_ptr<geo::Egm96Geoid> geoid_;
+  std::shared_ptr<base::geo::Egm96Geoid> geoid_;
 };
 
 double angle_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
@@ -158,16 +158,16 @@ double angle_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 TEST_F(PoseEstimatorTest, FramePosesFromInterleavedDelayedStreams) {
   const Truth truth;
   const auto capture = make_capture(truth, 40.0, 1);
-  PoseEstimator est = make(options());
+  navigation::PoseEstimator est = make(options());
   feed(est, capture);
-  std::vector<FramePose> poses = est.take_poses();
+  std::vector<navigation::FramePose> poses = est.take_poses();
   const auto rest = est.finish();
   poses.insert(poses.end(), rest.begin(), rest.end());
   ASSERT_GT(poses.size(), 1100u);  // 1200 frames; the first ones precede the first fix
   EXPECT_EQ(est.warnings().samples_from_other_devices, 0u);
   EXPECT_EQ(est.warnings().times_unmapped, 0u);
 
-  const geo::WorldFrame world(kAnchor);
+  const base::geo::WorldFrame world(kAnchor);
   const Eigen::Vector2d xy = world.to_local_m(truth.where);
   const Eigen::Vector3d p_true(xy.x(), xy.y(), truth.h_ellipsoid_m - kUndulation_m);
   const double gamma = world.grid_convergence_rad(kAnchor);
@@ -176,7 +176,7 @@ TEST_F(PoseEstimatorTest, FramePosesFromInterleavedDelayedStreams) {
 
   std::size_t checked = 0;
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    const FramePose& f = poses[i];
+    const navigation::FramePose& f = poses[i];
     EXPECT_EQ(f.source, "fusion:forward");
     // The frame's mid-exposure in IMU time, from the camera clock through the host clock.
     const double t0 = 0.5 + static_cast<double>(f.frame_id) / 30.0 + 0.0013;
@@ -190,7 +190,7 @@ TEST_F(PoseEstimatorTest, FramePosesFromInterleavedDelayedStreams) {
     EXPECT_LT(angle_deg(f.T_W_C.linear(), R_true), 3.0) << "frame " << f.frame_id;
     // Relative rotation between consecutive frames: the interpolation at mid-exposure.
     if (i > 0 && poses[i - 1].frame_id + 1 == f.frame_id) {
-      const FramePose& g = poses[i - 1];
+      const navigation::FramePose& g = poses[i - 1];
       const double tg = static_cast<double>(g.device_ns) * 1e-9;
       const Eigen::Matrix3d rel = g.T_W_C.linear().transpose() * f.T_W_C.linear();
       const Eigen::Matrix3d rel_true = (R_W_ENU * truth.R_ENU_B(tg) * R_B_C).transpose() * R_true;
@@ -209,9 +209,9 @@ TEST_F(PoseEstimatorTest, FramePosesFromInterleavedDelayedStreams) {
 TEST_F(PoseEstimatorTest, PoseForIsAvailableOnlyInsideTheFilters) {
   const Truth truth;
   const auto capture = make_capture(truth, 20.0, 2);
-  PoseEstimator est = make(options());
+  navigation::PoseEstimator est = make(options());
   feed(est, capture);
-  FrameTiming fr;
+  base::core::FrameTiming fr;
   fr.frame_id = 99;
   fr.exposure_ns = 0;
   fr.exposure_start = {cam_of(15.0), 0};
@@ -227,10 +227,10 @@ TEST_F(PoseEstimatorTest, OfflineSmoothedPosesAndDeterminism) {
   const Truth truth;
   const auto capture = make_capture(truth, 30.0, 3);
   auto run = [&] {
-    PoseEstimatorOptions o = options();
+    navigation::PoseEstimatorOptions o = options();
     o.offline = true;
     o.max_pending_frames = 200;
-    PoseEstimator est = make(o);
+    navigation::PoseEstimator est = make(o);
     feed(est, capture);
     return est.finish();
   };
@@ -239,49 +239,49 @@ TEST_F(PoseEstimatorTest, OfflineSmoothedPosesAndDeterminism) {
   ASSERT_GT(a.size(), 800u);
   ASSERT_EQ(a.size(), b.size());
   std::uint64_t ha = 1469598103934665603ull, hb = ha;
-  auto mix = [](std::uint64_t& h, const FramePose& f) {
+  auto mix = [](std::uint64_t& h, const navigation::FramePose& f) {
     for (int i = 0; i < 16; ++i) {
       std::uint64_t bits = 0;
       std::memcpy(&bits, f.T_W_C.matrix().data() + i, sizeof bits);
       h = (h ^ bits) * 1099511628211ull;
     }
   };
-  for (const FramePose& f : a) mix(ha, f);
-  for (const FramePose& f : b) mix(hb, f);
+  for (const navigation::FramePose& f : a) mix(ha, f);
+  for (const navigation::FramePose& f : b) mix(hb, f);
   EXPECT_EQ(ha, hb);
-  for (const FramePose& f : a) EXPECT_EQ(f.source, "fusion:smoothed");
+  for (const navigation::FramePose& f : a) EXPECT_EQ(f.source, "fusion:smoothed");
 }
 
 TEST_F(PoseEstimatorTest, SamplesFromOtherDevicesAreCounted) {
-  PoseEstimator est = make(options());
-  est.add_gyro("other", GyroSample{});
-  est.add_accel("other", AccelSample{});
-  est.add_mag("other", MagSample{});
+  navigation::PoseEstimator est = make(options());
+  est.add_gyro("other", base::core::GyroSample{});
+  est.add_accel("other", base::core::AccelSample{});
+  est.add_mag("other", base::core::MagSample{});
   EXPECT_EQ(est.warnings().samples_from_other_devices, 3u);
-  GnssFix f;
+  base::core::GnssFix f;
   f.t = {5, 6};
   est.add_gnss("gps", f);  // no IMU clock yet
   EXPECT_EQ(est.warnings().times_unmapped, 1u);
 }
 
 TEST(PoseEstimatorOptions, RoundTrip) {
-  PoseEstimatorOptions o;
+  navigation::PoseEstimatorOptions o;
   o.imu_device = "pixel7";
   o.offline = true;
-  o.extrinsics = CameraExtrinsics::android(CameraFacing::back, ScreenRotation::rotation_270);
+  o.extrinsics = navigation::CameraExtrinsics::android(navigation::CameraFacing::back, navigation::ScreenRotation::rotation_270);
   o.extrinsics.t_B_C_m = {0.01, 0.02, -0.003};
   o.clock.window_ns = 20 * kS;
   o.navigation.outage_s = 7.5;
   const std::string text = o.to_string();
-  const PoseEstimatorOptions p = PoseEstimatorOptions::parse(text);
+  const navigation::PoseEstimatorOptions p = navigation::PoseEstimatorOptions::parse(text);
   EXPECT_EQ(p.to_string(), text);
   EXPECT_EQ(p.imu_device, "pixel7");
   EXPECT_EQ(p.extrinsics.R_B_C, o.extrinsics.R_B_C);
   EXPECT_EQ(p.clock.window_ns, 20 * kS);
   EXPECT_EQ(p.navigation.outage_s, 7.5);
-  EXPECT_THROW(PoseEstimatorOptions::parse("navigation.bogus=1\n"), InputError);
-  EXPECT_THROW(PoseEstimatorOptions::parse("extrinsics.R_B_C=1 0 0 0 1 0 0 0\n"), InputError);
-  EXPECT_THROW(PoseEstimatorOptions::parse("extrinsics.R_B_C=2 0 0 0 1 0 0 0 1\n"), InputError);
+  EXPECT_THROW(navigation::PoseEstimatorOptions::parse("navigation.bogus=1\n"), base::core::InputError);
+  EXPECT_THROW(navigation::PoseEstimatorOptions::parse("extrinsics.R_B_C=1 0 0 0 1 0 0 0\n"), base::core::InputError);
+  EXPECT_THROW(navigation::PoseEstimatorOptions::parse("extrinsics.R_B_C=2 0 0 0 1 0 0 0 1\n"), base::core::InputError);
 }
 
 } // namespace

@@ -1,12 +1,12 @@
 // Development tool: runs the filter over BROAD trials and prints the errors (not a test).
-#include "ave/fusion/broad.hpp"
+#include "fusion/orientation/broad.hpp"
 
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
 int main(int argc, char** argv) {
-  ave::fusion::OrientationFilterOptions o;
+  ave::fusion::orientation::OrientationFilterOptions o;
   int first = 1;
   bool smooth = false;
   if (argc > 1 && std::string(argv[1]) == "--smooth") {
@@ -17,14 +17,14 @@ int main(int argc, char** argv) {
     std::ifstream in(argv[first + 1]);
     std::stringstream ss;
     ss << in.rdbuf();
-    o = ave::fusion::OrientationFilterOptions::parse(ss.str(), argv[first + 1]);
+    o = ave::fusion::orientation::OrientationFilterOptions::parse(ss.str(), argv[first + 1]);
     first += 2;
   }
   double sum[3] = {0, 0, 0}, sum_s[3] = {0, 0, 0};
   int n = 0;
   for (int i = first; i < argc; ++i) {
-    const auto trial = ave::fusion::read_broad_csv(argv[i]);
-    const auto run = ave::fusion::run_broad(trial, o, smooth);
+    const auto trial = ave::fusion::orientation::read_broad_csv(argv[i]);
+    const auto run = ave::fusion::orientation::run_broad(trial, o, smooth);
     std::printf("%-45s %6.2f %6.2f %6.2f  acc_rej %llu mag_rej %llu refchg %llu\n", run.trial.c_str(), run.errors.total_rmse_deg,
                 run.errors.heading_rmse_deg, run.errors.inclination_rmse_deg,
                 static_cast<unsigned long long>(run.warnings.accel_rejected),

@@ -1,9 +1,9 @@
 // The BROAD benchmark on the six trials of ../shared/data/imu/broad (skipped without it): our
 // filter, with its single default parameter set, against the published/reproduced Madgwick,
 // Mahony and VQF 9D errors of reference_rmse.csv. The assertions are the targets reached.
-#include "ave/fusion/broad.hpp"
+#include "fusion/orientation/broad.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -59,14 +59,14 @@ std::map<std::string, Reference> read_reference(const std::filesystem::path& pat
 TEST(Broad, SixTrialsAgainstPublishedFilters) {
   AVE_REQUIRE_SHARED_FILE(ref_path, "data/imu/broad/reference_rmse.csv");
   const auto reference = read_reference(ref_path);
-  const ave::fusion::OrientationFilterOptions options;  // ONE parameter set for every trial
+  const ave::fusion::orientation::OrientationFilterOptions options;  // ONE parameter set for every trial
   double sum_ours = 0, sum_vqf = 0, sum_madg = 0, sum_mah = 0;
   std::printf("%-44s %8s %8s %8s %8s   (total RMSE, deg)\n", "trial", "ours", "Madgwick", "Mahony", "VQF 9D");
   std::map<std::string, double> ours;
   for (const char* name : kTrials) {
     AVE_REQUIRE_SHARED_FILE(csv, std::string("data/imu/broad/") + name + ".csv");
-    const auto trial = ave::fusion::read_broad_csv(csv);
-    const auto run = ave::fusion::run_broad(trial, options);
+    const auto trial = ave::fusion::orientation::read_broad_csv(csv);
+    const auto run = ave::fusion::orientation::run_broad(trial, options);
     ASSERT_TRUE(std::isfinite(run.errors.total_rmse_deg));
     ASSERT_GT(run.errors.evaluated_samples, 20000u);
     ASSERT_TRUE(reference.count(name)) << name;
@@ -101,13 +101,13 @@ TEST(Broad, SixTrialsAgainstPublishedFilters) {
 // inclination RMSE over the six trials below the forward filter's (measured 2.40 -> 2.31 and
 // 1.13 -> 0.91 deg), and the forward output bit-identical with the bookkeeping on.
 TEST(Broad, SmootherBeatsForwardFilterOnAverage) {
-  const ave::fusion::OrientationFilterOptions options;
+  const ave::fusion::orientation::OrientationFilterOptions options;
   double fwd_total = 0, fwd_incl = 0, sm_total = 0, sm_incl = 0;
   for (const char* name : kTrials) {
     AVE_REQUIRE_SHARED_FILE(csv, std::string("data/imu/broad/") + name + ".csv");
-    const auto trial = ave::fusion::read_broad_csv(csv);
-    const auto plain = ave::fusion::run_broad(trial, options);
-    const auto run = ave::fusion::run_broad(trial, options, true);
+    const auto trial = ave::fusion::orientation::read_broad_csv(csv);
+    const auto plain = ave::fusion::orientation::run_broad(trial, options);
+    const auto run = ave::fusion::orientation::run_broad(trial, options, true);
     EXPECT_EQ(run.output_hash, plain.output_hash) << name;
     EXPECT_EQ(run.errors.total_rmse_deg, plain.errors.total_rmse_deg) << name;
     EXPECT_FALSE(plain.smoothed_errors.has_value());
@@ -135,12 +135,12 @@ TEST(Broad, MetricMatchesDefinition) {
   // A pure heading error of 5 degrees (about world z, applied on the left).
   const double a = 5.0 * std::numbers::pi / 180.0;
   const Eigen::Quaterniond est = Eigen::Quaterniond(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ())) * ref;
-  const auto e = ave::fusion::broad_error(est, ref);
+  const auto e = ave::fusion::orientation::broad_error(est, ref);
   EXPECT_NEAR(e.total_rad, a, 1e-12);
   EXPECT_NEAR(e.heading_rad, a, 1e-12);
   EXPECT_NEAR(e.inclination_rad, 0.0, 1e-6);
   const Eigen::Quaterniond tilt = Eigen::Quaterniond(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX())) * ref;
-  const auto t = ave::fusion::broad_error(tilt, ref);
+  const auto t = ave::fusion::orientation::broad_error(tilt, ref);
   EXPECT_NEAR(t.inclination_rad, a, 1e-12);
   EXPECT_NEAR(t.heading_rad, 0.0, 1e-12);
 }
@@ -155,10 +155,10 @@ TEST(Broad, ReaderRejectsBadFiles) {
         << "t_s,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,qw,qx,qy,qz,movement\n"
         << "0.0035,0,0,0,0,0,9.8,0,20,-40,1,0,0,0,0\n0.0000,0,0,0,0,0,9.8,0,20,-40,1,0,0,0,0\n";
   }
-  EXPECT_THROW(ave::fusion::read_broad_csv(dir / "missing.csv"), ave::InputError);
-  EXPECT_THROW(ave::fusion::read_broad_csv(dir / "bad_header.csv"), ave::InputError);
-  EXPECT_THROW(ave::fusion::read_broad_csv(dir / "short_row.csv"), ave::InputError);
-  EXPECT_THROW(ave::fusion::read_broad_csv(dir / "backwards.csv"), ave::InputError);
+  EXPECT_THROW(ave::fusion::orientation::read_broad_csv(dir / "missing.csv"), ave::base::core::InputError);
+  EXPECT_THROW(ave::fusion::orientation::read_broad_csv(dir / "bad_header.csv"), ave::base::core::InputError);
+  EXPECT_THROW(ave::fusion::orientation::read_broad_csv(dir / "short_row.csv"), ave::base::core::InputError);
+  EXPECT_THROW(ave::fusion::orientation::read_broad_csv(dir / "backwards.csv"), ave::base::core::InputError);
 }
 
 } // namespace

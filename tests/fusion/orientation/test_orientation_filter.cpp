@@ -1,8 +1,8 @@
 // OrientationFilter on synthetic motion with known truth, plus the input-robustness, reorder,
 // history and determinism contracts.
-#include "ave/core/error.hpp"
-#include "ave/fusion/orientation_filter.hpp"
-#include "ave/geo/magnetic_model.hpp"
+#include "ave/base/core/error.hpp"
+#include "fusion/orientation/orientation_filter.hpp"
+#include "ave/base/geo/magnetic_model.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,8 +15,8 @@
 
 namespace {
 
-using ave::fusion::OrientationFilter;
-using ave::fusion::OrientationFilterOptions;
+using ave::fusion::orientation::OrientationFilter;
+using ave::fusion::orientation::OrientationFilterOptions;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
 
@@ -71,15 +71,15 @@ double heading_error(const Quaterniond& est, const Quaterniond& truth) {
   return 2.0 * std::atan(std::abs(e.z() / e.w()));
 }
 
-Vector3d berlin_field_enu_uT(ave::fusion::MagneticReference* ref) {
-  const auto f = ave::geo::MagneticModel::wmm2025().field(52.52, 13.40, 80.0, 2026.3);
+Vector3d berlin_field_enu_uT(ave::fusion::orientation::MagneticReference* ref) {
+  const auto f = ave::base::geo::MagneticModel::wmm2025().field(52.52, 13.40, 80.0, 2026.3);
   ref->total_uT = f.total_uT;
   ref->inclination_rad = f.inclination_rad;
   ref->declination_rad = f.declination_rad;
   return f.b_enu_uT;
 }
 
-std::uint64_t hash_estimate(std::uint64_t h, const ave::fusion::OrientationEstimate& e) {
+std::uint64_t hash_estimate(std::uint64_t h, const ave::fusion::orientation::OrientationEstimate& e) {
   const double v[7] = {e.q_W_B.w(), e.q_W_B.x(), e.q_W_B.y(), e.q_W_B.z(),
                        e.gyro_bias_rad_s.x(), e.gyro_bias_rad_s.y(), e.gyro_bias_rad_s.z()};
   for (double d : v) {
@@ -90,7 +90,7 @@ std::uint64_t hash_estimate(std::uint64_t h, const ave::fusion::OrientationEstim
   return h;
 }
 
-std::uint64_t run_hash(const std::vector<ImuSample>& data, const ave::fusion::MagneticReference& ref) {
+std::uint64_t run_hash(const std::vector<ImuSample>& data, const ave::fusion::orientation::MagneticReference& ref) {
   OrientationFilter f;
   f.set_magnetic_reference(ref);
   std::uint64_t h = 1469598103934665603ull;
@@ -102,7 +102,7 @@ std::uint64_t run_hash(const std::vector<ImuSample>& data, const ave::fusion::Ma
 }
 
 TEST(OrientationFilter, TracksSyntheticMotionAndTrueNorth) {
-  ave::fusion::MagneticReference ref;
+  ave::fusion::orientation::MagneticReference ref;
   const Vector3d b_W = berlin_field_enu_uT(&ref);
   ASSERT_GT(ref.declination_rad, 2.0 * kDeg);  // the test is only meaningful with a declination
   const auto data = simulate(120.0, 10.0, 200.0, Vector3d(0.01, -0.006, 0.004), b_W, 0.8);
@@ -127,11 +127,11 @@ TEST(OrientationFilter, TracksSyntheticMotionAndTrueNorth) {
 }
 
 TEST(OrientationFilter, RestDetectionEstimatesBias) {
-  ave::fusion::MagneticReference ref;
+  ave::fusion::orientation::MagneticReference ref;
   const Vector3d b_W = berlin_field_enu_uT(&ref);
   const auto data = simulate(20.0, 100.0, 200.0, Vector3d(0.02, 0.01, -0.015), b_W, 0.0);
   OrientationFilterOptions o;
-  o.mode = ave::fusion::OrientationMode::imu_6d;  // the z bias must come from rest detection alone
+  o.mode = ave::fusion::orientation::OrientationMode::imu_6d;  // the z bias must come from rest detection alone
   OrientationFilter f(o);
   for (const auto& s : data) f.update(s.t_ns, s.gyro, s.accel, nullptr);
   EXPECT_TRUE(f.current()->at_rest);
@@ -140,11 +140,11 @@ TEST(OrientationFilter, RestDetectionEstimatesBias) {
 }
 
 TEST(OrientationFilter, SixDModeIgnoresMagnetometer) {
-  ave::fusion::MagneticReference ref;
+  ave::fusion::orientation::MagneticReference ref;
   const Vector3d b_W = berlin_field_enu_uT(&ref);
   const auto data = simulate(10.0, 2.0, 100.0, Vector3d::Zero(), b_W, 1.0);
   OrientationFilterOptions o;
-  o.mode = ave::fusion::OrientationMode::imu_6d;
+  o.mode = ave::fusion::orientation::OrientationMode::imu_6d;
   OrientationFilter a(o), b(o);
   for (const auto& s : data) {
     a.update(s.t_ns, s.gyro, s.accel, &s.mag);
@@ -155,20 +155,20 @@ TEST(OrientationFilter, SixDModeIgnoresMagnetometer) {
 
 TEST(OrientationFilter, OptionsRoundTrip) {
   OrientationFilterOptions o;
-  o.mode = ave::fusion::OrientationMode::imu_6d;
+  o.mode = ave::fusion::orientation::OrientationMode::imu_6d;
   o.accel_lowpass_s = 1.25;
   o.mag_learn_reference = false;
   o.history_capacity = 17;
   const auto back = OrientationFilterOptions::parse(o.to_string() + "# comment\n\n");
   EXPECT_EQ(back.to_string(), o.to_string());
-  EXPECT_THROW(OrientationFilterOptions::parse("no_such_key=1"), ave::InputError);
-  EXPECT_THROW(OrientationFilterOptions::parse("accel_lowpass_s=abc"), ave::InputError);
-  EXPECT_THROW(OrientationFilterOptions::parse("accel_tilt_noise_rad_sqrt_s=-1"), ave::InputError);
-  EXPECT_THROW(OrientationFilterOptions::parse("mode=10d"), ave::InputError);
+  EXPECT_THROW(OrientationFilterOptions::parse("no_such_key=1"), ave::base::core::InputError);
+  EXPECT_THROW(OrientationFilterOptions::parse("accel_lowpass_s=abc"), ave::base::core::InputError);
+  EXPECT_THROW(OrientationFilterOptions::parse("accel_tilt_noise_rad_sqrt_s=-1"), ave::base::core::InputError);
+  EXPECT_THROW(OrientationFilterOptions::parse("mode=10d"), ave::base::core::InputError);
 }
 
 TEST(OrientationFilter, BadInputIsCountedNeverNaN) {
-  ave::fusion::MagneticReference ref;
+  ave::fusion::orientation::MagneticReference ref;
   const Vector3d b_W = berlin_field_enu_uT(&ref);
   const auto data = simulate(30.0, 3.0, 100.0, Vector3d::Zero(), b_W, 0.3);
   OrientationFilter f;
@@ -202,14 +202,14 @@ TEST(OrientationFilter, BadInputIsCountedNeverNaN) {
 }
 
 TEST(OrientationFilter, ReorderBufferGivesTheOrderedResult) {
-  ave::fusion::MagneticReference ref;
+  ave::fusion::orientation::MagneticReference ref;
   const Vector3d b_W = berlin_field_enu_uT(&ref);
   const auto data = simulate(20.0, 3.0, 100.0, Vector3d(0.003, 0, 0), b_W, 0.3);
   OrientationFilter ordered, shuffled;
   ordered.set_magnetic_reference(ref);
   shuffled.set_magnetic_reference(ref);
   auto feed = [](OrientationFilter& f, const ImuSample& s, int which) {
-    const ave::SampleTime t{s.t_ns, 0};
+    const ave::base::core::SampleTime t{s.t_ns, 0};
     if (which == 0) f.add_gyro({t, s.gyro});
     if (which == 1) f.add_accel({t, s.accel});
     if (which == 2) f.add_mag({t, s.mag});
@@ -232,12 +232,12 @@ TEST(OrientationFilter, ReorderBufferGivesTheOrderedResult) {
 }
 
 TEST(OrientationFilter, EstimateAtInterpolatesHistory) {
-  ave::fusion::MagneticReference ref;
+  ave::fusion::orientation::MagneticReference ref;
   const Vector3d b_W = berlin_field_enu_uT(&ref);
   const auto data = simulate(12.0, 2.0, 100.0, Vector3d::Zero(), b_W, 0.3);
   OrientationFilter f;
   f.set_magnetic_reference(ref);
-  std::vector<ave::fusion::OrientationEstimate> states;
+  std::vector<ave::fusion::orientation::OrientationEstimate> states;
   for (const auto& s : data) {
     f.update(s.t_ns, s.gyro, s.accel, &s.mag);
     states.push_back(*f.current());
@@ -255,7 +255,7 @@ TEST(OrientationFilter, EstimateAtInterpolatesHistory) {
 }
 
 TEST(OrientationFilter, DeterministicAcrossRunsAndThreads) {
-  ave::fusion::MagneticReference ref;
+  ave::fusion::orientation::MagneticReference ref;
   const Vector3d b_W = berlin_field_enu_uT(&ref);
   const auto data = simulate(20.0, 3.0, 200.0, Vector3d(0.004, -0.002, 0.001), b_W, 2.0);
   const std::uint64_t first = run_hash(data, ref);

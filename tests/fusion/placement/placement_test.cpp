@@ -1,4 +1,4 @@
-#include "ave/placement/placement.hpp"
+#include "fusion/placement/placement.hpp"
 
 #include "test_support.hpp"
 
@@ -15,13 +15,13 @@
 #include <random>
 #include <sstream>
 
-namespace ave::placement {
+namespace ave::fusion::placement {
 namespace {
 
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
-using world::CameraIntrinsics;
-using world::CameraPose;
-using world::WorldRaycaster;
+using world::camera::CameraIntrinsics;
+using world::camera::CameraPose;
+using world::raycast::WorldRaycaster;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
@@ -30,15 +30,15 @@ struct Rig {
   CameraIntrinsics intrinsics = CameraIntrinsics::from_hfov(1280, 720, 60.0);
   CameraPose pose;
   Rig(double height_m, double pitch_deg) {
-    pose.q_W_C = world::rotation_from_people_angles({0.0, pitch_deg, 0.0}, 0.0);
+    pose.q_W_C = world::camera::rotation_from_people_angles({0.0, pitch_deg, 0.0}, 0.0);
     pose.p_W_m = Eigen::Vector3d(0, 0, height_m);
   }
   PinholePixelCamera camera() const { return PinholePixelCamera(intrinsics, pose); }
   Eigen::Vector2d project(const Eigen::Vector3d& p_W) const { return *intrinsics.project(pose.to_camera(p_W)); }
   // The box an upright object of height_m standing at foot_W would have (width 0.4 h).
-  detect::BoxPx box_of(const Eigen::Vector3d& foot_W, double height_m) const {
+  perception::detect::BoxPx box_of(const Eigen::Vector3d& foot_W, double height_m) const {
     const Eigen::Vector2d foot = project(foot_W), head = project(foot_W + Eigen::Vector3d(0, 0, height_m));
-    detect::BoxPx b;
+    perception::detect::BoxPx b;
     b.h_px = foot.y() - head.y();
     b.w_px = 0.4 * b.h_px;
     b.x_px = foot.x() - 0.5 * b.w_px;
@@ -48,8 +48,8 @@ struct Rig {
 };
 
 // A box scaled about its foot point (the same ground contact, a taller object).
-detect::BoxPx scaled_about_foot(const detect::BoxPx& b, double s) {
-  detect::BoxPx r = b;
+perception::detect::BoxPx scaled_about_foot(const perception::detect::BoxPx& b, double s) {
+  perception::detect::BoxPx r = b;
   r.w_px = b.w_px * s;
   r.h_px = b.h_px * s;
   r.x_px = b.foot_x_px() - 0.5 * r.w_px;
@@ -75,12 +75,12 @@ TEST(Placement, PersonOnTheGroundPlaneIsPlacedWhereItStands) {
   const Rig rig(10.0, -20.0);
   const WorldRaycaster ground = WorldRaycaster::ground_plane(0.0);
   const Eigen::Vector3d truth(3.0, 25.0, 0.0);
-  const detect::BoxPx box = rig.box_of(truth, 1.7);
+  const perception::detect::BoxPx box = rig.box_of(truth, 1.7);
   const Placement p = place(rig.camera(), Matrix6d::Zero(), box, "person", ground);
   ASSERT_EQ(p.status, PlacementStatus::placed);
   ASSERT_TRUE(p.p_W_m);
   EXPECT_LT((*p.p_W_m - truth).norm(), 1e-9);
-  EXPECT_EQ(p.hit->kind, world::SurfaceKind::ground_plane);
+  EXPECT_EQ(p.hit->kind, world::raycast::SurfaceKind::ground_plane);
   EXPECT_NEAR(p.range_m, (truth - rig.pose.p_W_m).norm(), 1e-9);
   EXPECT_NEAR(p.foot_sigma_px, 0.05 * box.h_px + 1.0, 1e-12);
   EXPECT_TRUE(p.covariance_valid);
@@ -91,7 +91,7 @@ TEST(Placement, PersonOnTheGroundPlaneIsPlacedWhereItStands) {
   // The overloads agree with the generic call.
   const Placement q = place(rig.intrinsics, rig.pose, Matrix6d::Zero(), box, "person", ground);
   EXPECT_TRUE(q.covariance_m2.isApprox(p.covariance_m2, 1e-12));
-  detect::Detection det;
+  perception::detect::Detection det;
   det.label = "person";
   det.box = box;
   const Placement r = place(rig.camera(), Matrix6d::Zero(), det, ground);
@@ -104,7 +104,7 @@ TEST(Placement, CovarianceMatchesMonteCarlo) {
   const Rig rig(10.0, -20.0);
   const WorldRaycaster ground = WorldRaycaster::ground_plane(0.0);
   const Eigen::Vector3d truth(-4.0, 30.0, 0.0);
-  const detect::BoxPx box = rig.box_of(truth, 1.7);
+  const perception::detect::BoxPx box = rig.box_of(truth, 1.7);
   Matrix6d cov = pose_cov(0.2 * kDeg, 0.1);
   cov(0, 2) = cov(2, 0) = 0.5 * cov(0, 0);  // correlated rotation errors
   cov(3, 4) = cov(4, 3) = -0.3 * cov(3, 3);
@@ -148,7 +148,7 @@ TEST(Placement, CovarianceGrowsWithRangeAndWithPoseCovariance) {
   double previous = 0.0;
   for (const double y : {10.0, 20.0, 40.0, 80.0}) {
     const Eigen::Vector3d truth(1.0, y, 0.0);
-    const detect::BoxPx box = rig.box_of(truth, 1.7);
+    const perception::detect::BoxPx box = rig.box_of(truth, 1.7);
     const Placement p = place(rig.camera(), pose_cov(0.5 * kDeg, 0.2), box, "person", ground);
     ASSERT_EQ(p.status, PlacementStatus::placed) << y;
     const double trace = p.covariance_m2.trace();
@@ -170,7 +170,7 @@ TEST(Placement, PoseCovarianceConventionIsAsDocumented) {
   const Rig rig(8.0, -20.0);
   const WorldRaycaster ground = WorldRaycaster::ground_plane(0.0);
   const Eigen::Vector3d truth(5.0, 20.0, 0.0);
-  const detect::BoxPx box = rig.box_of(truth, 1.7);
+  const perception::detect::BoxPx box = rig.box_of(truth, 1.7);
   const double horizontal_m = truth.head<2>().norm();
   const Eigen::Vector2d radial = truth.head<2>().normalized();
   const Eigen::Vector2d tangential(-radial.y(), radial.x());
@@ -212,13 +212,13 @@ TEST(Placement, PoseCovarianceConventionIsAsDocumented) {
 }
 
 // Terrain at z = 0 and a building w7 across the view, x in [-30, 30], y in [40, 50], 20 m tall.
-world::WorldModel street() {
-  world::WorldModel w;
-  world::Mesh t;
+world::model::WorldModel street() {
+  world::model::WorldModel w;
+  world::model::Mesh t;
   t.positions_m = {{-200, -200, 0}, {200, -200, 0}, {200, 200, 0}, {-200, 200, 0}};
   t.indices = {0, 1, 2, 0, 2, 3};
   w.terrain = t;
-  world::Mesh m;
+  world::model::Mesh m;
   const auto quad = [&m](Eigen::Vector3d a, Eigen::Vector3d b, Eigen::Vector3d c, Eigen::Vector3d d) {
     const auto base = static_cast<std::uint32_t>(m.positions_m.size());
     m.positions_m.insert(m.positions_m.end(), {a, b, c, d});
@@ -227,9 +227,9 @@ world::WorldModel street() {
   const double x0 = -30, x1 = 30, y0 = 40, y1 = 50, z1 = 20;
   quad({x0, y0, 0}, {x1, y0, 0}, {x1, y0, z1}, {x0, y0, z1});  // south wall, faces the camera
   quad({x0, y0, z1}, {x1, y0, z1}, {x1, y1, z1}, {x0, y1, z1});  // roof
-  world::BuiltBuilding b;
-  b.id = world::OsmId{world::OsmType::way, 7};
-  b.volumes.push_back(world::BuiltVolume{b.id, {}, m});
+  world::model::BuiltBuilding b;
+  b.id = world::model::OsmId{world::model::OsmType::way, 7};
+  b.volumes.push_back(world::model::BuiltVolume{b.id, {}, m});
   w.buildings.push_back(b);
   return w;
 }
@@ -238,12 +238,12 @@ TEST(Placement, FootRayOnAWallIsAWallHitWithoutPosition) {
   const Rig rig(6.0, -10.0);
   const WorldRaycaster rc(street());
   // A "person" whose box bottom lies on the wall 3 m up (a poster, a reflection): no ground.
-  const detect::BoxPx on_wall = rig.box_of({2.0, 40.0, 3.0}, 1.7);
+  const perception::detect::BoxPx on_wall = rig.box_of({2.0, 40.0, 3.0}, 1.7);
   const Placement w = place(rig.camera(), pose_cov(0.01, 0.1), on_wall, "person", rc);
   EXPECT_EQ(w.status, PlacementStatus::wall_hit);
   EXPECT_FALSE(w.p_W_m);
   ASSERT_TRUE(w.hit);
-  EXPECT_EQ(w.hit->kind, world::SurfaceKind::building_wall);
+  EXPECT_EQ(w.hit->kind, world::raycast::SurfaceKind::building_wall);
   EXPECT_EQ(w.hit->building->to_string(), "w7");
   EXPECT_NEAR(w.hit->point_W_m.y(), 40.0, 1e-9);
   EXPECT_EQ(w.range_consistent, RangeConsistency::unknown);
@@ -251,14 +251,14 @@ TEST(Placement, FootRayOnAWallIsAWallHitWithoutPosition) {
   const Eigen::Vector3d street_point(-2.0, 30.0, 0.0);
   const Placement s = place(rig.camera(), pose_cov(0.01, 0.1), rig.box_of(street_point, 1.7), "person", rc);
   ASSERT_EQ(s.status, PlacementStatus::placed);
-  EXPECT_EQ(s.hit->kind, world::SurfaceKind::terrain);
+  EXPECT_EQ(s.hit->kind, world::raycast::SurfaceKind::terrain);
   EXPECT_LT((*s.p_W_m - street_point).norm(), 1e-9);
   // On the roof, seen from a tower: placed, on the roof.
   const Rig tower(60.0, -45.0);
   const Eigen::Vector3d roof_point(0.0, 45.0, 20.0);
   const Placement r = place(tower.camera(), Matrix6d::Zero(), tower.box_of(roof_point, 1.7), "person", rc);
   ASSERT_EQ(r.status, PlacementStatus::placed);
-  EXPECT_EQ(r.hit->kind, world::SurfaceKind::building_roof);
+  EXPECT_EQ(r.hit->kind, world::raycast::SurfaceKind::building_roof);
   EXPECT_LT((*r.p_W_m - roof_point).norm(), 1e-9);
   EXPECT_EQ(r.range_consistent, RangeConsistency::consistent);
 }
@@ -266,7 +266,7 @@ TEST(Placement, FootRayOnAWallIsAWallHitWithoutPosition) {
 TEST(Placement, SkyIsNoHitAndTheHorizonIsOutOfRange) {
   const Rig level(10.0, 0.0);  // horizon at v = 360
   const WorldRaycaster ground = WorldRaycaster::ground_plane(0.0);
-  detect::BoxPx sky{600, 100, 40, 100};  // foot at v = 200: above the horizon
+  perception::detect::BoxPx sky{600, 100, 40, 100};  // foot at v = 200: above the horizon
   const Placement p = place(level.camera(), Matrix6d::Zero(), sky, "person", ground);
   EXPECT_EQ(p.status, PlacementStatus::no_hit);
   EXPECT_FALSE(p.p_W_m);
@@ -276,7 +276,7 @@ TEST(Placement, SkyIsNoHitAndTheHorizonIsOutOfRange) {
   EXPECT_NEAR(p.implied_range_min_m, level.intrinsics.fy_px * 1.5 / 100.0, 1e-9);
   EXPECT_NEAR(p.implied_range_max_m, level.intrinsics.fy_px * 2.0 / 100.0, 1e-9);
   // Two pixels below the horizon the ground is 10 m / tan(2 px / f) ≈ 5.5 km away.
-  detect::BoxPx far{600, 342, 8, 20};
+  perception::detect::BoxPx far{600, 342, 8, 20};
   const Placement q = place(level.camera(), Matrix6d::Zero(), far, "person", ground);
   EXPECT_EQ(q.status, PlacementStatus::out_of_range);
   EXPECT_FALSE(q.p_W_m);
@@ -289,10 +289,10 @@ TEST(Placement, SkyIsNoHitAndTheHorizonIsOutOfRange) {
 TEST(Placement, InvalidInputsAreReportedNotThrown) {
   const Rig rig(10.0, -20.0);
   const WorldRaycaster ground = WorldRaycaster::ground_plane(0.0);
-  const detect::BoxPx good = rig.box_of({0, 20, 0}, 1.7);
-  detect::BoxPx flat = good;
+  const perception::detect::BoxPx good = rig.box_of({0, 20, 0}, 1.7);
+  perception::detect::BoxPx flat = good;
   flat.h_px = 0;
-  detect::BoxPx nan = good;
+  perception::detect::BoxPx nan = good;
   nan.x_px = NAN;
   Matrix6d negative = Matrix6d::Zero();
   negative(4, 4) = -1;
@@ -309,7 +309,7 @@ TEST(Placement, RangeCheckFromBoxHeight) {
   const Rig rig(10.0, -20.0);
   const WorldRaycaster ground = WorldRaycaster::ground_plane(0.0);
   const Eigen::Vector3d at(2.0, 30.0, 0.0);
-  const detect::BoxPx person = rig.box_of(at, 1.8);
+  const perception::detect::BoxPx person = rig.box_of(at, 1.8);
   EXPECT_EQ(place(rig.camera(), Matrix6d::Zero(), person, "person", ground).range_consistent, RangeConsistency::consistent);
   // Three times as tall at the same foot: a 5.4 m "person" — or a person 3× nearer, on no ground.
   const Placement tall = place(rig.camera(), Matrix6d::Zero(), scaled_about_foot(person, 3.0), "person", ground);
@@ -326,26 +326,26 @@ TEST(Placement, RangeCheckFromBoxHeight) {
   EXPECT_EQ(dog.range_consistent, RangeConsistency::unknown);
   EXPECT_FALSE(dog.height_prior);
   // A 1.5 m car box is a car, not a bus.
-  const detect::BoxPx car = rig.box_of(at, 1.5);
+  const perception::detect::BoxPx car = rig.box_of(at, 1.5);
   EXPECT_EQ(place(rig.camera(), Matrix6d::Zero(), car, "car", ground).range_consistent, RangeConsistency::consistent);
   EXPECT_EQ(place(rig.camera(), Matrix6d::Zero(), car, "bus", ground).range_consistent, RangeConsistency::inconsistent);
   EXPECT_EQ(place(rig.camera(), Matrix6d::Zero(), rig.box_of(at, 3.5), "truck", ground).range_consistent,
             RangeConsistency::consistent);
   // A box cut off by the image's bottom edge says nothing about range.
-  detect::BoxPx cut = person;
+  perception::detect::BoxPx cut = person;
   cut.h_px = 720.0 - cut.y_px;
   const Placement c = place(rig.camera(), Matrix6d::Zero(), cut, "person", ground);
   EXPECT_TRUE(c.foot_at_image_edge);
   EXPECT_EQ(c.range_consistent, RangeConsistency::unknown);
   // A box from the image's top edge may be a taller object cut off: too small says nothing, too
   // tall is still too tall. At v ≈ 6..40 the ground is ~150 m away, where 1.7 m is ~11 px.
-  const Placement small_cut = place(rig.camera(), Matrix6d::Zero(), detect::BoxPx{600, 0, 3, 6}, "person", ground);
+  const Placement small_cut = place(rig.camera(), Matrix6d::Zero(), perception::detect::BoxPx{600, 0, 3, 6}, "person", ground);
   ASSERT_EQ(small_cut.status, PlacementStatus::placed);
   EXPECT_TRUE(small_cut.top_at_image_edge);
   EXPECT_GT(small_cut.range_m, 100.0);
   EXPECT_LT(small_cut.implied_height_m, 1.5 / 1.2);
   EXPECT_EQ(small_cut.range_consistent, RangeConsistency::unknown);
-  const Placement tall_cut = place(rig.camera(), Matrix6d::Zero(), detect::BoxPx{600, 0, 16, 40}, "person", ground);
+  const Placement tall_cut = place(rig.camera(), Matrix6d::Zero(), perception::detect::BoxPx{600, 0, 16, 40}, "person", ground);
   ASSERT_EQ(tall_cut.status, PlacementStatus::placed);
   EXPECT_GT(tall_cut.implied_height_m, 2.0 * 1.2);
   EXPECT_EQ(tall_cut.range_consistent, RangeConsistency::inconsistent);
@@ -355,7 +355,7 @@ TEST(Placement, RangeCheckFromBoxHeight) {
 
 struct GtRow {
   int frame = 0, id = 0;
-  detect::BoxPx box;
+  perception::detect::BoxPx box;
   Eigen::Vector3d world_m = Eigen::Vector3d::Zero();
 };
 
@@ -385,7 +385,7 @@ double quantile(std::vector<double> v, double q) {
 TEST(Placement, PetsGroundTruthBoxesLandOnTheWorldGroundTruth) {
   AVE_REQUIRE_SHARED_FILE(xml, "data/tracking/pets09-s2l1/calibration/View_001.xml");
   AVE_REQUIRE_SHARED_FILE(gt, "data/tracking/pets09-s2l1/gt/gt.txt");
-  const world::TsaiCamera cam = world::TsaiCamera::from_xml_file(xml);
+  const world::camera::TsaiCamera cam = world::camera::TsaiCamera::from_xml_file(xml);
   const TsaiPixelCamera camera(cam);
   const WorldRaycaster ground = WorldRaycaster::ground_plane(0.0);
   const std::vector<GtRow> rows = read_gt(gt);
@@ -426,4 +426,4 @@ TEST(Placement, PetsGroundTruthBoxesLandOnTheWorldGroundTruth) {
 }
 
 } // namespace
-} // namespace ave::placement
+} // namespace ave::fusion::placement

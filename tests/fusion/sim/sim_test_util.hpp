@@ -1,6 +1,6 @@
 #pragma once
 // simulate() converts heights with the EGM96 grid that Debian's proj-data ships.
-#include "ave/geo/geoid.hpp"
+#include "ave/base/geo/geoid.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,10 +10,10 @@
 #include <string>
 
 #define AVE_REQUIRE_EGM96_GRID()                                                  \
-  if (!std::filesystem::exists(::ave::geo::default_egm96_grid_path()))            \
-  GTEST_SKIP() << ::ave::geo::default_egm96_grid_path() << " is absent (Debian package proj-data)"
+  if (!std::filesystem::exists(::ave::base::geo::default_egm96_grid_path()))            \
+  GTEST_SKIP() << ::ave::base::geo::default_egm96_grid_path() << " is absent (Debian package proj-data)"
 
-namespace ave::sim::test {
+namespace ave::fusion::sim::test {
 
 inline std::string slurp(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -27,4 +27,4 @@ inline void spit(const std::filesystem::path& p, const std::string& text) {
   out << text;
 }
 
-} // namespace ave::sim::test
+} // namespace ave::fusion::sim::test

@@ -1,6 +1,6 @@
 // The simulator's random numbers: built on mt19937_64's raw words (specified by the standard),
 // so their values are pinned here; moments of the distributions.
-#include "ave/fusion/sim/random.hpp"
+#include "fusion/sim/random.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <random>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 namespace {
 
 TEST(Rng, RawWordsAreTheStandardMersenneTwister) {
@@ -68,4 +68,4 @@ TEST(Rng, StreamsAreIndependentOfEachOther) {
 }
 
 } // namespace
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,9 +1,9 @@
 // Each sensor model's statistics: Allan deviation of white noise and bias random walk, the
 // Gauss-Markov bias, turn-on errors, quantisation and saturation; the magnetometer's affine
 // model; GNSS noise and correlation; camera timing; clocks and delivery.
-#include "ave/fusion/sim/sensors.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/geo/world_frame.hpp"
+#include "fusion/sim/sensors.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ave/base/geo/world_frame.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <vector>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 namespace {
 
 // Overlapping Allan deviation of a rate signal y sampled at fs_hz, at averaging time m / fs_hz.
@@ -207,12 +207,12 @@ TEST(MagSim, DisturbancesRampInAndOutOfTheirWindow) {
 class GnssSimTest : public ::testing::Test {
 protected:
   void SetUp() override {
-    if (!std::filesystem::exists(geo::default_egm96_grid_path()))
-      GTEST_SKIP() << geo::default_egm96_grid_path() << " is absent (Debian package proj-data)";
+    if (!std::filesystem::exists(base::geo::default_egm96_grid_path()))
+      GTEST_SKIP() << base::geo::default_egm96_grid_path() << " is absent (Debian package proj-data)";
     geoid_.emplace();
   }
-  geo::WorldFrame frame_{geo::Geodetic{43.7384, 7.4246}};
-  std::optional<geo::Egm96Geoid> geoid_;
+  base::geo::WorldFrame frame_{base::geo::Geodetic{43.7384, 7.4246}};
+  std::optional<base::geo::Egm96Geoid> geoid_;
 };
 
 TEST_F(GnssSimTest, WhiteAndCorrelatedErrorsHaveTheirSigmas) {
@@ -334,4 +334,4 @@ TEST(DeliverySim, DelaysAreLatencyPlusJitterAndBurstsHoldSamples) {
 }
 
 } // namespace
-} // namespace ave::sim
+} // namespace ave::fusion::sim

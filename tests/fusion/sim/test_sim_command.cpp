@@ -1,8 +1,8 @@
 // `ave sim`, parsed and run in process: options reach the simulator and the log is written.
 #include "sim_command.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/fusion/sim/sim_log_io.hpp"
+#include "ave/base/core/error.hpp"
+#include "fusion/sim/sim_log_io.hpp"
 #include "sim_test_util.hpp"
 #include "test_support.hpp"
 
@@ -11,13 +11,13 @@
 #include <string>
 #include <vector>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 namespace {
 
 void run(std::vector<std::string> args) {
   CLI::App app{"ave"};
   app.require_subcommand(1);
-  cli::register_sim_commands(app);
+  app::cli::register_sim_commands(app);
   args.insert(args.begin(), "ave");
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
@@ -48,11 +48,11 @@ TEST(SimCommand, BadArgumentsAreUsageOrInputErrors) {
   EXPECT_THROW(run({"sim", "--scenario", "fly", "--out", out}), CLI::ValidationError);
   EXPECT_THROW(run({"sim", "--duration", "0", "--out", out}), CLI::ValidationError);
   EXPECT_THROW(run({"sim"}), CLI::RequiredError);
-  EXPECT_THROW(run({"sim", "--out", out, "--gnss-outage", "3"}), InputError);
-  EXPECT_THROW(run({"sim", "--out", out, "--gnss-outage", "3,-1"}), InputError);
-  EXPECT_THROW(run({"sim", "--out", out, "--anchor", "95,7"}), InputError);
+  EXPECT_THROW(run({"sim", "--out", out, "--gnss-outage", "3"}), base::core::InputError);
+  EXPECT_THROW(run({"sim", "--out", out, "--gnss-outage", "3,-1"}), base::core::InputError);
+  EXPECT_THROW(run({"sim", "--out", out, "--anchor", "95,7"}), base::core::InputError);
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
 }
 
 } // namespace
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,7 +1,7 @@
 // The CSV log: written and read back value for value (and byte for byte when written again);
 // every way a file can be damaged is an InputError that names the file.
-#include "ave/core/error.hpp"
-#include "ave/fusion/sim/sim_log_io.hpp"
+#include "ave/base/core/error.hpp"
+#include "fusion/sim/sim_log_io.hpp"
 #include "sim_test_util.hpp"
 #include "test_support.hpp"
 
@@ -9,7 +9,7 @@
 
 #include <string>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 namespace {
 
 const char* const kFiles[] = {"gyro.csv", "accel.csv", "mag.csv", "gnss.csv", "frames.csv", "truth.csv", "meta.json"};
@@ -29,7 +29,7 @@ protected:
     try {
       (void)read_sim_log(dir_ / "log");
       ADD_FAILURE() << "no error for a damaged " << file;
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       EXPECT_NE(e.input().find(file), std::string::npos) << e.what();
     }
   }
@@ -124,8 +124,8 @@ TEST_F(SimLogIo, MissingStreamFileIsAnInputError) {
 TEST(SimLogWrite, UnwritableDirectoryIsAnOutputError) {
   const ave::test::ScratchDir dir;
   test::spit(dir / "file", "x");
-  EXPECT_THROW(write_sim_log(SimLog{}, dir / "file" / "sub"), OutputError);
+  EXPECT_THROW(write_sim_log(SimLog{}, dir / "file" / "sub"), base::core::OutputError);
 }
 
 } // namespace
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,8 +1,8 @@
 // simulate(): the streams, their clocks and the truth agree with each other and with the sensor
 // models; the same seed gives the same log, another seed another.
-#include "ave/core/error.hpp"
-#include "ave/fusion/sim/sim_log_io.hpp"
-#include "ave/fusion/sim/simulator.hpp"
+#include "ave/base/core/error.hpp"
+#include "fusion/sim/sim_log_io.hpp"
+#include "fusion/sim/simulator.hpp"
 #include "sim_test_util.hpp"
 #include "test_support.hpp"
 
@@ -10,7 +10,7 @@
 
 #include <cmath>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 namespace {
 
 // Every error source off, so measurements equal the model's ideal.
@@ -107,8 +107,8 @@ TEST(Simulate, GnssNoiseMatchesItsSigmaAndReportedAccuracy) {
   o.gnss.reported_accuracy_scale = 0.8;
   const SimLog log = simulate(o);
   ASSERT_EQ(log.gnss.size(), 5998u);  // 10 Hz from 0.25 s to 599.85 s
-  const geo::WorldFrame frame(o.anchor);
-  const geo::Egm96Geoid geoid;
+  const base::geo::WorldFrame frame(o.anchor);
+  const base::geo::Egm96Geoid geoid;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero(), sum2 = Eigen::Vector3d::Zero();
   for (const auto& f : log.gnss) {
     const TruthSample t = log.truth_at_device(f.t.device_ns);
@@ -203,8 +203,8 @@ TEST(Simulate, RejectsBadOptions) {
   EXPECT_THROW(simulate(bad_gnss), std::invalid_argument);
   SimOptions no_geoid{.duration_s = 1};
   no_geoid.geoid_grid = "/nonexistent/egm96.gtx";
-  EXPECT_THROW(simulate(no_geoid), ave::InputError);
+  EXPECT_THROW(simulate(no_geoid), ave::base::core::InputError);
 }
 
 } // namespace
-} // namespace ave::sim
+} // namespace ave::fusion::sim

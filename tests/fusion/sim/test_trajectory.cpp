@@ -1,8 +1,8 @@
 // Trajectories: velocity, acceleration and angular rate are the derivatives of position, velocity
 // and attitude (central differences against the analytic values), and each scenario moves the
 // way it says.
-#include "ave/fusion/sim/random.hpp"
-#include "ave/fusion/sim/trajectory.hpp"
+#include "fusion/sim/random.hpp"
+#include "fusion/sim/trajectory.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <cmath>
 #include <numbers>
 
-namespace ave::sim {
+namespace ave::fusion::sim {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
@@ -139,4 +139,4 @@ TEST(Trajectory, SeedsChangeTheMotionAndInvalidInputIsRejected) {
 }
 
 } // namespace
-} // namespace ave::sim
+} // namespace ave::fusion::sim

@@ -1,1 +1,1 @@
-ave_add_gtest(test_tracking SOURCES test_world_tracker.cpp LIBS ave_tracking)
+ave_add_gtest(test_tracking SOURCES test_world_tracker.cpp LIBS ave_fusion_tracking)

@@ -1,4 +1,4 @@
-#include "ave/tracking/world_tracker.hpp"
+#include "fusion/tracking/world_tracker.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -10,9 +10,9 @@
 
 namespace {
 
-using ave::tracking::Sighting;
-using ave::tracking::TrackerOptions;
-using ave::tracking::WorldTracker;
+using ave::fusion::tracking::Sighting;
+using ave::fusion::tracking::TrackerOptions;
+using ave::fusion::tracking::WorldTracker;
 
 constexpr std::int64_t kFrameNs = 100'000'000;  // 10 Hz
 

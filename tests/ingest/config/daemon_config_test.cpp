@@ -1,7 +1,7 @@
 // aved's configuration file: defaults, every key's error path, the shipped example, round trip.
-#include "ave/daemon/config.hpp"
+#include "ingest/config/config.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "test_support.hpp"
 
 #include <nlohmann/json.hpp>
@@ -11,18 +11,18 @@
 
 namespace {
 
-using ave::daemon::DaemonConfig;
+using ave::ingest::config::DaemonConfig;
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-DaemonConfig parse(const json& j) { return ave::daemon::parse_daemon_config_text(j.dump(), "aved.json", "/etc/aved"); }
-DaemonConfig parse_text(const std::string& s) { return ave::daemon::parse_daemon_config_text(s, "aved.json", "/etc/aved"); }
+DaemonConfig parse(const json& j) { return ave::ingest::config::parse_daemon_config_text(j.dump(), "aved.json", "/etc/aved"); }
+DaemonConfig parse_text(const std::string& s) { return ave::ingest::config::parse_daemon_config_text(s, "aved.json", "/etc/aved"); }
 
 // The message parse() throws for `j`, or "" when it parses.
 std::string error_of(const json& j) {
   try {
     (void)parse(j);
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_EQ(e.input(), "aved.json");
     return e.what();
   }
@@ -31,7 +31,7 @@ std::string error_of(const json& j) {
 std::string error_of_text(const std::string& s) {
   try {
     (void)parse_text(s);
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     return e.what();
   }
   return "";
@@ -42,11 +42,11 @@ json phone(const std::string& id = "P1") { return {{"id", id}, {"kind", "phone"}
 TEST(DaemonConfig, EmptyObjectGivesDocumentedDefaults) {
   const DaemonConfig c = parse(json::object());
   EXPECT_EQ(c.user, "aved");
-  EXPECT_EQ(c.log_level, ave::daemon::LogLevel::info);
+  EXPECT_EQ(c.log_level, ave::ingest::config::LogLevel::info);
   EXPECT_EQ(c.store.path, "/var/lib/aved/ave.sqlite");
   EXPECT_TRUE(c.recording.enabled);
   EXPECT_EQ(c.recording.dir, "/var/log/aved/recordings");
-  EXPECT_EQ(c.recording.compression, ave::daemon::Compression::zstd);
+  EXPECT_EQ(c.recording.compression, ave::ingest::config::Compression::zstd);
   EXPECT_EQ(c.recording.chunk_bytes, 4u << 20);
   EXPECT_FALSE(c.recording.fsync_each_chunk);
   EXPECT_EQ(c.publish.socket, "/run/aved/aved.sock");
@@ -62,7 +62,7 @@ TEST(DaemonConfig, EmptyObjectGivesDocumentedDefaults) {
   EXPECT_EQ(c.queues.frame_bytes_capacity, 256u << 20);
   EXPECT_EQ(c.queues.subscriber_capacity, 256u);
   EXPECT_TRUE(c.sources.aoa.enabled);
-  EXPECT_EQ(c.sources.aoa.vendor_ids, ave::daemon::AoaSource::default_vendor_ids());
+  EXPECT_EQ(c.sources.aoa.vendor_ids, ave::ingest::config::AoaSource::default_vendor_ids());
   EXPECT_EQ(c.sources.aoa.vendor_ids.front(), 0x18d1);
   EXPECT_TRUE(c.sources.hid_enabled);
   EXPECT_TRUE(c.devices.empty());
@@ -77,8 +77,8 @@ TEST(DaemonConfig, DeviceDefaults) {
   EXPECT_TRUE(c.devices[0].imu);
   EXPECT_FALSE(c.devices[1].imu);
   EXPECT_FALSE(c.devices[1].platform);
-  EXPECT_EQ(c.devices[2].platform, ave::daemon::Platform::rig);
-  EXPECT_EQ(c.devices[0].clock.to_string(), ave::fusion::ClockModelOptions{}.to_string());
+  EXPECT_EQ(c.devices[2].platform, ave::ingest::config::Platform::rig);
+  EXPECT_EQ(c.devices[0].clock.to_string(), ave::fusion::clock::ClockModelOptions{}.to_string());
   EXPECT_EQ(c.find_device("cam"), &c.devices[1]);
   EXPECT_EQ(c.find_device("nope"), nullptr);
 }
@@ -92,7 +92,7 @@ TEST(DaemonConfig, RelativePathsResolveAgainstTheFilesDirectory) {
                                 {"publish", {{"tcp", {{"token_file", "tok"}}}}}});
   EXPECT_EQ(c.store.path, "/etc/aved/db/ave.sqlite");
   EXPECT_EQ(c.recording.dir, "/etc/rec");
-  const auto& w = std::get<ave::daemon::WorldCache>(c.world);
+  const auto& w = std::get<ave::ingest::config::WorldCache>(c.world);
   EXPECT_EQ(w.cache, "/etc/aved/worlds/munich.aveworld");
   EXPECT_EQ(w.name, "munich");
   EXPECT_EQ(*c.geoid_grid, "/usr/share/egm96-5.pgm");
@@ -276,8 +276,8 @@ TEST(DaemonConfig, NonLoopbackBindWithTokenIsAccepted) {
 }
 
 TEST(DaemonConfig, PhoneMountsGiveProperRotations) {
-  using ave::daemon::Facing;
-  using ave::daemon::phone_R_B_C;
+  using ave::ingest::config::Facing;
+  using ave::ingest::config::phone_R_B_C;
   // Back camera, portrait: image x along body x, image y down (-y_B), looking out the back (-z_B).
   EXPECT_EQ(phone_R_B_C(Facing::back, 0), (std::array<double, 9>{1, 0, 0, 0, -1, 0, 0, 0, -1}));
   EXPECT_EQ(phone_R_B_C(Facing::front, 0), (std::array<double, 9>{-1, 0, 0, 0, -1, 0, 0, 0, 1}));
@@ -307,23 +307,23 @@ TEST(DaemonConfig, ClockOptionsReachTheFusionModule) {
   EXPECT_EQ(c.devices[0].clock.window_ns, 30'000'000'000);
   EXPECT_DOUBLE_EQ(c.devices[0].clock.max_drift_ppm, 250.5);
   EXPECT_EQ(c.devices[0].clock.jump_confirm_points, 5);
-  EXPECT_EQ(c.devices[0].clock.bucket_ns, ave::fusion::ClockModelOptions{}.bucket_ns);
+  EXPECT_EQ(c.devices[0].clock.bucket_ns, ave::fusion::clock::ClockModelOptions{}.bucket_ns);
 }
 
 TEST(DaemonConfig, ShippedExampleParses) {
   const fs::path example = ave::test::source_dir() / "systemd" / "aved.example.json";
-  const DaemonConfig c = ave::daemon::load_daemon_config(example);
+  const DaemonConfig c = ave::ingest::config::load_daemon_config(example);
   EXPECT_EQ(c.source, example);
   EXPECT_EQ(c.user, "aved");
   ASSERT_EQ(c.devices.size(), 4u);
-  EXPECT_TRUE(std::holds_alternative<ave::daemon::WorldAnchor>(c.world));
+  EXPECT_TRUE(std::holds_alternative<ave::ingest::config::WorldAnchor>(c.world));
   ASSERT_EQ(c.sources.v4l2.size(), 1u);
   ASSERT_TRUE(c.sources.tcp.token_file);
   // The rig's group takes its IMU from the imu device only.
   int imus = 0;
   for (const auto& d : c.devices) imus += (d.fusion_group == "rig0" && d.imu) ? 1 : 0;
   EXPECT_EQ(imus, 1);
-  EXPECT_EQ(c, ave::daemon::parse_daemon_config_text(c.to_json(), "printed", "/"));
+  EXPECT_EQ(c, ave::ingest::config::parse_daemon_config_text(c.to_json(), "printed", "/"));
 }
 
 TEST(DaemonConfig, RoundTripThroughToJson) {
@@ -347,7 +347,7 @@ TEST(DaemonConfig, RoundTripThroughToJson) {
   EXPECT_EQ(a.publish.socket_mode, 0640u);
   EXPECT_EQ(a.sources.aoa.vendor_ids, std::vector<std::uint16_t>{0x04e8});
   const std::string text = a.to_json();
-  const DaemonConfig b = ave::daemon::parse_daemon_config_text(text, "printed", "/elsewhere");
+  const DaemonConfig b = ave::ingest::config::parse_daemon_config_text(text, "printed", "/elsewhere");
   EXPECT_EQ(a, b);
   EXPECT_EQ(text, b.to_json());
   // Every key is printed: the defaults the file left out are visible.
@@ -365,26 +365,26 @@ TEST(DaemonConfig, RoundTripThroughToJson) {
 TEST(DaemonConfig, LoadReportsUnreadableFiles) {
   ave::test::ScratchDir dir;
   try {
-    (void)ave::daemon::load_daemon_config(dir / "missing.json");
+    (void)ave::ingest::config::load_daemon_config(dir / "missing.json");
     FAIL() << "no error";
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_EQ(e.input(), (dir / "missing.json").string());
     EXPECT_NE(std::string(e.what()).find("no such file"), std::string::npos);
   }
-  EXPECT_THROW((void)ave::daemon::load_daemon_config(dir.path()), ave::InputError);
+  EXPECT_THROW((void)ave::ingest::config::load_daemon_config(dir.path()), ave::base::core::InputError);
   {
     std::ofstream(dir / "aved.json") << R"({"store": {"path": "ave.sqlite"}, "devices": [{"id": "x", "kind": "gnss", "extrinsics": 1}]})";
   }
   try {
-    (void)ave::daemon::load_daemon_config(dir / "aved.json");
+    (void)ave::ingest::config::load_daemon_config(dir / "aved.json");
     FAIL() << "no error";
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_EQ(std::string(e.what()), (dir / "aved.json").string() + ": devices[0].extrinsics: expected an object, got a number");
   }
   {
     std::ofstream(dir / "ok.json") << R"({"store": {"path": "ave.sqlite"}})";
   }
-  EXPECT_EQ(ave::daemon::load_daemon_config(dir / "ok.json").store.path, dir / "ave.sqlite");
+  EXPECT_EQ(ave::ingest::config::load_daemon_config(dir / "ok.json").store.path, dir / "ave.sqlite");
 }
 
 } // namespace

@@ -1,12 +1,12 @@
 // The daemon as a program: `aved run` with phones over TCP, its recording replayed by
 // `aved replay`, configuration errors, signals, kill -9.
-#include "ave/core/temp_dir.hpp"
-#include "ave/devices/framing_protocol.hpp"
-#include "ave/devices/tcp_device_client.hpp"
-#include "ave/ingest/synthetic_phone.hpp"
-#include "ave/pipeline/store_digest.hpp"
-#include "ave/publish/subscriber.hpp"
-#include "ave/store/store.hpp"
+#include "ave/base/core/temp_dir.hpp"
+#include "devices/framing/framing_protocol.hpp"
+#include "devices/framing/tcp_device_client.hpp"
+#include "ingest/synthetic/synthetic_phone.hpp"
+#include "ingest/pipeline/store_digest.hpp"
+#include "ingest/publish/subscriber.hpp"
+#include "ingest/store/store.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -26,7 +26,7 @@
 
 extern char** environ;
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
@@ -94,9 +94,9 @@ std::vector<std::string> as_daemon_user(std::vector<std::string> argv) {
   return out;
 }
 
-const ingest::SyntheticPhoneLog& phone_log() {
-  static const ingest::SyntheticPhoneLog log = [] {
-    ingest::SyntheticPhoneOptions o;
+const ingest::synthetic::SyntheticPhoneLog& phone_log() {
+  static const ingest::synthetic::SyntheticPhoneLog log = [] {
+    ingest::synthetic::SyntheticPhoneOptions o;
     o.duration_s = 20;
     o.seed = 11;
     o.start_W_m = Eigen::Vector3d(0, 0, 10);
@@ -104,7 +104,7 @@ const ingest::SyntheticPhoneLog& phone_log() {
     o.photo_height_px = 48;
     o.photo_interval_s = 2;
     o.device = "phone-11";
-    return ingest::simulate_phone(o, ingest::pattern_jpeg);
+    return ingest::synthetic::simulate_phone(o, ingest::synthetic::pattern_jpeg);
   }();
   return log;
 }
@@ -113,7 +113,7 @@ const ingest::SyntheticPhoneLog& phone_log() {
 struct SocketDir {
   fs::path path;
   SocketDir() {
-    path = make_temporary_directory("aved-");
+    path = base::core::make_temporary_directory("aved-");
     if (geteuid() == 0) fs::permissions(path, fs::perms::all);
   }
   ~SocketDir() {
@@ -144,10 +144,10 @@ struct Daemon {
   }
 
   // Connects, retrying while the daemon starts.
-  std::optional<devices::TcpDeviceClient> connect() const {
+  std::optional<devices::framing::TcpDeviceClient> connect() const {
     for (int i = 0; i < 100; ++i) {
       try {
-        return devices::TcpDeviceClient("127.0.0.1", port);
+        return devices::framing::TcpDeviceClient("127.0.0.1", port);
       } catch (const std::exception&) {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
       }
@@ -164,13 +164,13 @@ struct Daemon {
 
 // An orderly close: FIN, then read until the daemon closes too. (close() with the daemon's HELLO
 // ack unread would send a reset, and a reset may discard what the daemon has not read yet.)
-void finish(devices::TcpDeviceClient& c) {
+void finish(devices::framing::TcpDeviceClient& c) {
   c.shutdown_send();
   for (int i = 0; i < 100 && !c.host_closed(); ++i) c.receive(std::chrono::milliseconds(50));
   c.close();
 }
 
-void send_phone(devices::TcpDeviceClient& c, std::size_t from = 0, std::size_t to = SIZE_MAX) {
+void send_phone(devices::framing::TcpDeviceClient& c, std::size_t from = 0, std::size_t to = SIZE_MAX) {
   const auto& m = phone_log().messages;
   to = std::min(to, m.size());
   for (std::size_t i = from; i < to; ++i) {
@@ -190,10 +190,10 @@ TEST(Aved, LivePhoneOverTcpIsStoredPublishedRecordedAndItsReplayGivesTheSamePose
   ASSERT_TRUE(client) << slurp(d.dir / "err.txt");
 
   std::atomic<std::uint64_t> published{0};
-  publish::SubscriberOptions so;
-  so.endpoint = publish::parse_endpoint(d.socket.string());
-  so.on_frame = [&](const publish::PublishedFrame&) { ++published; };
-  publish::Subscriber subscriber(so);
+  ingest::publish::SubscriberOptions so;
+  so.endpoint = ingest::publish::parse_endpoint(d.socket.string());
+  so.on_frame = [&](const ingest::publish::PublishedFrame&) { ++published; };
+  ingest::publish::Subscriber subscriber(so);
 
   send_phone(*client);
   finish(*client);
@@ -203,7 +203,7 @@ TEST(Aved, LivePhoneOverTcpIsStoredPublishedRecordedAndItsReplayGivesTheSamePose
   ASSERT_EQ(aved.wait(), 0) << slurp(d.dir / "err.txt");
   subscriber.stop();
 
-  auto store = store::Store::open(d.dir / "ave.sqlite", {store::OpenMode::read_only});
+  auto store = ingest::store::Store::open(d.dir / "ave.sqlite", {ingest::store::OpenMode::read_only});
   const auto frames = store.frames_after(0);
   EXPECT_EQ(frames.size(), phone_log().truth.size());
   EXPECT_EQ(store.poses_after(0).size(), phone_log().truth.size());
@@ -249,7 +249,7 @@ TEST(Aved, APhoneThatDropsMidPacketAndReconnectsLosesNothingAccepted) {
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   aved.signal(SIGTERM);
   ASSERT_EQ(aved.wait(), 0) << slurp(d.dir / "err.txt");
-  auto store = store::Store::open(d.dir / "ave.sqlite", {store::OpenMode::read_only});
+  auto store = ingest::store::Store::open(d.dir / "ave.sqlite", {ingest::store::OpenMode::read_only});
   EXPECT_EQ(store.frames_after(0).size(), phone_log().truth.size());  // every frame of both connections
   EXPECT_EQ(store.poses_after(0).size(), phone_log().truth.size());
   EXPECT_NE(slurp(d.dir / "err.txt").find("disconnected"), std::string::npos);
@@ -275,7 +275,7 @@ TEST(Aved, KillNineLeavesARecordingThatReplaysToItsLastChunk) {
   EXPECT_GT(digest.at("messages").get<std::size_t>(), 0u);
   EXPECT_FALSE(digest.at("log_complete").get<bool>());
   // The store the daemon wrote is intact too: SQLite's journal made every committed batch durable.
-  auto store = store::Store::open(d.dir / "ave.sqlite", {store::OpenMode::read_only});
+  auto store = ingest::store::Store::open(d.dir / "ave.sqlite", {ingest::store::OpenMode::read_only});
   EXPECT_TRUE(store.info().ok());
 }
 
@@ -305,4 +305,4 @@ TEST(Aved, RefusesToRunAsRoot) {
 }
 
 } // namespace
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -1,15 +1,15 @@
-#include "ave/pipeline/input_queue.hpp"
+#include "ingest/pipeline/input_queue.hpp"
 
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <thread>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
-DeviceMessage gyro(std::int64_t host_ns, const std::string& device = "d") {
-  GyroSample g;
+base::core::DeviceMessage gyro(std::int64_t host_ns, const std::string& device = "d") {
+  base::core::GyroSample g;
   g.t.host_ns = host_ns;
   g.t.device_ns = host_ns;
   return {device, g};
@@ -25,7 +25,7 @@ TEST(InputQueue, FullQueueBlocksTheProducerAndLosesNothing) {
   std::int64_t expected = 1;
   while (expected <= n) {
     for (auto& m : hub->pop_batch(3, std::chrono::milliseconds(100))) {
-      EXPECT_EQ(std::get<GyroSample>(m.payload).t.host_ns, expected);
+      EXPECT_EQ(std::get<base::core::GyroSample>(m.payload).t.host_ns, expected);
       ++expected;
     }
   }
@@ -40,7 +40,7 @@ TEST(InputQueue, FullQueueBlocksTheProducerAndLosesNothing) {
 TEST(InputQueue, FrameBytesBoundTheQueue) {
   auto hub = std::make_shared<InputHub>();
   auto q = hub->add_queue("camera", QueueLimits{1000, 32u << 20}, hub);
-  CameraFrame f;
+  base::core::CameraFrame f;
   f.timing.exposure_start.host_ns = 1;
   f.data.assign(12u << 20, 0xAB);
   ASSERT_TRUE(q->push({"cam", f}));
@@ -82,7 +82,7 @@ TEST(InputHub, MergesQueuesByHostArrivalTime) {
   const auto batch = hub->pop_batch(100, std::chrono::milliseconds(10));
   ASSERT_EQ(batch.size(), 7u);
   std::vector<std::pair<std::int64_t, std::string>> got;
-  for (const auto& m : batch) got.emplace_back(host_time_ns(m.payload), m.device);
+  for (const auto& m : batch) got.emplace_back(base::core::host_time_ns(m.payload), m.device);
   const std::vector<std::pair<std::int64_t, std::string>> want{{1, "a"}, {2, "b"}, {3, "b"}, {4, "a"}, {5, "a"}, {5, "b"}, {6, "b"}};
   EXPECT_EQ(got, want);  // equal times: the queue added first
 }
@@ -93,4 +93,4 @@ TEST(InputQueue, RefusesLimitsThatCannotHoldOneFrame) {
 }
 
 } // namespace
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

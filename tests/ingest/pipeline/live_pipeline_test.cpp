@@ -1,7 +1,7 @@
-#include "ave/pipeline/live_pipeline.hpp"
+#include "ingest/pipeline/live_pipeline.hpp"
 
-#include "ave/geo/geoid.hpp"
-#include "ave/ingest/synthetic_phone.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ingest/synthetic/synthetic_phone.hpp"
 #include "pipeline_test_util.hpp"
 #include "test_support.hpp"
 
@@ -9,17 +9,17 @@
 
 #include <thread>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
-ingest::SyntheticPhoneLog phone(std::uint64_t seed) {
-  ingest::SyntheticPhoneOptions o;
+ingest::synthetic::SyntheticPhoneLog phone(std::uint64_t seed) {
+  ingest::synthetic::SyntheticPhoneOptions o;
   o.duration_s = 20;
   o.seed = seed;
   o.start_W_m = Eigen::Vector3d(10.0 * static_cast<double>(seed), 0, 10);
   o.photo_width_px = 32;
   o.photo_height_px = 24;
-  return ingest::simulate_phone(o, ingest::pattern_jpeg);
+  return ingest::synthetic::simulate_phone(o, ingest::synthetic::pattern_jpeg);
 }
 
 struct LiveCollect final : PosedFrameSubscriber {
@@ -30,12 +30,12 @@ struct LiveCollect final : PosedFrameSubscriber {
 // A source that replays a prepared message list from its own thread, as fast as it is let.
 class ListSource final : public DeviceSource {
 public:
-  explicit ListSource(std::vector<DeviceMessage> m) : messages_(std::move(m)) {}
+  explicit ListSource(std::vector<base::core::DeviceMessage> m) : messages_(std::move(m)) {}
   std::string name() const override { return "list " + (messages_.empty() ? std::string() : messages_.front().device); }
   void start(DeliverFn deliver) override {
     thread_ = std::thread([this, deliver] {
       for (auto& m : messages_)
-        if (!deliver(DeviceMessage(m))) return;
+        if (!deliver(base::core::DeviceMessage(m))) return;
       done_ = true;
     });
   }
@@ -45,19 +45,19 @@ public:
   bool done() const { return done_; }
 
 private:
-  std::vector<DeviceMessage> messages_;
+  std::vector<base::core::DeviceMessage> messages_;
   std::thread thread_;
   std::atomic<bool> done_{false};
 };
 
 TEST(LivePipeline, ThreePhonesAtOnceLoseNothingAndAreAllPosed) {
   test::ScratchDir dir;
-  auto store = store::Store::open(dir / "live.db");
-  const std::vector<ingest::SyntheticPhoneLog> logs{phone(1), phone(2), phone(3)};
+  auto store = ingest::store::Store::open(dir / "live.db");
+  const std::vector<ingest::synthetic::SyntheticPhoneLog> logs{phone(1), phone(2), phone(3)};
   PipelineOptions o;
   o.world = test_util::add_test_world(store);
   o.clock_anchor = {logs[0].utc_ns_at_host_epoch, logs[0].host_epoch_ns};
-  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
   LiveCollect c;
   core.add_subscriber(&c);
   LivePipelineOptions lo;
@@ -87,16 +87,16 @@ TEST(LivePipeline, ThreePhonesAtOnceLoseNothingAndAreAllPosed) {
 
 TEST(LivePipeline, DevicesBeyondTheLimitAreRefusedAndCounted) {
   test::ScratchDir dir;
-  auto store = store::Store::open(dir / "live.db");
+  auto store = ingest::store::Store::open(dir / "live.db");
   PipelineOptions o;
   o.world = test_util::add_test_world(store);
-  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
   LivePipelineOptions lo;
   lo.max_devices = 2;
   LivePipeline live(core, lo);
   live.start();
   for (int d = 0; d < 5; ++d) {
-    GyroSample g;
+    base::core::GyroSample g;
     g.t.host_ns = 1000 + d;
     const bool taken = live.deliver({"dev" + std::to_string(d), g});
     EXPECT_EQ(taken, d < 2);
@@ -107,4 +107,4 @@ TEST(LivePipeline, DevicesBeyondTheLimitAreRefusedAndCounted) {
 }
 
 } // namespace
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -1,8 +1,8 @@
-#include "ave/pipeline/pipeline_core.hpp"
-#include "ave/pipeline/store_digest.hpp"
+#include "ingest/pipeline/pipeline_core.hpp"
+#include "ingest/pipeline/store_digest.hpp"
 
-#include "ave/geo/geoid.hpp"
-#include "ave/ingest/synthetic_phone.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ingest/synthetic/synthetic_phone.hpp"
 #include "pipeline_test_util.hpp"
 #include "test_support.hpp"
 
@@ -12,17 +12,17 @@
 #include <cmath>
 #include <numbers>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
-const ingest::SyntheticPhoneLog& core_phone_log() {
-  static const ingest::SyntheticPhoneLog log = [] {
-    ingest::SyntheticPhoneOptions o;
+const ingest::synthetic::SyntheticPhoneLog& core_phone_log() {
+  static const ingest::synthetic::SyntheticPhoneLog log = [] {
+    ingest::synthetic::SyntheticPhoneOptions o;
     o.duration_s = 30;
     o.start_W_m = Eigen::Vector3d(0, 0, 10);
     o.photo_width_px = 64;
     o.photo_height_px = 48;
-    return ingest::simulate_phone(o, ingest::pattern_jpeg);
+    return ingest::synthetic::simulate_phone(o, ingest::synthetic::pattern_jpeg);
   }();
   return log;
 }
@@ -33,25 +33,25 @@ struct CoreCollect final : PosedFrameSubscriber {
 };
 struct CountRecorder final : MessageRecorder {
   std::size_t n = 0;
-  void record(const DeviceMessage&) override { ++n; }
+  void record(const base::core::DeviceMessage&) override { ++n; }
 };
 
 // Runs the log through a core in batches of `batch` messages; returns the published frames.
-std::vector<PosedFrameEvent> run(const std::filesystem::path& db, const std::vector<DeviceMessage>& messages, std::size_t batch,
+std::vector<PosedFrameEvent> run(const std::filesystem::path& db, const std::vector<base::core::DeviceMessage>& messages, std::size_t batch,
                                  PipelineCounters* counters = nullptr) {
-  auto store = store::Store::open(db);
+  auto store = ingest::store::Store::open(db);
   PipelineOptions o;
   o.world = test_util::add_test_world(store);
-  o.session_kind = store::SessionKind::replay;
+  o.session_kind = ingest::store::SessionKind::replay;
   o.clock_anchor = {core_phone_log().utc_ns_at_host_epoch, core_phone_log().host_epoch_ns};
-  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
   CoreCollect c;
   CountRecorder r;
   core.add_subscriber(&c);
   core.set_recorder(&r);
   for (std::size_t i = 0; i < messages.size(); i += batch) {
     const std::size_t n = std::min(batch, messages.size() - i);
-    core.process_batch(std::span<const DeviceMessage>(messages.data() + i, n));
+    core.process_batch(std::span<const base::core::DeviceMessage>(messages.data() + i, n));
   }
   core.finish();
   EXPECT_EQ(r.n, messages.size());
@@ -89,7 +89,7 @@ TEST(PipelineCore, PosesEveryFrameOfASimulatedPhoneNearTheTruth) {
   EXPECT_EQ(dc.hellos, 1u);
   EXPECT_EQ(counters.messages, log.messages.size());
 
-  auto store = store::Store::open(dir / "a.db", {store::OpenMode::read_only});
+  auto store = ingest::store::Store::open(dir / "a.db", {ingest::store::OpenMode::read_only});
   const auto stored = store.frames_of_session(frames.front().session_id);
   EXPECT_EQ(stored.size(), log.truth.size());
   EXPECT_EQ(store.poses_of_frame(frames.front().frame_id).size(), 1u);
@@ -113,12 +113,12 @@ TEST(PipelineCore, MalformedFramesAndSamplesAreCountedAndTheRestGoesOn) {
   const std::string dev = core_phone_log().device;
   std::size_t corrupted = 0, nan_samples = 0;
   for (auto& m : messages) {
-    if (auto* f = std::get_if<CameraFrame>(&m.payload); f && corrupted < 2) {
+    if (auto* f = std::get_if<base::core::CameraFrame>(&m.payload); f && corrupted < 2) {
       if (corrupted == 0) f->data.resize(2);      // truncated
       else f->width_px = 1 << 20;                  // absurd size
       ++corrupted;
     }
-    if (auto* g = std::get_if<GyroSample>(&m.payload); g && nan_samples < 5 && g->t.host_ns % 7 == 0) {
+    if (auto* g = std::get_if<base::core::GyroSample>(&m.payload); g && nan_samples < 5 && g->t.host_ns % 7 == 0) {
       g->omega_B_rad_s.x() = std::numeric_limits<double>::quiet_NaN();
       ++nan_samples;
     }
@@ -136,7 +136,7 @@ TEST(PipelineCore, MalformedFramesAndSamplesAreCountedAndTheRestGoesOn) {
 TEST(PipelineCore, DevicesWithoutIntrinsicsAreStoredButNotPosed) {
   auto messages = core_phone_log().messages;
   for (auto& m : messages)
-    if (auto* f = std::get_if<CameraFrame>(&m.payload)) f->fx_px = f->fy_px = 0;
+    if (auto* f = std::get_if<base::core::CameraFrame>(&m.payload)) f->fx_px = f->fy_px = 0;
   test::ScratchDir dir;
   PipelineCounters counters;
   const auto frames = run(dir / "a.db", messages, 64, &counters);
@@ -153,7 +153,7 @@ TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
     std::visit(
         [&](auto& p) {
           using T = std::decay_t<decltype(p)>;
-          if constexpr (std::is_same_v<T, CameraFrame>) {
+          if constexpr (std::is_same_v<T, base::core::CameraFrame>) {
             if (i < half) ++frames_before;
             if (i >= half) p.timing.exposure_start.device_ns -= 100'000'000'000;
           } else {
@@ -163,15 +163,15 @@ TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
         messages[i].payload);
   }
   test::ScratchDir dir;
-  auto store = store::Store::open(dir / "a.db");
+  auto store = ingest::store::Store::open(dir / "a.db");
   PipelineOptions o;
   o.world = test_util::add_test_world(store);
   o.clock_anchor = {core_phone_log().utc_ns_at_host_epoch, core_phone_log().host_epoch_ns};
-  PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+  PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
   CoreCollect c;
   core.add_subscriber(&c);
   for (std::size_t i = 0; i < messages.size(); i += 64)
-    core.process_batch(std::span<const DeviceMessage>(messages.data() + i, std::min<std::size_t>(64, messages.size() - i)));
+    core.process_batch(std::span<const base::core::DeviceMessage>(messages.data() + i, std::min<std::size_t>(64, messages.size() - i)));
   const auto* est = core.estimator(core_phone_log().device);
   ASSERT_NE(est, nullptr);
   const auto* clock = est->clock(core_phone_log().device);
@@ -185,4 +185,4 @@ TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
 }
 
 } // namespace
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -3,7 +3,7 @@
 // replay_logs/<name>.expected.json says, so any change in behaviour shows as a diff there.
 // AVE_UPDATE_GOLDENS=1 rewrites the expected files (then review the diff and commit it).
 // The poses are also checked against the simulator's truth (<name>.truth.json).
-#include "ave/store/store.hpp"
+#include "ingest/store/store.hpp"
 #include "test_support.hpp"
 
 #include <Eigen/Geometry>
@@ -16,7 +16,7 @@
 #include <map>
 #include <numbers>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
@@ -61,7 +61,7 @@ TEST_P(ReplayLogs, ReplayMatchesItsGoldenDigestAndTheTruth) {
   const auto truth = read_json(dir / (GetParam() + ".truth.json"));
   std::map<std::uint64_t, nlohmann::json> by_frame;
   for (const auto& t : truth) by_frame[t.at("device_frame_number").get<std::uint64_t>()] = t;
-  auto store = store::Store::open(scratch / "replay.db", {store::OpenMode::read_only});
+  auto store = ingest::store::Store::open(scratch / "replay.db", {ingest::store::OpenMode::read_only});
   double sum_p2 = 0, sum_r2 = 0;
   std::size_t n = 0;
   for (const auto& f : store.frames_after(0)) {
@@ -96,4 +96,4 @@ INSTANTIATE_TEST_SUITE_P(Bundled, ReplayLogs, ::testing::ValuesIn(bundled_logs()
                          });
 
 } // namespace
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

@@ -1,30 +1,30 @@
-#include "ave/pipeline/recording_sink.hpp"
-#include "ave/pipeline/replay.hpp"
-#include "ave/pipeline/store_digest.hpp"
+#include "ingest/pipeline/recording_sink.hpp"
+#include "ingest/pipeline/replay.hpp"
+#include "ingest/pipeline/store_digest.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/ingest/synthetic_phone.hpp"
-#include "ave/recording/device_log.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ingest/synthetic/synthetic_phone.hpp"
+#include "ingest/recording/device_log.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
 
 #include <fstream>
 
-namespace ave::pipeline {
+namespace ave::ingest::pipeline {
 namespace {
 
-const ingest::SyntheticPhoneLog& replay_phone_log() {
-  static const ingest::SyntheticPhoneLog log = [] {
-    ingest::SyntheticPhoneOptions o;
+const ingest::synthetic::SyntheticPhoneLog& replay_phone_log() {
+  static const ingest::synthetic::SyntheticPhoneLog log = [] {
+    ingest::synthetic::SyntheticPhoneOptions o;
     o.duration_s = 20;
     o.seed = 7;
     o.start_W_m = Eigen::Vector3d(5, -3, 12);
     o.photo_width_px = 64;
     o.photo_height_px = 48;
     o.photo_interval_s = 2;
-    return ingest::simulate_phone(o, ingest::pattern_jpeg);
+    return ingest::synthetic::simulate_phone(o, ingest::synthetic::pattern_jpeg);
   }();
   return log;
 }
@@ -45,7 +45,7 @@ SessionDescription description() {
 }
 
 void write_log(const std::filesystem::path& path, std::size_t chunk_bytes = 64 * 1024) {
-  recording::DeviceLogOptions o;
+  ingest::recording::DeviceLogOptions o;
   o.mcap.chunk_size_bytes = chunk_bytes;
   LogRecorder rec(path, description(), o);
   for (const auto& m : replay_phone_log().messages) rec.record(m);
@@ -63,9 +63,9 @@ struct Replayed {
 Replayed replay(const std::filesystem::path& log, const std::filesystem::path& db, ReplayOptions o = {}) {
   Replayed r;
   {
-    auto store = store::Store::open(db);
+    auto store = ingest::store::Store::open(db);
     PublishedDigest published;
-    r.result = replay_log(log, store, std::make_shared<const geo::Egm96Geoid>(), {&published}, o);
+    r.result = replay_log(log, store, std::make_shared<const base::geo::Egm96Geoid>(), {&published}, o);
     r.published = published.hex();
     r.published_frames = published.frames();
   }
@@ -100,16 +100,16 @@ TEST(Replay, ReplayDoesWhatTheLiveCoreDidOnTheSameMessages) {
   // "Live": the core with the recorder attached, fed the messages directly.
   PublishedDigest live_published;
   {
-    auto store = store::Store::open(dir / "live.db");
+    auto store = ingest::store::Store::open(dir / "live.db");
     const auto s = description();
     PipelineOptions o;
     o.world = ensure_world(store, s.world, "test");
-    o.session_kind = store::SessionKind::replay;  // the same kind, so the rows compare
+    o.session_kind = ingest::store::SessionKind::replay;  // the same kind, so the rows compare
     o.session_label = "replay of live.mcap";
     o.clock_anchor = s.clock_anchor;
     o.devices = s.devices;
     o.recording_path = "live.mcap";
-    PipelineCore core(o, store, std::make_shared<const geo::Egm96Geoid>());
+    PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
     LogRecorder rec(dir / "live.mcap", s);
     core.set_recorder(&rec);
     core.add_subscriber(&live_published);
@@ -142,15 +142,15 @@ TEST(Replay, ALogCutShortReplaysUpToItsLastCompleteChunk) {
 
 TEST(Replay, ALogWithoutSessionDescriptionIsRefusedNamingIt) {
   test::ScratchDir dir;
-  recording::DeviceLogWriter w;
+  ingest::recording::DeviceLogWriter w;
   w.open(dir / "bare.mcap");
   w.write(replay_phone_log().messages.front());
   w.close();
-  auto store = store::Store::open(dir / "x.db");
+  auto store = ingest::store::Store::open(dir / "x.db");
   try {
-    replay_log(dir / "bare.mcap", store, std::make_shared<const geo::Egm96Geoid>(), {}, {});
+    replay_log(dir / "bare.mcap", store, std::make_shared<const base::geo::Egm96Geoid>(), {}, {});
     FAIL() << "replayed a log without a session description";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bare.mcap"), std::string::npos) << e.what();
   }
 }
@@ -158,9 +158,9 @@ TEST(Replay, ALogWithoutSessionDescriptionIsRefusedNamingIt) {
 TEST(Replay, NotAnMcapFileIsAnInputError) {
   test::ScratchDir dir;
   std::ofstream(dir / "junk.mcap") << "this is not a log";
-  auto store = store::Store::open(dir / "x.db");
-  EXPECT_THROW(replay_log(dir / "junk.mcap", store, std::make_shared<const geo::Egm96Geoid>(), {}, {}), InputError);
+  auto store = ingest::store::Store::open(dir / "x.db");
+  EXPECT_THROW(replay_log(dir / "junk.mcap", store, std::make_shared<const base::geo::Egm96Geoid>(), {}, {}), base::core::InputError);
 }
 
 } // namespace
-} // namespace ave::pipeline
+} // namespace ave::ingest::pipeline

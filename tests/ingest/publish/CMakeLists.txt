@@ -1,3 +1,3 @@
 ave_add_gtest(test_publish
   SOURCES publish_test.cpp
-  LIBS ave_publish ave_scene ave_core)
+  LIBS ave_ingest_publish ave_app_scene ave_base_core)

@@ -1,11 +1,11 @@
 // The published stream: codec (bit-exact round trip, bounds), the server over a unix socket and
 // TCP (modes, refusals, tokens, slow subscribers, many frames in order), the client (unknown
 // messages, bad servers, reconnects) and the viewer's LiveFrameSource.
-#include "ave/core/error.hpp"
-#include "ave/publish/protocol.hpp"
-#include "ave/publish/publisher.hpp"
-#include "ave/publish/subscriber.hpp"
-#include "ave/scene/live_source.hpp"
+#include "ave/base/core/error.hpp"
+#include "ingest/publish/protocol.hpp"
+#include "ingest/publish/publisher.hpp"
+#include "ingest/publish/subscriber.hpp"
+#include "ave/app/scene/live_source.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -30,7 +30,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-namespace pub = ave::publish;
+namespace pub = ave::ingest::publish;
 using namespace std::chrono_literals;
 
 pub::PublishedFrame make_frame(std::int64_t id, const std::string& device = "phone-1") {
@@ -484,7 +484,7 @@ TEST(PublishServer, SocketFileHasTheConfiguredMode) {
   }
   pub::PublisherOptions o = unix_options(dir / "bad.sock");
   o.unix_socket_mode = 01777;
-  EXPECT_THROW(pub::Publisher{o}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{o}, ave::base::core::InputError);
 }
 
 TEST(PublishServer, RefusesPathsThatAreNotStaleSockets) {
@@ -495,7 +495,7 @@ TEST(PublishServer, RefusesPathsThatAreNotStaleSockets) {
   try {
     pub::Publisher server(unix_options(file));
     ADD_FAILURE() << "a regular file was accepted as the socket path";
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("not a socket"), std::string::npos) << e.what();
     EXPECT_NE(e.input().find(file.string()), std::string::npos);
   }
@@ -505,7 +505,7 @@ TEST(PublishServer, RefusesPathsThatAreNotStaleSockets) {
   EXPECT_EQ(content, "precious");
   // A directory neither.
   fs::create_directory(dir / "d.sock");
-  EXPECT_THROW(pub::Publisher{unix_options(dir / "d.sock")}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{unix_options(dir / "d.sock")}, ave::base::core::InputError);
   // A socket left behind by a crashed run (nothing listening) is replaced.
   const fs::path stale = dir / "stale.sock";
   {
@@ -523,13 +523,13 @@ TEST(PublishServer, RefusesPathsThatAreNotStaleSockets) {
   RawClient probe(stale);
   EXPECT_TRUE(probe.connected());
   // A socket a live server listens on is not taken over.
-  EXPECT_THROW(pub::Publisher{unix_options(stale)}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{unix_options(stale)}, ave::base::core::InputError);
   // A path longer than sockaddr_un holds, or no listener at all: configuration errors.
-  EXPECT_THROW(pub::Publisher{unix_options(dir / std::string(120, 'x'))}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{unix_options(dir / std::string(120, 'x'))}, ave::base::core::InputError);
   pub::PublisherOptions none;
-  EXPECT_THROW(pub::Publisher{none}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{none}, ave::base::core::InputError);
   // A directory that does not exist: the socket cannot be made.
-  EXPECT_THROW(pub::Publisher{unix_options(dir / "missing" / "a.sock")}, ave::OutputError);
+  EXPECT_THROW(pub::Publisher{unix_options(dir / "missing" / "a.sock")}, ave::base::core::OutputError);
 }
 
 TEST(PublishServer, TcpOnLoopbackWithAndWithoutToken) {
@@ -608,13 +608,13 @@ TEST(PublishServer, NonLoopbackTcpNeedsAToken) {
   try {
     pub::Publisher server(o);
     ADD_FAILURE() << "a TCP listener on all interfaces without a token was accepted";
-  } catch (const ave::InputError& e) {
+  } catch (const ave::base::core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("token"), std::string::npos) << e.what();
   }
   o.tcp = pub::TcpListenOptions{"::", 0};
-  EXPECT_THROW(pub::Publisher{o}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{o}, ave::base::core::InputError);
   o.tcp = pub::TcpListenOptions{"not-an-address", 0};
-  EXPECT_THROW(pub::Publisher{o}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{o}, ave::base::core::InputError);
   // With a token it listens.
   o.tcp = pub::TcpListenOptions{"0.0.0.0", 0};
   o.token = "secret";
@@ -624,7 +624,7 @@ TEST(PublishServer, NonLoopbackTcpNeedsAToken) {
   const ave::test::ScratchDir dir;
   pub::PublisherOptions both = unix_options(dir / "a.sock");
   both.tcp = pub::TcpListenOptions{"0.0.0.0", 0};
-  EXPECT_THROW(pub::Publisher{both}, ave::InputError);
+  EXPECT_THROW(pub::Publisher{both}, ave::base::core::InputError);
   EXPECT_FALSE(fs::exists(fs::symlink_status(dir / "a.sock")));
 }
 
@@ -905,7 +905,7 @@ TEST(PublishClient, ParsesEndpoints) {
   EXPECT_EQ(e.host, "::1");
   EXPECT_EQ(e.to_string(), "[::1]:7400");
   for (const char* bad : {"", "host", "host:", ":80", "host:0", "host:65536", "host:80x", "::1:80", "unix:", "[::1:80"})
-    EXPECT_THROW(pub::parse_endpoint(bad), ave::InputError) << bad;
+    EXPECT_THROW(pub::parse_endpoint(bad), ave::base::core::InputError) << bad;
 }
 
 // ---- the viewer's live source -----------------------------------------------------------------
@@ -915,7 +915,7 @@ TEST(LiveFrameSource, ConvertsPublishedFrames) {
   const double h = std::sqrt(0.5);
   f.q_W_C = {h, 0, h, 0};  // 90 degrees about y
   f.pose_source = "manual";
-  const ave::scene::PosedFrame p = ave::scene::to_posed_frame(f);
+  const ave::app::scene::PosedFrame p = ave::app::scene::to_posed_frame(f);
   EXPECT_EQ(p.frame_id, 42);
   EXPECT_EQ(p.time_ns, *f.utc_ns);
   EXPECT_EQ(p.image_path, fs::path(f.image_path));
@@ -935,7 +935,7 @@ TEST(LiveFrameSource, ConvertsPublishedFrames) {
   // (w, x, y, z) order kept: this q_W_C turns the camera's z (forward) into W's +x (east).
   const Eigen::Vector3d axis = p.pose.optical_axis_W();
   EXPECT_NEAR(axis.x(), 1.0, 1e-12);
-  EXPECT_EQ(p.pose_kind, ave::scene::PoseKind::manual);
+  EXPECT_EQ(p.pose_kind, ave::app::scene::PoseKind::manual);
   ASSERT_TRUE(p.covariance);
   EXPECT_EQ((*p.covariance)[7], (*f.covariance)[7]);
   EXPECT_FALSE(p.pose_partial);
@@ -944,20 +944,20 @@ TEST(LiveFrameSource, ConvertsPublishedFrames) {
   f.utc_ns.reset();
   f.pose_source = "exif";
   f.pose_partial = true;
-  const auto q = ave::scene::to_posed_frame(f);
+  const auto q = ave::app::scene::to_posed_frame(f);
   EXPECT_EQ(q.time_ns, f.host_ns);
-  EXPECT_EQ(q.pose_kind, ave::scene::PoseKind::exif);
+  EXPECT_EQ(q.pose_kind, ave::app::scene::PoseKind::exif);
   EXPECT_TRUE(q.pose_partial);
   f.pose_source = "visual_odometry_v9";
-  EXPECT_EQ(ave::scene::to_posed_frame(f).pose_kind, ave::scene::PoseKind::ekf);
+  EXPECT_EQ(ave::app::scene::to_posed_frame(f).pose_kind, ave::app::scene::PoseKind::ekf);
   f.pose_source = "synthetic";
-  EXPECT_EQ(ave::scene::to_posed_frame(f).pose_kind, ave::scene::PoseKind::synthetic);
+  EXPECT_EQ(ave::app::scene::to_posed_frame(f).pose_kind, ave::app::scene::PoseKind::synthetic);
   f.width_px = 0;
-  EXPECT_THROW(ave::scene::to_posed_frame(f), ave::InputError);
+  EXPECT_THROW(ave::app::scene::to_posed_frame(f), ave::base::core::InputError);
 }
 
-ave::world::WorldAnchor town_anchor() {
-  ave::world::WorldAnchor a;
+ave::world::model::WorldAnchor town_anchor() {
+  ave::world::model::WorldAnchor a;
   a.lat_deg = 43.7384;
   a.lon_deg = 7.4246;
   a.utm_zone = 32;
@@ -972,14 +972,14 @@ TEST(LiveFrameSource, PollsWhatArrivedFromTheDaemon) {
   po.replay_frames = 3;
   pub::Publisher server(po);
   for (int i = 1; i <= 3; ++i) server.publish(make_frame(i));
-  ave::scene::LiveSourceOptions lo;
+  ave::app::scene::LiveSourceOptions lo;
   lo.endpoint = sock.string();
   lo.world = town_anchor();
   lo.capacity = 64;
-  ave::scene::LiveFrameSource live(lo);
+  ave::app::scene::LiveFrameSource live(lo);
   EXPECT_EQ(live.describe(), "live " + sock.string());
   // The replayed frames, then new ones, in time order; nothing twice.
-  std::vector<ave::scene::PosedFrame> seen;
+  std::vector<ave::app::scene::PosedFrame> seen;
   ASSERT_TRUE(wait_until([&] {
     for (auto& f : live.poll()) seen.push_back(std::move(f));
     return seen.size() == 3;
@@ -1012,10 +1012,10 @@ TEST(LiveFrameSource, RefusesFramesOfAnotherWorldAndBoundsItsQueue) {
   pub::PublisherOptions po = unix_options(sock);
   po.hello.world = pub::WorldInfo{"elsewhere", 48.85, 2.35, 35, 31, true};
   pub::Publisher server(po);
-  ave::scene::LiveSourceOptions lo;
+  ave::app::scene::LiveSourceOptions lo;
   lo.endpoint = sock.string();
   lo.world = town_anchor();
-  ave::scene::LiveFrameSource other(lo);
+  ave::app::scene::LiveFrameSource other(lo);
   ASSERT_TRUE(wait_until([&] { return server.stats().subscribed == 1; }));
   server.publish(make_frame(1));
   ASSERT_TRUE(wait_until([&] { return other.counters().other_world == 1; }));
@@ -1023,7 +1023,7 @@ TEST(LiveFrameSource, RefusesFramesOfAnotherWorldAndBoundsItsQueue) {
   // Without a world to check against they are taken; the queue keeps the newest `capacity`.
   lo.world.reset();
   lo.capacity = 10;
-  ave::scene::LiveFrameSource any(lo);
+  ave::app::scene::LiveFrameSource any(lo);
   ASSERT_TRUE(wait_until([&] { return server.stats().subscribed == 2; }));
   for (int i = 2; i <= 31; ++i) server.publish(make_frame(i));
   ASSERT_TRUE(wait_until([&] { return any.counters().accepted == 30; }));
@@ -1032,23 +1032,23 @@ TEST(LiveFrameSource, RefusesFramesOfAnotherWorldAndBoundsItsQueue) {
   EXPECT_EQ(frames.front().frame_id, 22);
   EXPECT_EQ(frames.back().frame_id, 31);
   EXPECT_EQ(any.counters().queue_dropped, 20u);
-  ave::scene::LiveSourceOptions bad;
+  ave::app::scene::LiveSourceOptions bad;
   bad.endpoint = "nowhere";
-  EXPECT_THROW(ave::scene::LiveFrameSource{bad}, ave::InputError);
+  EXPECT_THROW(ave::app::scene::LiveFrameSource{bad}, ave::base::core::InputError);
 }
 
 TEST(LiveFrameSource, ChainedSourcesMergeInTimeOrder) {
-  auto a = std::make_unique<ave::scene::QueueFrameSource>("store x");
-  auto b = std::make_unique<ave::scene::QueueFrameSource>("live y");
-  ave::scene::QueueFrameSource* pa = a.get();
-  ave::scene::QueueFrameSource* pb = b.get();
-  std::vector<std::unique_ptr<ave::scene::FrameSource>> v;
+  auto a = std::make_unique<ave::app::scene::QueueFrameSource>("store x");
+  auto b = std::make_unique<ave::app::scene::QueueFrameSource>("live y");
+  ave::app::scene::QueueFrameSource* pa = a.get();
+  ave::app::scene::QueueFrameSource* pb = b.get();
+  std::vector<std::unique_ptr<ave::app::scene::FrameSource>> v;
   v.push_back(std::move(a));
   v.push_back(std::move(b));
-  ave::scene::ChainedFrameSource chain(std::move(v));
+  ave::app::scene::ChainedFrameSource chain(std::move(v));
   EXPECT_EQ(chain.describe(), "store x + live y");
   for (const auto& [id, t, q] : {std::tuple{1, 30, pa}, {2, 10, pb}, {3, 20, pa}}) {
-    ave::scene::PosedFrame f;
+    ave::app::scene::PosedFrame f;
     f.frame_id = id;
     f.time_ns = t;
     q->push(f);

@@ -2,10 +2,10 @@
 // and the files must be what Foxglove expects (JSON with JSON Schemas, CompressedImage layout).
 #include "recording_test_util.hpp"
 
-#include "ave/recording/device_log.hpp"
+#include "ingest/recording/device_log.hpp"
 #include "test_support.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -15,7 +15,7 @@
 #include <limits>
 #include <random>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 namespace {
 
 bool same_bits(double a, double b) {
@@ -25,24 +25,24 @@ bool same_bits(double a, double b) {
 bool same_bits(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return same_bits(a.x(), b.x()) && same_bits(a.y(), b.y()) && same_bits(a.z(), b.z());
 }
-bool same_time(const SampleTime& a, const SampleTime& b) { return a.device_ns == b.device_ns && a.host_ns == b.host_ns; }
+bool same_time(const base::core::SampleTime& a, const base::core::SampleTime& b) { return a.device_ns == b.device_ns && a.host_ns == b.host_ns; }
 
-bool same(const DeviceMessage& x, const DeviceMessage& y) {
+bool same(const base::core::DeviceMessage& x, const base::core::DeviceMessage& y) {
   if (x.device != y.device || x.payload.index() != y.payload.index()) return false;
   return std::visit(
       [&](const auto& a) -> bool {
         using T = std::decay_t<decltype(a)>;
         const T& b = std::get<T>(y.payload);
-        if constexpr (std::is_same_v<T, DeviceHello>) {
+        if constexpr (std::is_same_v<T, base::core::DeviceHello>) {
           return same_time(a.t, b.t) && a.kind == b.kind && a.make == b.make && a.model == b.model &&
                  a.serial == b.serial && a.platform == b.platform && a.config_json == b.config_json;
-        } else if constexpr (std::is_same_v<T, GyroSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::GyroSample>) {
           return same_time(a.t, b.t) && same_bits(a.omega_B_rad_s, b.omega_B_rad_s);
-        } else if constexpr (std::is_same_v<T, AccelSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
           return same_time(a.t, b.t) && same_bits(a.f_B_m_s2, b.f_B_m_s2);
-        } else if constexpr (std::is_same_v<T, MagSample>) {
+        } else if constexpr (std::is_same_v<T, base::core::MagSample>) {
           return same_time(a.t, b.t) && same_bits(a.m_B_uT, b.m_B_uT);
-        } else if constexpr (std::is_same_v<T, GnssFix>) {
+        } else if constexpr (std::is_same_v<T, base::core::GnssFix>) {
           return same_time(a.t, b.t) && same_bits(a.lat_deg, b.lat_deg) && same_bits(a.lon_deg, b.lon_deg) &&
                  same_bits(a.h_ellipsoid_m, b.h_ellipsoid_m) &&
                  same_bits(a.horizontal_accuracy_m, b.horizontal_accuracy_m) &&
@@ -99,15 +99,15 @@ private:
   std::size_t i_ = 0;
 };
 
-std::vector<DeviceMessage> sample_messages(int rounds) {
+std::vector<base::core::DeviceMessage> sample_messages(int rounds) {
   Doubles d;
-  std::vector<DeviceMessage> out;
+  std::vector<base::core::DeviceMessage> out;
   auto& rng = d.rng();
   for (int r = 0; r < rounds; ++r) {
     const std::string dev = r % 3 == 0 ? "pixel-7a" : (r % 3 == 1 ? "usb-0000:00:14.0-2/hid" : "rig 1 ü");
-    const SampleTime t{static_cast<std::int64_t>(rng()) >> 1, static_cast<std::int64_t>(1'000'000'000LL + r * 1000)};
+    const base::core::SampleTime t{static_cast<std::int64_t>(rng()) >> 1, static_cast<std::int64_t>(1'000'000'000LL + r * 1000)};
     if (r % 17 == 0) {
-      DeviceHello h;
+      base::core::DeviceHello h;
       h.t = t;
       h.kind = "phone";
       h.make = "Google";
@@ -116,11 +116,11 @@ std::vector<DeviceMessage> sample_messages(int rounds) {
       h.config_json = R"({"R_B_C":[1,0,0,0,1,0,0,0,1]})";
       out.push_back({dev, h});
     }
-    out.push_back({dev, GyroSample{t, d.vec()}});
-    out.push_back({dev, AccelSample{t, d.vec()}});
-    out.push_back({dev, MagSample{t, d.vec()}});
+    out.push_back({dev, base::core::GyroSample{t, d.vec()}});
+    out.push_back({dev, base::core::AccelSample{t, d.vec()}});
+    out.push_back({dev, base::core::MagSample{t, d.vec()}});
     if (r % 5 == 0) {
-      GnssFix g;
+      base::core::GnssFix g;
       g.t = t;
       g.lat_deg = d.next();
       g.lon_deg = d.next();
@@ -132,9 +132,9 @@ std::vector<DeviceMessage> sample_messages(int rounds) {
       out.push_back({dev, g});
     }
     if (r % 7 == 0) {
-      CameraFrame c;
+      base::core::CameraFrame c;
       c.timing.frame_id = r == 0 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(r);
-      c.timing.exposure_start = SampleTime{t.device_ns, t.host_ns};
+      c.timing.exposure_start = base::core::SampleTime{t.device_ns, t.host_ns};
       c.timing.exposure_ns = 8'333'333;
       c.encoding = r % 2 ? "jpeg" : "png";
       c.width_px = 640;
@@ -175,7 +175,7 @@ TEST_P(DeviceLogRoundTrip, EveryPayloadTypeIsBitExact) {
     ASSERT_LT(i, msgs.size());
     ASSERT_TRUE(same(e->message, msgs[i])) << "message " << i << " on " << e->topic;
     EXPECT_EQ(e->topic, device_topic(msgs[i].device, stream_of(msgs[i].payload)));
-    const std::int64_t host = host_time_ns(msgs[i].payload);
+    const std::int64_t host = base::core::host_time_ns(msgs[i].payload);
     EXPECT_EQ(e->log_time_ns, static_cast<std::uint64_t>(std::max<std::int64_t>(host, 0)));
     EXPECT_EQ(e->publish_time_ns, e->log_time_ns);
     ++i;
@@ -206,8 +206,8 @@ INSTANTIATE_TEST_SUITE_P(Compressions, DeviceLogRoundTrip,
                          test::compression_test_name);
 
 TEST(DeviceLog, CameraMessageHasTheCompressedImageLayout) {
-  CameraFrame c;
-  c.timing.exposure_start = SampleTime{5, 3'000'000'123};
+  base::core::CameraFrame c;
+  c.timing.exposure_start = base::core::SampleTime{5, 3'000'000'123};
   c.timing.frame_id = 9;
   c.data = {0xFF, 0xD8, 0xFF};
   const auto j = nlohmann::json::parse(encode_payload_json({"cam0", c}));
@@ -233,10 +233,10 @@ TEST(DeviceLog, PublishTimeUsesTheClockMapping) {
   };
   DeviceLogWriter w;
   w.open(dir / "p.mcap", o);
-  w.write({"d", GyroSample{SampleTime{50, 7000}, Eigen::Vector3d(1, 2, 3)}});
-  w.write({"d", GyroSample{SampleTime{60, -5}, Eigen::Vector3d(1, 2, 3)}});
-  EXPECT_THROW(w.write({"", GyroSample{}}), std::invalid_argument);
-  EXPECT_THROW(w.write({std::string(200, 'x'), GyroSample{}}), std::invalid_argument);
+  w.write({"d", base::core::GyroSample{base::core::SampleTime{50, 7000}, Eigen::Vector3d(1, 2, 3)}});
+  w.write({"d", base::core::GyroSample{base::core::SampleTime{60, -5}, Eigen::Vector3d(1, 2, 3)}});
+  EXPECT_THROW(w.write({"", base::core::GyroSample{}}), std::invalid_argument);
+  EXPECT_THROW(w.write({std::string(200, 'x'), base::core::GyroSample{}}), std::invalid_argument);
   w.close();
   DeviceLogReader r;
   r.open(dir / "p.mcap");
@@ -247,27 +247,27 @@ TEST(DeviceLog, PublishTimeUsesTheClockMapping) {
   auto b = r.next();
   ASSERT_TRUE(b);
   EXPECT_EQ(b->log_time_ns, 0U);  // negative host time clamps to 0
-  EXPECT_EQ(std::get<GyroSample>(b->message.payload).t.host_ns, -5);  // the payload keeps it exactly
+  EXPECT_EQ(std::get<base::core::GyroSample>(b->message.payload).t.host_ns, -5);  // the payload keeps it exactly
 }
 
 TEST(DeviceLog, BadPayloadsAreInputErrors) {
   const std::string in = "test-input";
-  EXPECT_THROW(decode_payload_json(DeviceStream::gyro, "not json", in), InputError);
-  EXPECT_THROW(decode_payload_json(DeviceStream::gyro, R"({"device_ns":1,"host_ns":2})", in), InputError);
+  EXPECT_THROW(decode_payload_json(DeviceStream::gyro, "not json", in), base::core::InputError);
+  EXPECT_THROW(decode_payload_json(DeviceStream::gyro, R"({"device_ns":1,"host_ns":2})", in), base::core::InputError);
   EXPECT_THROW(decode_payload_json(DeviceStream::gyro, R"({"device_ns":1.5,"host_ns":2,"omega_B_rad_s":{"x":1,"y":2,"z":3}})", in),
-               InputError);
+               base::core::InputError);
   EXPECT_THROW(decode_payload_json(DeviceStream::camera,
                                    R"({"device_ns":1,"host_ns":2,"sequence":1,"exposure_ns":0,"format":"jpeg","width_px":99999,"height_px":1,"fx_px":0,"fy_px":0,"cx_px":0,"cy_px":0,"data":""})",
                                    in),
-               InputError);
+               base::core::InputError);
   EXPECT_THROW(decode_payload_json(DeviceStream::camera,
                                    R"({"device_ns":1,"host_ns":2,"sequence":1,"exposure_ns":0,"format":"jpeg","width_px":1,"height_px":1,"fx_px":0,"fy_px":0,"cx_px":0,"cy_px":0,"data":"a=bc"})",
                                    in),
-               InputError);
+               base::core::InputError);
   try {
     decode_payload_json(DeviceStream::mag, "[]", in);
     ADD_FAILURE();
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), in);
   }
 }
@@ -290,4 +290,4 @@ TEST(DeviceLog, ForeignChannelsAreSkippedAndCounted) {
 }
 
 } // namespace
-} // namespace ave::recording
+} // namespace ave::ingest::recording

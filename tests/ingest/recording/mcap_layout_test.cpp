@@ -2,7 +2,7 @@
 // minimal file is built here by hand, field by field, and must equal the writer's output exactly.
 #include "recording_test_util.hpp"
 
-#include "ave/recording/mcap_writer.hpp"
+#include "ingest/recording/mcap_writer.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 namespace {
 
 // Bitwise CRC-32 (IEEE, reflected 0xEDB88320) from its definition: an oracle independent of the
@@ -197,4 +197,4 @@ TEST(McapLayout, HeaderNamesAveVersionAndEmptyProfile) {
 }
 
 } // namespace
-} // namespace ave::recording
+} // namespace ave::ingest::recording

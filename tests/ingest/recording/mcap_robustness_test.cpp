@@ -1,10 +1,10 @@
 // Crashes, truncation, corruption and full disks: what a replay log must survive.
 #include "recording_test_util.hpp"
 
-#include "ave/recording/recover.hpp"
+#include "ingest/recording/recover.hpp"
 #include "test_support.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <gtest/gtest.h>
 
@@ -16,7 +16,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 namespace {
 
 using test::read_all;
@@ -129,7 +129,7 @@ TEST_P(Kill9, CompletedChunksSurviveAndRecoverMakesAValidFile) {
   try {
     while (auto m = r.next()) got.push_back(std::move(*m));
     ADD_FAILURE() << "a log without DataEnd must end in InputError (strict mode)";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("crash.mcap"), std::string::npos) << e.what();
   }
   expect_prefix(got, k.committed);
@@ -227,9 +227,9 @@ TEST(McapRecover, DamagedMiddleChunkIsSkippedAndLaterChunksKept) {
 TEST(McapRecover, RefusesToOverwriteItsInputAndNonMcap) {
   ave::test::ScratchDir dir;
   write_sample(dir / "a.mcap", opts(Compression::zstd), 10);
-  EXPECT_THROW(recover(dir / "a.mcap", dir / "a.mcap"), OutputError);
+  EXPECT_THROW(recover(dir / "a.mcap", dir / "a.mcap"), base::core::OutputError);
   write_bytes(dir / "junk", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10});
-  EXPECT_THROW(recover(dir / "junk", dir / "b.mcap"), InputError);
+  EXPECT_THROW(recover(dir / "junk", dir / "b.mcap"), base::core::InputError);
 }
 
 // Messages in chunks lying wholly inside the first `n` bytes.
@@ -272,7 +272,7 @@ TEST(McapRobustness, TruncationAtEveryOffset) {
       McapReader s(cutfile);
       while (s.next()) {
       }
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       threw = true;
       ASSERT_NE(std::string(e.what()).find("cut.mcap"), std::string::npos);
     }
@@ -302,7 +302,7 @@ bool rejects(const std::filesystem::path& p) {
     while (l.next()) {
     }
     return false;
-  } catch (const InputError&) {
+  } catch (const base::core::InputError&) {
     return true;
   }
 }
@@ -342,7 +342,7 @@ TEST(McapRobustness, RandomCorruptionNeverCrashes) {
       recover(bad, dir / "rec.mcap");
       McapReader ok(dir / "rec.mcap");
       ok.scan();
-    } catch (const InputError&) {
+    } catch (const base::core::InputError&) {
     }
   }
   EXPECT_GE(detected, 395);
@@ -364,7 +364,7 @@ TEST(McapRobustness, HugeDeclaredSizesAreRejectedBeforeAllocating) {
   try {
     read_all(dir / "huge.mcap", lin);
     ADD_FAILURE() << "accepted a chunk of 2^62 bytes";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("exceeds the limit"), std::string::npos) << e.what();
   }
   // A record length of 2^63 is a cut, not an allocation.
@@ -374,7 +374,7 @@ TEST(McapRobustness, HugeDeclaredSizesAreRejectedBeforeAllocating) {
   EXPECT_TRUE(rejects(dir / "len.mcap"));
   // Not MCAP at all.
   write_bytes(dir / "text.mcap", {'h', 'e', 'l', 'l', 'o'});
-  EXPECT_THROW(McapReader(dir / "text.mcap"), InputError);
+  EXPECT_THROW(McapReader(dir / "text.mcap"), base::core::InputError);
 }
 
 TEST(McapFullDisk, DevFullGivesOutputErrorNamingTheFile) {
@@ -382,7 +382,7 @@ TEST(McapFullDisk, DevFullGivesOutputErrorNamingTheFile) {
   try {
     McapWriter w("/dev/full");
     ADD_FAILURE() << "writing the header to /dev/full succeeded";
-  } catch (const OutputError& e) {
+  } catch (const base::core::OutputError& e) {
     EXPECT_EQ(e.output(), "/dev/full");
     EXPECT_NE(std::string(e.what()).find("No space"), std::string::npos) << e.what();
   }
@@ -410,7 +410,7 @@ TEST(McapFullDisk, FileSizeLimitLeavesCompletedChunksIntact) {
         w.write(ch, i, i, payload(i));
         committed = w.progress().messages_committed;
       }
-    } catch (const OutputError& e) {
+    } catch (const base::core::OutputError& e) {
       code = std::string(e.what()).find("limited.mcap") != std::string::npos ? 0 : 2;
     } catch (...) {
       code = 3;
@@ -439,4 +439,4 @@ TEST(McapFullDisk, FileSizeLimitLeavesCompletedChunksIntact) {
 }
 
 } // namespace
-} // namespace ave::recording
+} // namespace ave::ingest::recording

@@ -4,13 +4,13 @@
 
 #include "test_support.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 
-namespace ave::recording {
+namespace ave::ingest::recording {
 namespace {
 
 using test::read_all;
@@ -173,8 +173,8 @@ TEST(McapWriter, RejectsUnknownChannelsAndBadOptions) {
   McapWriter w(dir / "y.mcap");
   EXPECT_THROW(w.write(3, 0, 0, {}), std::invalid_argument);
   EXPECT_THROW(w.add_channel(9, "/t", "json"), std::invalid_argument);
-  EXPECT_THROW(McapWriter(dir / "no" / "such" / "dir.mcap"), OutputError);
+  EXPECT_THROW(McapWriter(dir / "no" / "such" / "dir.mcap"), base::core::OutputError);
 }
 
 } // namespace
-} // namespace ave::recording
+} // namespace ave::ingest::recording

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <iterator>
 
-namespace ave::recording::test {
+namespace ave::ingest::recording::test {
 
 std::vector<std::uint8_t> read_bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -73,4 +73,4 @@ std::optional<Validation> validate_with_mcap_core(const std::filesystem::path& f
   return v;
 }
 
-} // namespace ave::recording::test
+} // namespace ave::ingest::recording::test

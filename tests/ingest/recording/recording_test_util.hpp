@@ -1,7 +1,7 @@
 #pragma once
 // Shared by the recording tests: sample messages, file helpers, and the @mcap/core validator.
-#include "ave/recording/mcap_reader.hpp"
-#include "ave/recording/mcap_writer.hpp"
+#include "ingest/recording/mcap_reader.hpp"
+#include "ingest/recording/mcap_writer.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-namespace ave::recording::test {
+namespace ave::ingest::recording::test {
 
 std::vector<std::uint8_t> read_bytes(const std::filesystem::path& p);
 void write_bytes(const std::filesystem::path& p, const std::vector<std::uint8_t>& bytes);
@@ -36,4 +36,4 @@ std::string compression_test_name(const ::testing::TestParamInfo<Compression>& i
 
 std::optional<Validation> validate_with_mcap_core(const std::filesystem::path& file, std::string& skip);
 
-} // namespace ave::recording::test
+} // namespace ave::ingest::recording::test

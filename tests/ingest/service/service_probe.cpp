@@ -1,11 +1,11 @@
 // ave_service_probe: stands in for aved under a real systemd manager in the service tests.
 //   ave_service_probe run --ping-for-ms N --log FILE
-//     sends READY=1 through ave::daemon::ServiceNotifier, pings the watchdog whenever one is due
+//     sends READY=1 through ave::ingest::service::ServiceNotifier, pings the watchdog whenever one is due
 //     for N ms, then goes silent (and waits to be killed), appending "ready <pid> <mono_ns>",
 //     "silent <pid> <mono_ns> <pings>" to FILE.
 //   ave_service_probe record-result --log FILE
 //     for ExecStopPost=: appends "result <$SERVICE_RESULT> <$EXIT_CODE> <$EXIT_STATUS> <mono_ns>".
-#include "ave/daemon/service_notifier.hpp"
+#include "ingest/service/service_notifier.hpp"
 
 #include <unistd.h>
 
@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
     else return usage();
   }
   if (log.empty()) return usage();
-  using ave::daemon::ServiceNotifier;
+  using ave::ingest::service::ServiceNotifier;
 
   if (mode == "record-result") {
     append(log, "result " + std::string(env_or("SERVICE_RESULT", "-")) + " " + env_or("EXIT_CODE", "-") + " " +

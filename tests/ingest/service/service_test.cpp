@@ -3,9 +3,9 @@
 // systemd-sysusers/systemd-tmpfiles --root, the udev rules through `udevadm test` on
 // umockdev-emulated devices, and a real `systemd --user` manager (in a private mount namespace)
 // that must see the probe become ready and restart it after a watchdog timeout.
-#include "ave/core/temp_dir.hpp"
-#include "ave/daemon/config.hpp"
-#include "ave/daemon/service_notifier.hpp"
+#include "ave/base/core/temp_dir.hpp"
+#include "ingest/config/config.hpp"
+#include "ingest/service/service_notifier.hpp"
 
 #include "test_support.hpp"
 
@@ -36,7 +36,7 @@ extern char** environ;
 namespace {
 
 namespace fs = std::filesystem;
-using ave::daemon::ServiceNotifier;
+using ave::ingest::service::ServiceNotifier;
 using ave::test::run_process;
 using ave::test::ScratchDir;
 
@@ -292,9 +292,9 @@ TEST(SystemdUnit, HardeningAndServiceContract) {
         "SystemCallFilter=@system-service"})
     EXPECT_NE(unit.find(line), std::string::npos) << "aved.service lacks " << line;
   // The socket path the config defaults to lives in RuntimeDirectory=aved.
-  EXPECT_EQ(ave::daemon::DaemonConfig{}.publish.socket.parent_path(), "/run/aved");
-  EXPECT_EQ(ave::daemon::DaemonConfig{}.store.path.parent_path(), "/var/lib/aved");
-  EXPECT_EQ(ave::daemon::DaemonConfig{}.recording.dir.parent_path(), "/var/log/aved");
+  EXPECT_EQ(ave::ingest::config::DaemonConfig{}.publish.socket.parent_path(), "/run/aved");
+  EXPECT_EQ(ave::ingest::config::DaemonConfig{}.store.path.parent_path(), "/var/lib/aved");
+  EXPECT_EQ(ave::ingest::config::DaemonConfig{}.recording.dir.parent_path(), "/var/log/aved");
 
   if (!ave::test::program_available("systemd-analyze")) GTEST_SKIP() << "systemd-analyze is not installed";
   ScratchDir dir;
@@ -631,7 +631,7 @@ TEST(UdevRulesText, VendorListMatchesTheConfigDefault) {
     if (p == std::string::npos || l.find("GOTO=\"aved_android\"") == std::string::npos) continue;
     in_rules.insert(static_cast<std::uint16_t>(std::stoul(l.substr(p + key.size(), 4), nullptr, 16)));
   }
-  const auto defaults = ave::daemon::AoaSource::default_vendor_ids();
+  const auto defaults = ave::ingest::config::AoaSource::default_vendor_ids();
   EXPECT_EQ(in_rules, std::set<std::uint16_t>(defaults.begin(), defaults.end()));
 }
 
@@ -716,7 +716,7 @@ void remove_cgroups(const fs::path& list) {
 class ShortDir {
 public:
   ShortDir() {
-    path_ = ave::make_temporary_directory("aved-");
+    path_ = ave::base::core::make_temporary_directory("aved-");
   }
   ~ShortDir() {
     std::error_code ec;

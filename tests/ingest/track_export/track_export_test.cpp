@@ -1,13 +1,13 @@
 // ave_track_export: tracks from a real store (made here) to CoT and GeoJSON, checked against
 // WorldFrame, GeographicLib's geodesic azimuths, the geoid, expat and nlohmann::json; and the CLI.
-#include "ave/track_export/cot.hpp"
-#include "ave/track_export/geojson.hpp"
-#include "ave/track_export/track_export.hpp"
+#include "ingest/track_export/cot.hpp"
+#include "ingest/track_export/geojson.hpp"
+#include "ingest/track_export/track_export.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/geo/geoid.hpp"
-#include "ave/geo/world_frame.hpp"
-#include "ave/store/store.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/geo/geoid.hpp"
+#include "ave/base/geo/world_frame.hpp"
+#include "ingest/store/store.hpp"
 #include "test_support.hpp"
 
 #include <GeographicLib/Geodesic.hpp>
@@ -30,8 +30,8 @@
 namespace {
 
 namespace fs = std::filesystem;
-namespace te = ave::track_export;
-using ave::store::Store;
+namespace te = ave::ingest::track_export;
+using ave::ingest::store::Store;
 
 // ---- a small DOM over expat, so "valid XML" is what a real parser accepts -------------------
 
@@ -124,20 +124,20 @@ struct Fixture {
   std::int64_t session_a = 0, session_b = 0, world = 0, device = 0;
   std::int64_t person = 0, car = 0, bus = 0, truck = 0;
   std::int64_t t0 = t0_ns();
-  ave::geo::UtmZone zone = ave::geo::UtmProjection::standard_zone({anchor_lat, anchor_lon});
-  ave::geo::WorldFrame frame{ave::geo::Geodetic{anchor_lat, anchor_lon}, zone};
+  ave::base::geo::UtmZone zone = ave::base::geo::UtmProjection::standard_zone({anchor_lat, anchor_lon});
+  ave::base::geo::WorldFrame frame{ave::base::geo::Geodetic{anchor_lat, anchor_lon}, zone};
   std::array<double, 9> person_cov{4, 0, 0, 0, 1, 0, 0, 0, 9};
   std::array<double, 9> car_cov{2, 0.5, 0, 0.5, 1, 0, 0, 0, 4};
 
   Fixture() {
     Store store = Store::open(db);
-    ave::store::Transaction tx(store);
-    ave::store::SessionRecord s;
-    s.kind = ave::store::SessionKind::replay;
+    ave::ingest::store::Transaction tx(store);
+    ave::ingest::store::SessionRecord s;
+    s.kind = ave::ingest::store::SessionKind::replay;
     s.started_utc_ns = t0;
     session_a = store.add_session(s);
     session_b = store.add_session(s);
-    ave::store::WorldRecord w;
+    ave::ingest::store::WorldRecord w;
     w.name = "monaco";
     w.anchor_lat_deg = anchor_lat;
     w.anchor_lon_deg = anchor_lon;
@@ -145,8 +145,8 @@ struct Fixture {
     w.utm_zone = zone.zone;
     w.northern = zone.northern;
     world = store.add_world(w);
-    ave::store::DeviceRecord d;
-    d.kind = ave::store::DeviceKind::phone;
+    ave::ingest::store::DeviceRecord d;
+    d.kind = ave::ingest::store::DeviceKind::phone;
     d.make = "acme";
     d.model = "p1";
     d.serial = "42";
@@ -162,7 +162,7 @@ struct Fixture {
       add_point(store, person, t0 + k * s_ns, {10, 20 + 1.5 * k, 15}, meta, device);
     }
     // Only a host time: no UTC to export it at.
-    ave::store::TrackPointRecord host_only;
+    ave::ingest::store::TrackPointRecord host_only;
     host_only.track_id = person;
     host_only.world_id = world;
     host_only.host_ns = 123;
@@ -184,7 +184,7 @@ struct Fixture {
   }
 
   static std::int64_t add_track(Store& store, std::int64_t session, const std::string& label) {
-    ave::store::TrackRecord t;
+    ave::ingest::store::TrackRecord t;
     t.session_id = session;
     t.label = label;
     return store.add_track(t);
@@ -192,7 +192,7 @@ struct Fixture {
 
   void add_point(Store& store, std::int64_t track, std::int64_t utc_ns, std::array<double, 3> p, nlohmann::json meta,
                  std::optional<std::int64_t> dev) const {
-    ave::store::TrackPointRecord r;
+    ave::ingest::store::TrackPointRecord r;
     r.track_id = track;
     r.world_id = world;
     r.utc_ns = utc_ns;
@@ -203,18 +203,18 @@ struct Fixture {
   }
 
   te::ExportData load(const te::LoadOptions& o = {}, te::LoadReport* report = nullptr) const {
-    ave::store::OpenOptions open;
-    open.mode = ave::store::OpenMode::read_only;
+    ave::ingest::store::OpenOptions open;
+    open.mode = ave::ingest::store::OpenMode::read_only;
     const Store store = Store::open(db, open);
     return te::load_tracks(store, o, report);
   }
 
-  ave::geo::Geodetic geodetic(const std::array<double, 3>& p) const { return frame.to_geodetic({p[0], p[1]}); }
+  ave::base::geo::Geodetic geodetic(const std::array<double, 3>& p) const { return frame.to_geodetic({p[0], p[1]}); }
 };
 
-std::unique_ptr<ave::geo::Egm96Geoid> system_geoid() {
-  if (!fs::exists(ave::geo::default_egm96_grid_path())) return nullptr;
-  return std::make_unique<ave::geo::Egm96Geoid>();
+std::unique_ptr<ave::base::geo::Egm96Geoid> system_geoid() {
+  if (!fs::exists(ave::base::geo::default_egm96_grid_path())) return nullptr;
+  return std::make_unique<ave::base::geo::Egm96Geoid>();
 }
 
 const te::Track& track_by_id(const te::ExportData& data, std::int64_t id) {
@@ -287,7 +287,7 @@ TEST(TrackExportLoad, SessionAndTimeFilters) {
   te::LoadOptions reversed;
   reversed.from_utc_ns = f.t0 + 5 * s_ns;
   reversed.to_utc_ns = f.t0;
-  EXPECT_THROW(f.load(reversed), ave::InputError);
+  EXPECT_THROW(f.load(reversed), ave::base::core::InputError);
 }
 
 // ---- figures -----------------------------------------------------------------------------------
@@ -373,7 +373,7 @@ TEST(TrackExportText, IsoTimes) {
   for (const char* bad : {"2026-12-18T10:00:00", "2026-13-01T00:00:00Z", "2025-02-29T00:00:00Z", "2026-12-18 10:00:00Z",
                           "2026-12-18T24:00:00Z", "2026-12-18T10:00:00.Z", "2026-12-18T10:00:00Zx", "yesterday",
                           "2026-12-18T10:00:00.1234567890Z", "9999-01-01T00:00:00Z"})
-    EXPECT_THROW(te::parse_iso8601_utc_ns(bad), ave::InputError) << bad;
+    EXPECT_THROW(te::parse_iso8601_utc_ns(bad), ave::base::core::InputError) << bad;
   for (std::int64_t t : {t0, t0 + 999 * 1'000'000, std::int64_t{-86'400'000'000'000}})
     EXPECT_EQ(te::parse_iso8601_utc_ns(te::iso8601_utc_ms(t)), t);
 }
@@ -498,20 +498,20 @@ TEST(TrackExportCot, LabelsAreEscaped) {
   ave::test::ScratchDir dir;
   {
     Store store = Store::open(dir / "s.db");
-    ave::store::Transaction tx(store);
-    ave::store::SessionRecord s;
+    ave::ingest::store::Transaction tx(store);
+    ave::ingest::store::SessionRecord s;
     const auto sid = store.add_session(s);
-    ave::store::WorldRecord w;
+    ave::ingest::store::WorldRecord w;
     w.name = "w";
     w.anchor_lat_deg = anchor_lat;
     w.anchor_lon_deg = anchor_lon;
     w.utm_zone = 32;
     const auto wid = store.add_world(w);
-    ave::store::TrackRecord t;
+    ave::ingest::store::TrackRecord t;
     t.session_id = sid;
     t.label = "car <\"&'> \x02";
     const auto tid = store.add_track(t);
-    ave::store::TrackPointRecord p;
+    ave::ingest::store::TrackPointRecord p;
     p.track_id = tid;
     p.world_id = wid;
     p.utc_ns = t0_ns();
@@ -672,10 +672,10 @@ TEST(TrackExportFiles, UnwritableOutputIsAnOutputErrorNamingIt) {
     try {
       te::write_geojson(out, data, geo);
       ADD_FAILURE() << "no error for " << out;
-    } catch (const ave::OutputError& e) {
+    } catch (const ave::base::core::OutputError& e) {
       EXPECT_NE(e.output().find(out.string()), std::string::npos) << e.what();
     }
-    EXPECT_THROW(te::write_cot(out, data, geo), ave::OutputError);
+    EXPECT_THROW(te::write_cot(out, data, geo), ave::base::core::OutputError);
   }
 }
 

@@ -1,8 +1,8 @@
-#include "ave/world/world_builder.hpp"
+#include "ave/world/build/world_builder.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/world/mesh_checks.hpp"
-#include "ave/world/synth_town.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/world/mesh/mesh_checks.hpp"
+#include "ave/world/synth/synth_town.hpp"
 #include "test_support.hpp"
 
 #include <Eigen/Geometry>
@@ -20,7 +20,7 @@ namespace {
 
 using test::ScratchDir;
 
-double footprint_area_from_mesh_floor(const Mesh& mesh) {
+double footprint_area_from_mesh_floor(const model::Mesh& mesh) {
   // Downward-facing triangles are the floor; their projected area is the footprint's.
   double area = 0.0;
   for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
@@ -33,7 +33,7 @@ double footprint_area_from_mesh_floor(const Mesh& mesh) {
   return area;
 }
 
-double lowest_z(const Mesh& mesh) {
+double lowest_z(const model::Mesh& mesh) {
   double z = std::numeric_limits<double>::infinity();
   for (const auto& p : mesh.positions_m) z = std::min(z, p.z());
   return z;
@@ -41,28 +41,28 @@ double lowest_z(const Mesh& mesh) {
 
 // Checks that hold for every world: closed, outward, finite meshes; flat roofs as large as
 // their footprints; every building standing on its ground.
-void expect_sound_world(const WorldBuildResult& built) {
+void expect_sound_world(const build::WorldBuildResult& built) {
   std::size_t flat_checked = 0;
-  for (const BuiltBuilding& b : built.world.buildings) {
+  for (const model::BuiltBuilding& b : built.world.buildings) {
     ASSERT_FALSE(b.volumes.empty()) << b.id.to_string();
-    for (const BuiltVolume& v : b.volumes) {
-      const MeshCheck check = check_mesh(v.mesh);
+    for (const model::BuiltVolume& v : b.volumes) {
+      const mesh::MeshCheck check = mesh::check_mesh(v.mesh);
       EXPECT_TRUE(check.closed()) << v.id.to_string() << ": " << check.boundary_edges << " boundary, "
                                   << check.non_manifold_edges << " non-manifold edges";
       EXPECT_EQ(check.non_finite_values, 0U) << v.id.to_string();
       EXPECT_GT(check.signed_volume_m3, 0.0) << v.id.to_string() << ": normals point inward";
-      if (v.shape.roof_shape == RoofShape::flat && v.shape.min_height_m == 0.0) {
+      if (v.shape.roof_shape == model::RoofShape::flat && v.shape.min_height_m == 0.0) {
         const double floor = footprint_area_from_mesh_floor(v.mesh);
-        const double roof = roof_projected_area_m2(v.mesh);
+        const double roof = mesh::roof_projected_area_m2(v.mesh);
         EXPECT_NEAR(roof, floor, 1e-3 * floor) << v.id.to_string();
         ++flat_checked;
       }
     }
     // The lowest point of a building that starts at the ground is its ground.
-    const bool grounded = std::any_of(b.volumes.begin(), b.volumes.end(), [](const BuiltVolume& v) { return v.shape.min_height_m == 0.0; });
+    const bool grounded = std::any_of(b.volumes.begin(), b.volumes.end(), [](const model::BuiltVolume& v) { return v.shape.min_height_m == 0.0; });
     if (grounded) {
       double z = std::numeric_limits<double>::infinity();
-      for (const BuiltVolume& v : b.volumes) z = std::min(z, lowest_z(v.mesh));
+      for (const model::BuiltVolume& v : b.volumes) z = std::min(z, lowest_z(v.mesh));
       EXPECT_NEAR(z, b.base_z_m, 1e-6) << b.id.to_string();
     }
   }
@@ -71,12 +71,12 @@ void expect_sound_world(const WorldBuildResult& built) {
 
 TEST(WorldBuild, SyntheticTownBuildsEveryBuildingAndCountsTheRest) {
   ScratchDir dir;
-  const SynthTownManifest town = write_synth_town(dir.path());
-  WorldBuildOptions options;
+  const synth::SynthTownManifest town = synth::write_synth_town(dir.path());
+  build::WorldBuildOptions options;
   options.osm_file = town.osm_file;
   options.dem_file = town.dem_file;
   std::size_t progress_calls = 0;
-  const WorldBuildResult built = build_world(options, [&](std::string_view, std::size_t, std::size_t) { ++progress_calls; });
+  const build::WorldBuildResult built = build::build_world(options, [&](std::string_view, std::size_t, std::size_t) { ++progress_calls; });
 
   EXPECT_EQ(built.stats.buildings, town.expected_buildings);
   EXPECT_EQ(built.world.buildings.size(), town.expected_buildings);
@@ -94,21 +94,21 @@ TEST(WorldBuild, SyntheticTownBuildsEveryBuildingAndCountsTheRest) {
 
 TEST(WorldBuild, SyntheticTownStandsOnTheTrueTerrain) {
   ScratchDir dir;
-  const SynthTownManifest town = write_synth_town(dir.path());
-  WorldBuildOptions options;
+  const synth::SynthTownManifest town = synth::write_synth_town(dir.path());
+  build::WorldBuildOptions options;
   options.osm_file = town.osm_file;
   options.dem_file = town.dem_file;
   options.terrain_spacing_m = 2.0;
-  const WorldBuildResult built = build_world(options);
-  const WorldAnchor& a = built.world.anchor;
+  const build::WorldBuildResult built = build::build_world(options);
+  const model::WorldAnchor& a = built.world.anchor;
   double worst_m = 0.0;
-  for (const BuiltBuilding& b : built.world.buildings) {
+  for (const model::BuiltBuilding& b : built.world.buildings) {
     // The true lowest ground under the footprint: the analytic terrain at the wall bottoms,
     // which include every footprint vertex.
     double lowest_true = std::numeric_limits<double>::infinity();
-    for (const BuiltVolume& v : b.volumes)
+    for (const model::BuiltVolume& v : b.volumes)
       for (const auto& p : v.mesh.positions_m)
-        lowest_true = std::min(lowest_true, synth_terrain_height_m(town, p.x() + a.easting_m, p.y() + a.northing_m));
+        lowest_true = std::min(lowest_true, synth::synth_terrain_height_m(town, p.x() + a.easting_m, p.y() + a.northing_m));
     worst_m = std::max(worst_m, std::abs(b.base_z_m - lowest_true));
   }
   // The DEM stores float32 at 5 m pixels of a smooth surface; bilinear resampling errs by
@@ -119,57 +119,57 @@ TEST(WorldBuild, SyntheticTownStandsOnTheTrueTerrain) {
 
 TEST(WorldBuild, WithoutDemTheGroundIsSeaLevel) {
   ScratchDir dir;
-  const SynthTownManifest town = write_synth_town(dir.path());
-  WorldBuildOptions options;
+  const synth::SynthTownManifest town = synth::write_synth_town(dir.path());
+  build::WorldBuildOptions options;
   options.osm_file = town.osm_file;
-  const WorldBuildResult built = build_world(options);
+  const build::WorldBuildResult built = build::build_world(options);
   EXPECT_FALSE(built.world.terrain.has_value());
-  for (const BuiltBuilding& b : built.world.buildings) EXPECT_EQ(b.base_z_m, 0.0);
+  for (const model::BuiltBuilding& b : built.world.buildings) EXPECT_EQ(b.base_z_m, 0.0);
 }
 
 TEST(WorldBuild, BboxSelectsAndEmptyAreasAreErrors) {
   ScratchDir dir;
-  const SynthTownManifest town = write_synth_town(dir.path());
-  WorldBuildOptions options;
+  const synth::SynthTownManifest town = synth::write_synth_town(dir.path());
+  build::WorldBuildOptions options;
   options.osm_file = town.osm_file;
   // A bbox far from the town holds nothing: an error naming the file, no empty world.
-  options.bbox = GeoBounds{10.0, 45.0, 10.01, 45.01};
+  options.bbox = osm::GeoBounds{10.0, 45.0, 10.01, 45.01};
   try {
-    (void)build_world(options);
+    (void)build::build_world(options);
     FAIL() << "expected InputError";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), town.osm_file.string());
   }
   // An inverted bbox is rejected before anything is read.
-  options.bbox = GeoBounds{7.43, 43.74, 7.42, 43.73};
-  EXPECT_THROW((void)build_world(options), InputError);
-  EXPECT_THROW((void)parse_bbox("7.43,43.74,7.42,43.73"), std::invalid_argument);
-  EXPECT_THROW((void)parse_bbox("7.4,43.7,7.5"), std::invalid_argument);
-  EXPECT_THROW((void)parse_bbox("7.4,43.7,7.5,x"), std::invalid_argument);
-  EXPECT_THROW((void)parse_bbox("7.4,43.7,7.5,43.8,1"), std::invalid_argument);
-  const GeoBounds b = parse_bbox("7.41,43.72,7.44,43.75");
+  options.bbox = osm::GeoBounds{7.43, 43.74, 7.42, 43.73};
+  EXPECT_THROW((void)build::build_world(options), base::core::InputError);
+  EXPECT_THROW((void)build::parse_bbox("7.43,43.74,7.42,43.73"), std::invalid_argument);
+  EXPECT_THROW((void)build::parse_bbox("7.4,43.7,7.5"), std::invalid_argument);
+  EXPECT_THROW((void)build::parse_bbox("7.4,43.7,7.5,x"), std::invalid_argument);
+  EXPECT_THROW((void)build::parse_bbox("7.4,43.7,7.5,43.8,1"), std::invalid_argument);
+  const osm::GeoBounds b = build::parse_bbox("7.41,43.72,7.44,43.75");
   EXPECT_DOUBLE_EQ(b.west_deg, 7.41);
   EXPECT_DOUBLE_EQ(b.north_deg, 43.75);
   // A bbox around the west half keeps only part of the town.
-  options.bbox = GeoBounds{7.40, 43.70, 7.4246, 43.78};
-  const WorldBuildResult half = build_world(options);
+  options.bbox = osm::GeoBounds{7.40, 43.70, 7.4246, 43.78};
+  const build::WorldBuildResult half = build::build_world(options);
   EXPECT_GT(half.stats.buildings, 0U);
   EXPECT_LT(half.stats.buildings, town.expected_buildings);
 }
 
 TEST(WorldBuild, DemThatMissesTheAreaIsAnErrorNamingTheDem) {
   ScratchDir dir;
-  const SynthTownManifest town = write_synth_town(dir.path() / "here");
-  SynthTownOptions far;
+  const synth::SynthTownManifest town = synth::write_synth_town(dir.path() / "here");
+  synth::SynthTownOptions far;
   far.anchor = {45.0, 8.5};
-  const SynthTownManifest elsewhere = write_synth_town(dir.path() / "far", far);
-  WorldBuildOptions options;
+  const synth::SynthTownManifest elsewhere = synth::write_synth_town(dir.path() / "far", far);
+  build::WorldBuildOptions options;
   options.osm_file = town.osm_file;
   options.dem_file = elsewhere.dem_file;
   try {
-    (void)build_world(options);
+    (void)build::build_world(options);
     FAIL() << "expected InputError";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), elsewhere.dem_file.string());
   }
 }
@@ -181,17 +181,17 @@ protected:
     const auto osm = test::shared_file("data/geo/monaco-latest.osm.pbf");
     const auto dem = test::shared_file("data/geo/N43E007.hgt");
     if (!osm || !dem) return;
-    WorldBuildOptions options;
+    build::WorldBuildOptions options;
     options.osm_file = *osm;
     options.dem_file = *dem;
-    built_ = std::make_unique<WorldBuildResult>(build_world(options));  // shared by the suite's tests
+    built_ = std::make_unique<build::WorldBuildResult>(build::build_world(options));  // shared by the suite's tests
     dem_path_ = *dem;
   }
   static void TearDownTestSuite() { built_.reset(); }
   void SetUp() override {
     if (built_ == nullptr) GTEST_SKIP() << "../shared/data/geo/monaco-latest.osm.pbf or N43E007.hgt is absent";
   }
-  static inline std::unique_ptr<WorldBuildResult> built_;
+  static inline std::unique_ptr<build::WorldBuildResult> built_;
   static inline std::filesystem::path dem_path_;
 };
 
@@ -213,7 +213,7 @@ TEST_F(MonacoWorld, EveryBuildingOsmiumAssemblesIsBuilt) {
                          text.string(), filtered.string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::set<std::string> built_ids;
-  for (const BuiltBuilding& b : built_->world.buildings) built_ids.insert(b.id.to_string());
+  for (const model::BuiltBuilding& b : built_->world.buildings) built_ids.insert(b.id.to_string());
   std::ifstream in(text);
   std::string line;
   std::size_t osmium_buildings = 0, missing = 0;
@@ -255,14 +255,14 @@ TEST_F(MonacoWorld, BuildingsStandOnTheTerrain) {
     auto at = [&](int x, int y) { return static_cast<double>(posts[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)]); };
     return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
   };
-  const geo::WorldFrame frame({built_->world.anchor.lat_deg, built_->world.anchor.lon_deg});
+  const base::geo::WorldFrame frame({built_->world.anchor.lat_deg, built_->world.anchor.lon_deg});
   std::vector<double> errors;
-  for (const BuiltBuilding& b : built_->world.buildings) {
+  for (const model::BuiltBuilding& b : built_->world.buildings) {
     double lowest = std::numeric_limits<double>::infinity();
-    for (const BuiltVolume& v : b.volumes)
+    for (const model::BuiltVolume& v : b.volumes)
       for (const auto& p : v.mesh.positions_m) {
         if (std::abs(p.z() - b.base_z_m) > 1e-6) continue;  // wall bottoms: the footprint's vertices
-        const geo::Geodetic g = frame.to_geodetic(p.head<2>());
+        const base::geo::Geodetic g = frame.to_geodetic(p.head<2>());
         lowest = std::min(lowest, raw(g.lon_deg, g.lat_deg));
       }
     if (std::isfinite(lowest)) errors.push_back(b.base_z_m - lowest);

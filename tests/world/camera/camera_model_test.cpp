@@ -1,5 +1,5 @@
-#include "ave/geo/world_frame.hpp"
-#include "ave/world/camera_model.hpp"
+#include "ave/base/geo/world_frame.hpp"
+#include "ave/world/camera/camera_model.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,9 +9,9 @@
 
 namespace {
 
-using ave::world::CameraIntrinsics;
-using ave::world::CameraPose;
-using ave::world::PeopleAngles;
+using ave::world::camera::CameraIntrinsics;
+using ave::world::camera::CameraPose;
+using ave::world::camera::PeopleAngles;
 constexpr double deg = std::numbers::pi / 180.0;
 
 TEST(CameraIntrinsics, FromHfovGivesTheFieldOfViewBack) {
@@ -64,9 +64,9 @@ TEST(CameraIntrinsics, ScaledKeepsTheRays) {
 TEST(PeopleAngles, ZeroLooksTrueNorthLevel) {
   // At a point whose grid north is 2° clockwise of true north, true north has grid azimuth -2°.
   const double gamma = 2.0 * deg;
-  const Eigen::Quaterniond q = ave::world::rotation_from_people_angles({0, 0, 0}, gamma);
+  const Eigen::Quaterniond q = ave::world::camera::rotation_from_people_angles({0, 0, 0}, gamma);
   CameraPose pose{q, Eigen::Vector3d::Zero()};
-  const auto axis = ave::world::optical_axis_direction(pose);
+  const auto axis = ave::world::camera::optical_axis_direction(pose);
   EXPECT_NEAR(axis.azimuth_grid_deg, 358.0, 1e-9);
   EXPECT_NEAR(axis.elevation_deg, 0.0, 1e-12);
   // Image x points east-ish (grid), image y down.
@@ -75,12 +75,12 @@ TEST(PeopleAngles, ZeroLooksTrueNorthLevel) {
 }
 
 TEST(PeopleAngles, PitchUpAndRollClockwise) {
-  const Eigen::Quaterniond q = ave::world::rotation_from_people_angles({90, 20, 0}, 0.0);
-  const auto axis = ave::world::optical_axis_direction({q, Eigen::Vector3d::Zero()});
+  const Eigen::Quaterniond q = ave::world::camera::rotation_from_people_angles({90, 20, 0}, 0.0);
+  const auto axis = ave::world::camera::optical_axis_direction({q, Eigen::Vector3d::Zero()});
   EXPECT_NEAR(axis.azimuth_grid_deg, 90.0, 1e-9);  // east
   EXPECT_NEAR(axis.elevation_deg, 20.0, 1e-9);
   // Roll +30 clockwise seen from behind: the image's right edge dips, so x_C gains a downward part.
-  const Eigen::Quaterniond r = ave::world::rotation_from_people_angles({0, 0, 30}, 0.0);
+  const Eigen::Quaterniond r = ave::world::camera::rotation_from_people_angles({0, 0, 30}, 0.0);
   const Eigen::Vector3d right = r * Eigen::Vector3d::UnitX();
   EXPECT_NEAR(right.z(), -std::sin(30 * deg), 1e-12);
 }
@@ -91,7 +91,7 @@ TEST(PeopleAngles, RoundTrip) {
   for (int i = 0; i < 500; ++i) {
     const PeopleAngles a{yaw(rng), pitch(rng), roll(rng)};
     const double g = gamma(rng) * deg;
-    const auto b = ave::world::people_angles_from_rotation(ave::world::rotation_from_people_angles(a, g), g);
+    const auto b = ave::world::camera::people_angles_from_rotation(ave::world::camera::rotation_from_people_angles(a, g), g);
     EXPECT_NEAR(std::remainder(b.yaw_deg - a.yaw_deg, 360.0), 0.0, 1e-8);
     EXPECT_NEAR(b.pitch_deg, a.pitch_deg, 1e-8);
     EXPECT_NEAR(std::remainder(b.roll_deg - a.roll_deg, 360.0), 0.0, 1e-8);
@@ -101,17 +101,17 @@ TEST(PeopleAngles, RoundTrip) {
 TEST(PeopleAngles, WorldFrameConvergenceIsApplied) {
   // Far east in zone 32 the convergence is a few degrees: yaw 0 must look at true north, which
   // is anticlockwise of grid north there.
-  const ave::geo::WorldFrame w(ave::geo::Geodetic{60.0, 11.9});
-  const ave::geo::Geodetic p{60.0, 11.9};
+  const ave::base::geo::WorldFrame w(ave::base::geo::Geodetic{60.0, 11.9});
+  const ave::base::geo::Geodetic p{60.0, 11.9};
   const double g = w.grid_convergence_rad(p);
   EXPECT_GT(std::abs(g), 1.0 * deg);
-  const auto q = ave::world::rotation_from_people_angles({0, 0, 0}, g);
-  const auto axis = ave::world::optical_axis_direction({q, Eigen::Vector3d::Zero()});
+  const auto q = ave::world::camera::rotation_from_people_angles({0, 0, 0}, g);
+  const auto axis = ave::world::camera::optical_axis_direction({q, Eigen::Vector3d::Zero()});
   EXPECT_NEAR(std::remainder(axis.azimuth_grid_deg + g / deg, 360.0), 0.0, 1e-9);
 }
 
 TEST(CameraPose, TransformsAreInverse) {
-  CameraPose pose{ave::world::rotation_from_people_angles({40, -10, 5}, 0.01), Eigen::Vector3d(10, -20, 35)};
+  CameraPose pose{ave::world::camera::rotation_from_people_angles({40, -10, 5}, 0.01), Eigen::Vector3d(10, -20, 35)};
   const Eigen::Vector3d p(3, 4, 5);
   EXPECT_NEAR((pose.to_world(pose.to_camera(p)) - p).norm(), 0.0, 1e-12);
   EXPECT_NEAR(pose.to_camera(pose.p_W_m).norm(), 0.0, 1e-12);

@@ -1,6 +1,6 @@
-#include "ave/world/tsai_camera.hpp"
+#include "ave/world/camera/tsai_camera.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -52,7 +52,7 @@ double median(std::vector<double> v) {
 
 TEST(TsaiCamera, ReproducesThePetsCheckNumbers) {
   AVE_REQUIRE_SHARED_FILE(xml, view_path(1));
-  const TsaiCamera cam = TsaiCamera::from_xml_file(xml);
+  const camera::TsaiCamera cam = camera::TsaiCamera::from_xml_file(xml);
   EXPECT_EQ(cam.name(), "View_001");
   EXPECT_EQ(cam.width_px(), 768);
   EXPECT_EQ(cam.height_px(), 576);
@@ -82,7 +82,7 @@ TEST(TsaiCamera, CameraCentresOfAllEightViews) {
   const int widths[8] = {768, 768, 768, 768, 720, 720, 720, 720};
   for (int n = 1; n <= 8; ++n) {
     AVE_REQUIRE_SHARED_FILE(xml, view_path(n));
-    const TsaiCamera cam = TsaiCamera::from_xml_file(xml);
+    const camera::TsaiCamera cam = camera::TsaiCamera::from_xml_file(xml);
     const Eigen::Vector3d c = cam.centre_W_m();
     const double* t = centres[n - 1];
     // The table is rounded to 1 cm: agreement within 0.5 cm plus rounding.
@@ -91,7 +91,7 @@ TEST(TsaiCamera, CameraCentresOfAllEightViews) {
     EXPECT_EQ(cam.height_px(), 576);
     // The pose agrees with the model: the centre projects nowhere, the optical axis to the
     // principal point.
-    const CameraPose pose = cam.pose_W_C();
+    const camera::CameraPose pose = cam.pose_W_C();
     EXPECT_TRUE(pose.p_W_m.isApprox(c, 1e-12));
     const auto pp = cam.project(c + pose.optical_axis_W());
     ASSERT_TRUE(pp);
@@ -104,7 +104,7 @@ TEST(TsaiCamera, ProjectInvertsRayDirectionInEveryView) {
   AVE_REQUIRE_SHARED_FILE(first, view_path(1));
   for (int n = 1; n <= 8; ++n) {
     AVE_REQUIRE_SHARED_FILE(xml, view_path(n));
-    const TsaiCamera cam = TsaiCamera::from_xml_file(xml);
+    const camera::TsaiCamera cam = camera::TsaiCamera::from_xml_file(xml);
     double worst_px = 0.0;
     std::size_t pixels = 0, folded = 0;
     for (int v = 0; v <= cam.height_px(); v += 16) {
@@ -135,7 +135,7 @@ TEST(TsaiCamera, ProjectInvertsRayDirectionInEveryView) {
 }
 
 TEST(TsaiCamera, NegativeKappaHasAValidRegion) {
-  TsaiParameters p;
+  camera::TsaiParameters p;
   p.width_px = 720;
   p.height_px = 576;
   p.dpx_mm = p.dpy_mm = p.dx_mm = p.dy_mm = 4.65e-3;
@@ -145,7 +145,7 @@ TEST(TsaiCamera, NegativeKappaHasAValidRegion) {
   p.cx_px = 360;
   p.cy_px = 288;
   p.tz_mm = 0;
-  const TsaiCamera cam(p);
+  const camera::TsaiCamera cam(p);
   // The distortion's largest undistorted radius: r_u = 2/3·r_max, r_max = 1/sqrt(-3κ1).
   const double r_max = 1.0 / std::sqrt(3.0 * 0.062);
   const double ru_limit = r_max * 2.0 / 3.0;
@@ -162,13 +162,13 @@ TEST(TsaiCamera, NegativeKappaHasAValidRegion) {
   const auto back = cam.project_C(cam.ray_direction_C(px));
   ASSERT_TRUE(back);
   EXPECT_LT((*back - px).norm(), 1e-6);
-  EXPECT_THROW(TsaiCamera(TsaiParameters{}), std::invalid_argument);
+  EXPECT_THROW(camera::TsaiCamera(camera::TsaiParameters{}), std::invalid_argument);
 }
 
 TEST(TsaiCamera, GroundTruthWorldPointsFallInTheirBoxes) {
   AVE_REQUIRE_SHARED_FILE(xml, view_path(1));
   AVE_REQUIRE_SHARED_FILE(gt, kGroundTruth);
-  const TsaiCamera cam = TsaiCamera::from_xml_file(xml);
+  const camera::TsaiCamera cam = camera::TsaiCamera::from_xml_file(xml);
   const std::vector<GtRow> rows = read_gt(gt);
   ASSERT_EQ(rows.size(), 4650U);
   std::size_t inside = 0;
@@ -189,7 +189,7 @@ TEST(TsaiCamera, GroundTruthWorldPointsFallInTheirBoxes) {
 TEST(TsaiCamera, BoxFootPointsBackProjectOntoTheGroundTruth) {
   AVE_REQUIRE_SHARED_FILE(xml, view_path(1));
   AVE_REQUIRE_SHARED_FILE(gt, kGroundTruth);
-  const TsaiCamera cam = TsaiCamera::from_xml_file(xml);
+  const camera::TsaiCamera cam = camera::TsaiCamera::from_xml_file(xml);
   std::vector<double> error_m;
   for (const GtRow& r : read_gt(gt)) {
     const Eigen::Vector3d d = cam.ray_direction_W({r.left + 0.5 * r.w, r.top + r.h});
@@ -219,12 +219,12 @@ TEST(TsaiCamera, BadFilesAreInputErrorsNamingTheFile) {
     return "<?xml version=\"1.0\"?>\n<Camera name=\"x\">\n" + g + "\n" + i + "\n" + e + "\n</Camera>\n";
   };
   // The good one parses.
-  EXPECT_NO_THROW((void)TsaiCamera::from_xml_file(write("good.xml", camera(good_geometry, good_intrinsic, good_extrinsic))));
+  EXPECT_NO_THROW((void)camera::TsaiCamera::from_xml_file(write("good.xml", camera(good_geometry, good_intrinsic, good_extrinsic))));
   const auto expect_error = [&](const std::filesystem::path& path, const std::string& fragment) {
     try {
-      (void)TsaiCamera::from_xml_file(path);
+      (void)camera::TsaiCamera::from_xml_file(path);
       ADD_FAILURE() << path << ": expected InputError";
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       EXPECT_EQ(e.input(), path.string());
       EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
     }

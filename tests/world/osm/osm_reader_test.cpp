@@ -1,8 +1,8 @@
 // The OSM reader on small generated fixtures: what becomes a feature, what is counted and why,
 // and that XML and both shapes of Overpass JSON give the same result.
-#include "ave/world/osm_reader.hpp"
+#include "ave/world/osm/osm_reader.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 #include "fixture.hpp"
 #include "test_support.hpp"
 
@@ -24,9 +24,9 @@ void write_file(const std::filesystem::path& path, const std::string& content) {
   ASSERT_TRUE(out.good()) << path;
 }
 
-const OsmFeature* find(const std::vector<OsmFeature>& features, OsmType type, std::int64_t id) {
+const osm::OsmFeature* find(const std::vector<osm::OsmFeature>& features, model::OsmType type, std::int64_t id) {
   const auto it = std::find_if(features.begin(), features.end(),
-                               [&](const OsmFeature& f) { return f.id == OsmId{type, id}; });
+                               [&](const osm::OsmFeature& f) { return f.id == model::OsmId{type, id}; });
   return it == features.end() ? nullptr : &*it;
 }
 
@@ -41,13 +41,13 @@ std::size_t total(const std::map<std::string, std::size_t>& counts) {
 }
 
 // The set of positions of a ring, so that rings can be compared whatever their start point.
-std::vector<LonLat> sorted_points(const GeoRing& ring) {
-  std::vector<LonLat> points = ring.points;
+std::vector<osm::LonLat> sorted_points(const osm::GeoRing& ring) {
+  std::vector<osm::LonLat> points = ring.points;
   std::sort(points.begin(), points.end());
   return points;
 }
 
-double ring_area_deg2(const GeoRing& ring) {
+double ring_area_deg2(const osm::GeoRing& ring) {
   double twice = 0.0;
   for (std::size_t i = 0, j = ring.points.size() - 1; i < ring.points.size(); j = i++)
     twice += ring.points[j].lon_deg * ring.points[i].lat_deg - ring.points[i].lon_deg * ring.points[j].lat_deg;
@@ -56,17 +56,17 @@ double ring_area_deg2(const GeoRing& ring) {
 
 class OsmReaderFixture : public ::testing::Test {
 protected:
-  OsmReadResult read_xml(const OsmReadOptions& options = {}) {
+  osm::OsmReadResult read_xml(const osm::OsmReadOptions& options = {}) {
     const auto path = dir_ / "fixture.osm";
     write_file(path, test::reader_fixture().to_osm_xml());
-    return read_osm_buildings(path, options);
+    return osm::read_osm_buildings(path, options);
   }
   ave::test::ScratchDir dir_;
 };
 
 TEST_F(OsmReaderFixture, SquareWayBuildingWithTags) {
   const auto result = read_xml();
-  const OsmFeature* a = find(result.buildings, OsmType::way, 100);
+  const osm::OsmFeature* a = find(result.buildings, model::OsmType::way, 100);
   ASSERT_NE(a, nullptr);
   EXPECT_FALSE(a->is_part);
   EXPECT_FALSE(a->needs_repair);
@@ -75,7 +75,7 @@ TEST_F(OsmReaderFixture, SquareWayBuildingWithTags) {
   ASSERT_EQ(a->polygons.size(), 1U);
   EXPECT_TRUE(a->polygons[0].holes.empty());
   ASSERT_EQ(a->polygons[0].outer.points.size(), 4U);  // the closing point is not repeated
-  const std::vector<LonLat> expected{{7.42, 43.73}, {7.42, 43.731}, {7.421, 43.73}, {7.421, 43.731}};
+  const std::vector<osm::LonLat> expected{{7.42, 43.73}, {7.42, 43.731}, {7.421, 43.73}, {7.421, 43.731}};
   const auto got = sorted_points(a->polygons[0].outer);
   for (std::size_t i = 0; i < expected.size(); ++i) {
     EXPECT_NEAR(got[i].lon_deg, expected[i].lon_deg, 1e-7);
@@ -85,7 +85,7 @@ TEST_F(OsmReaderFixture, SquareWayBuildingWithTags) {
 
 TEST_F(OsmReaderFixture, MultipolygonWithCourtyardHasOneHole) {
   const auto result = read_xml();
-  const OsmFeature* r = find(result.buildings, OsmType::relation, 200);
+  const osm::OsmFeature* r = find(result.buildings, model::OsmType::relation, 200);
   ASSERT_NE(r, nullptr);
   EXPECT_FALSE(r->needs_repair);
   EXPECT_EQ(r->tags.at("building"), "apartments");
@@ -94,46 +94,46 @@ TEST_F(OsmReaderFixture, MultipolygonWithCourtyardHasOneHole) {
   EXPECT_NEAR(ring_area_deg2(r->polygons[0].outer), 0.002 * 0.002, 1e-12);
   EXPECT_NEAR(ring_area_deg2(r->polygons[0].holes[0]), 0.001 * 0.001, 1e-12);
   // Its untagged member ways are not buildings of their own.
-  EXPECT_EQ(find(result.buildings, OsmType::way, 201), nullptr);
-  EXPECT_EQ(find(result.buildings, OsmType::way, 202), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 201), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 202), nullptr);
 }
 
 TEST_F(OsmReaderFixture, BuildingPartIsSeparate) {
   const auto result = read_xml();
   ASSERT_EQ(result.parts.size(), 1U);
-  EXPECT_EQ(result.parts[0].id, (OsmId{OsmType::way, 300}));
+  EXPECT_EQ(result.parts[0].id, (model::OsmId{model::OsmType::way, 300}));
   EXPECT_TRUE(result.parts[0].is_part);
   EXPECT_EQ(result.parts[0].tags.at("building:levels"), "3");
-  EXPECT_EQ(find(result.buildings, OsmType::way, 300), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 300), nullptr);
 }
 
 TEST_F(OsmReaderFixture, BuildingNoIsIgnored) {
   const auto result = read_xml();
-  EXPECT_EQ(find(result.buildings, OsmType::way, 400), nullptr);
-  EXPECT_EQ(find(result.parts, OsmType::way, 400), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 400), nullptr);
+  EXPECT_EQ(find(result.parts, model::OsmType::way, 400), nullptr);
 }
 
 TEST_F(OsmReaderFixture, UnusableWaysAreCountedByReason) {
   const auto result = read_xml();
-  EXPECT_EQ(find(result.buildings, OsmType::way, 500), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 500), nullptr);
   EXPECT_EQ(count(result.skipped, "missing_nodes"), 1U);
-  EXPECT_EQ(find(result.buildings, OsmType::way, 800), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 800), nullptr);
   EXPECT_EQ(count(result.skipped, "too_few_nodes"), 1U);
-  EXPECT_EQ(find(result.buildings, OsmType::way, 1100), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 1100), nullptr);
   EXPECT_EQ(count(result.skipped, "invalid_coordinates"), 1U);
-  EXPECT_EQ(find(result.buildings, OsmType::relation, 1200), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::relation, 1200), nullptr);
   EXPECT_EQ(count(result.skipped, "not_multipolygon_relation"), 1U);
 }
 
 TEST_F(OsmReaderFixture, BowTieIsKeptForRepair) {
   const auto result = read_xml();
-  const OsmFeature* bow = find(result.buildings, OsmType::way, 600);
+  const osm::OsmFeature* bow = find(result.buildings, model::OsmType::way, 600);
   ASSERT_NE(bow, nullptr);
   EXPECT_TRUE(bow->needs_repair);
   EXPECT_EQ(bow->repair_reason, "self_intersection");
   ASSERT_EQ(bow->polygons.size(), 1U);
   // The raw ring in the way's node order, for MakeValid.
-  const std::vector<LonLat> raw{{7.41, 43.74}, {7.411, 43.741}, {7.411, 43.74}, {7.41, 43.741}};
+  const std::vector<osm::LonLat> raw{{7.41, 43.74}, {7.411, 43.741}, {7.411, 43.74}, {7.41, 43.741}};
   ASSERT_EQ(bow->polygons[0].outer.points.size(), raw.size());
   for (std::size_t i = 0; i < raw.size(); ++i) {
     EXPECT_NEAR(bow->polygons[0].outer.points[i].lon_deg, raw[i].lon_deg, 1e-7);
@@ -145,7 +145,7 @@ TEST_F(OsmReaderFixture, BowTieIsKeptForRepair) {
 
 TEST_F(OsmReaderFixture, UnclosedWayIsKeptForRepair) {
   const auto result = read_xml();
-  const OsmFeature* open = find(result.buildings, OsmType::way, 700);
+  const osm::OsmFeature* open = find(result.buildings, model::OsmType::way, 700);
   ASSERT_NE(open, nullptr);
   EXPECT_TRUE(open->needs_repair);
   EXPECT_EQ(open->repair_reason, "unclosed_way");
@@ -155,16 +155,16 @@ TEST_F(OsmReaderFixture, UnclosedWayIsKeptForRepair) {
 
 TEST_F(OsmReaderFixture, TaggedOuterWayIsNotCountedTwice) {
   const auto result = read_xml();
-  EXPECT_NE(find(result.buildings, OsmType::relation, 900), nullptr);
-  EXPECT_EQ(find(result.buildings, OsmType::way, 901), nullptr);
+  EXPECT_NE(find(result.buildings, model::OsmType::relation, 900), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 901), nullptr);
   EXPECT_EQ(count(result.skipped, "outer_way_of_relation"), 1U);
-  ASSERT_EQ(result.outer_ways_merged.count({OsmType::way, 901}), 1U);
-  EXPECT_EQ(result.outer_ways_merged.at({OsmType::way, 901}), (OsmId{OsmType::relation, 900}));
+  ASSERT_EQ(result.outer_ways_merged.count({model::OsmType::way, 901}), 1U);
+  EXPECT_EQ(result.outer_ways_merged.at({model::OsmType::way, 901}), (model::OsmId{model::OsmType::relation, 900}));
 }
 
 TEST_F(OsmReaderFixture, RelationRingsAreJoinedFromSeveralWays) {
   const auto result = read_xml();
-  const OsmFeature* split = find(result.buildings, OsmType::relation, 1300);
+  const osm::OsmFeature* split = find(result.buildings, model::OsmType::relation, 1300);
   ASSERT_NE(split, nullptr);
   EXPECT_FALSE(split->needs_repair);
   ASSERT_EQ(split->polygons.size(), 1U);
@@ -172,15 +172,15 @@ TEST_F(OsmReaderFixture, RelationRingsAreJoinedFromSeveralWays) {
   EXPECT_NEAR(ring_area_deg2(split->polygons[0].outer), 0.001 * 0.001, 1e-12);
 
   // Rejected by osmium: the raw member ways, joined where they share end nodes, for MakeValid.
-  const OsmFeature* bow = find(result.buildings, OsmType::relation, 1400);
+  const osm::OsmFeature* bow = find(result.buildings, model::OsmType::relation, 1400);
   ASSERT_NE(bow, nullptr);
   EXPECT_TRUE(bow->needs_repair);
   EXPECT_EQ(bow->repair_reason, "self_intersection");
   ASSERT_EQ(bow->polygons.size(), 1U);
   EXPECT_EQ(sorted_points(bow->polygons[0].outer),
-            (std::vector<LonLat>{{7.438, 43.738}, {7.438, 43.739}, {7.439, 43.738}, {7.439, 43.739}}));
+            (std::vector<osm::LonLat>{{7.438, 43.738}, {7.438, 43.739}, {7.439, 43.738}, {7.439, 43.739}}));
 
-  EXPECT_EQ(find(result.parts, OsmType::relation, 1500), nullptr);
+  EXPECT_EQ(find(result.parts, model::OsmType::relation, 1500), nullptr);
   EXPECT_EQ(count(result.skipped, "missing_member_ways"), 1U);
 }
 
@@ -202,26 +202,26 @@ TEST_F(OsmReaderFixture, EveryTaggedObjectIsKeptOrCounted) {
 }
 
 TEST_F(OsmReaderFixture, BboxKeepsIntersectingFeatures) {
-  OsmReadOptions options;
-  options.bbox = GeoBounds{7.40, 43.72, 7.45, 43.76};
+  osm::OsmReadOptions options;
+  options.bbox = osm::GeoBounds{7.40, 43.72, 7.45, 43.76};
   const auto result = read_xml(options);
-  EXPECT_EQ(find(result.buildings, OsmType::way, 1000), nullptr);
+  EXPECT_EQ(find(result.buildings, model::OsmType::way, 1000), nullptr);
   EXPECT_EQ(count(result.skipped, "outside_bbox"), 1U);
   EXPECT_EQ(result.buildings.size(), 7U);
   ASSERT_TRUE(result.bounds.has_value());
   EXPECT_LT(result.bounds->east_deg, 7.45);
 
   // A box that only touches part of a footprint still keeps it.
-  options.bbox = GeoBounds{7.4205, 43.7305, 7.4206, 43.7306};
+  options.bbox = osm::GeoBounds{7.4205, 43.7305, 7.4206, 43.7306};
   const auto inside = read_xml(options);
   ASSERT_EQ(inside.buildings.size(), 1U);
-  EXPECT_EQ(inside.buildings[0].id, (OsmId{OsmType::way, 100}));
+  EXPECT_EQ(inside.buildings[0].id, (model::OsmId{model::OsmType::way, 100}));
 
-  options.bbox = GeoBounds{7.5, 43.0, 7.4, 44.0};  // west > east
-  EXPECT_THROW(read_xml(options), InputError);
+  options.bbox = osm::GeoBounds{7.5, 43.0, 7.4, 44.0};  // west > east
+  EXPECT_THROW(read_xml(options), base::core::InputError);
 }
 
-void expect_same_features(const std::vector<OsmFeature>& a, const std::vector<OsmFeature>& b) {
+void expect_same_features(const std::vector<osm::OsmFeature>& a, const std::vector<osm::OsmFeature>& b) {
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
     SCOPED_TRACE(a[i].id.to_string());
@@ -251,7 +251,7 @@ TEST_F(OsmReaderFixture, OverpassJsonGivesTheSameFeatures) {
     SCOPED_TRACE(name);
     const auto path = dir_ / name;
     write_file(path, text);
-    const auto json = read_osm_buildings(path);
+    const auto json = osm::read_osm_buildings(path);
     expect_same_features(xml.buildings, json.buildings);
     expect_same_features(xml.parts, json.parts);
     EXPECT_EQ(xml.skipped, json.skipped);
@@ -265,10 +265,10 @@ TEST_F(OsmReaderFixture, FormatComesFromContent) {
   // Overpass JSON saved under a name without .json, and XML under .xml.
   const auto json_path = dir_ / "response.txt";
   write_file(json_path, test::reader_fixture().to_overpass_body_skel());
-  EXPECT_EQ(read_osm_buildings(json_path).buildings.size(), 8U);
+  EXPECT_EQ(osm::read_osm_buildings(json_path).buildings.size(), 8U);
   const auto xml_path = dir_ / "export.xml";
   write_file(xml_path, test::reader_fixture().to_osm_xml());
-  EXPECT_EQ(read_osm_buildings(xml_path).buildings.size(), 8U);
+  EXPECT_EQ(osm::read_osm_buildings(xml_path).buildings.size(), 8U);
   // Compressed XML, by content whatever the name says.
   for (const std::string program : {"gzip", "bzip2"}) {
     if (!ave::test::program_available(program)) continue;
@@ -276,10 +276,10 @@ TEST_F(OsmReaderFixture, FormatComesFromContent) {
     write_file(copy, test::reader_fixture().to_osm_xml());
     ASSERT_EQ(ave::test::run_process({program, "-k", copy.string()}).exit_code, 0);
     const auto compressed = dir_ / (program + ".osm" + (program == "gzip" ? ".gz" : ".bz2"));
-    EXPECT_EQ(read_osm_buildings(compressed).buildings.size(), 8U) << program;
+    EXPECT_EQ(osm::read_osm_buildings(compressed).buildings.size(), 8U) << program;
     const auto renamed = dir_ / (program + ".data");
     std::filesystem::rename(compressed, renamed);
-    EXPECT_EQ(read_osm_buildings(renamed).buildings.size(), 8U) << program;
+    EXPECT_EQ(osm::read_osm_buildings(renamed).buildings.size(), 8U) << program;
   }
 }
 
@@ -294,17 +294,17 @@ TEST_F(OsmReaderFixture, MalformedJsonElementsAreCounted) {
     {"type": "count", "id": 0, "tags": {"total": "5"}},
     42
   ]})");
-  const auto result = read_osm_buildings(path);
+  const auto result = osm::read_osm_buildings(path);
   ASSERT_EQ(result.buildings.size(), 1U);
-  EXPECT_EQ(result.buildings[0].id, (OsmId{OsmType::way, 7}));
+  EXPECT_EQ(result.buildings[0].id, (model::OsmId{model::OsmType::way, 7}));
   EXPECT_EQ(count(result.skipped, "malformed_element"), 3U);
 }
 
 void expect_input_error(const std::filesystem::path& path, const std::string& message_part) {
   try {
-    (void)read_osm_buildings(path);
+    (void)osm::read_osm_buildings(path);
     ADD_FAILURE() << "no InputError for " << path;
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), path.string());
     EXPECT_THAT(e.what(), HasSubstr(path.string()));
     EXPECT_THAT(e.what(), HasSubstr(message_part));
@@ -351,22 +351,22 @@ TEST(OsmReaderRealData, TruncatedPbfIsAnInputError) {
 }
 
 TEST(OverpassQuery, SelectsBuildingsAndPartsInTheBox) {
-  const std::string q = overpass_query_for_buildings(GeoBounds{7.409, 43.723, 7.44, 43.752}, 90);
+  const std::string q = osm::overpass_query_for_buildings(osm::GeoBounds{7.409, 43.723, 7.44, 43.752}, 90);
   EXPECT_THAT(q, HasSubstr("[out:json][timeout:90];"));
   EXPECT_THAT(q, HasSubstr("way[\"building\"](43.7230000,7.4090000,43.7520000,7.4400000);"));
   EXPECT_THAT(q, HasSubstr("relation[\"building\"](43.7230000,7.4090000,43.7520000,7.4400000);"));
   EXPECT_THAT(q, HasSubstr("way[\"building:part\"]("));
   EXPECT_THAT(q, HasSubstr("relation[\"building:part\"]("));
   EXPECT_THAT(q, HasSubstr("out body;\n>;\nout skel qt;"));
-  EXPECT_THROW((void)overpass_query_for_buildings(GeoBounds{7.5, 43.0, 7.4, 44.0}), std::invalid_argument);
-  EXPECT_THROW((void)overpass_query_for_buildings(GeoBounds{7.4, 43.0, 7.5, 44.0}, 0), std::invalid_argument);
+  EXPECT_THROW((void)osm::overpass_query_for_buildings(osm::GeoBounds{7.5, 43.0, 7.4, 44.0}), std::invalid_argument);
+  EXPECT_THROW((void)osm::overpass_query_for_buildings(osm::GeoBounds{7.4, 43.0, 7.5, 44.0}, 0), std::invalid_argument);
 }
 
 TEST(GeoBoundsTest, ValidityAndIntersection) {
-  EXPECT_TRUE((GeoBounds{7.4, 43.7, 7.5, 43.8}.valid()));
-  EXPECT_FALSE((GeoBounds{7.4, 43.7, 7.5, 93.0}.valid()));
-  EXPECT_FALSE((GeoBounds{7.4, 43.7, std::numeric_limits<double>::quiet_NaN(), 43.8}.valid()));
-  const GeoBounds a{0, 0, 1, 1};
+  EXPECT_TRUE((osm::GeoBounds{7.4, 43.7, 7.5, 43.8}.valid()));
+  EXPECT_FALSE((osm::GeoBounds{7.4, 43.7, 7.5, 93.0}.valid()));
+  EXPECT_FALSE((osm::GeoBounds{7.4, 43.7, std::numeric_limits<double>::quiet_NaN(), 43.8}.valid()));
+  const osm::GeoBounds a{0, 0, 1, 1};
   EXPECT_TRUE(a.intersects({1, 1, 2, 2}));  // touching corners
   EXPECT_TRUE(a.intersects({0.2, 0.2, 0.3, 0.3}));
   EXPECT_FALSE(a.intersects({1.1, 0, 2, 1}));

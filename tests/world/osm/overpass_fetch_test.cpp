@@ -1,8 +1,8 @@
 // fetch_overpass against a one-shot HTTP server on the loopback interface: the request it sends,
 // and the errors it raises, without any network beyond this machine.
-#include "ave/world/osm_reader.hpp"
+#include "ave/world/osm/osm_reader.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -107,8 +107,8 @@ private:
 TEST(OverpassFetch, PostsTheQueryAndReturnsTheBody) {
   const std::string body = R"({"version": 0.6, "elements": []})";
   OneShotServer server{200, body};
-  const std::string query = overpass_query_for_buildings(GeoBounds{7.42, 43.73, 7.43, 43.74});
-  EXPECT_EQ(fetch_overpass(server.url(), query, 10.0), body);
+  const std::string query = osm::overpass_query_for_buildings(osm::GeoBounds{7.42, 43.73, 7.43, 43.74});
+  EXPECT_EQ(osm::fetch_overpass(server.url(), query, 10.0), body);
   const std::string request = server.request();
   EXPECT_THAT(request, HasSubstr("POST /api/interpreter HTTP/1.1"));
   EXPECT_THAT(request, HasSubstr("User-Agent: AVE/"));
@@ -121,9 +121,9 @@ TEST(OverpassFetch, PostsTheQueryAndReturnsTheBody) {
 TEST(OverpassFetch, HttpErrorNamesTheUrlAndStatus) {
   OneShotServer server{429, "rate_limited: too many requests"};
   try {
-    (void)fetch_overpass(server.url(), "[out:json];node(1);out;", 10.0);
+    (void)osm::fetch_overpass(server.url(), "[out:json];node(1);out;", 10.0);
     ADD_FAILURE() << "no InputError";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), server.url());
     EXPECT_THAT(e.what(), HasSubstr("HTTP 429"));
     EXPECT_THAT(e.what(), HasSubstr("rate_limited"));
@@ -134,7 +134,7 @@ TEST(OverpassFetch, HttpErrorNamesTheUrlAndStatus) {
 TEST(OverpassFetch, TimeoutIsAnInputError) {
   OneShotServer server{200, "", /*answer=*/false};
   const auto start = std::chrono::steady_clock::now();
-  EXPECT_THROW((void)fetch_overpass(server.url(), "[out:json];node(1);out;", 0.5), InputError);
+  EXPECT_THROW((void)osm::fetch_overpass(server.url(), "[out:json];node(1);out;", 0.5), base::core::InputError);
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
   (void)server.request();
 }
@@ -147,18 +147,18 @@ TEST(OverpassFetch, RefusedConnectionIsAnInputError) {
     url = server.url();
     // Wake the server so that it finishes; the port closes when `server` goes.
     try {
-      (void)fetch_overpass(url, "x", 5.0);
-    } catch (const InputError&) {
+      (void)osm::fetch_overpass(url, "x", 5.0);
+    } catch (const base::core::InputError&) {
     }
   }
   try {
-    (void)fetch_overpass(url, "x", 5.0);
+    (void)osm::fetch_overpass(url, "x", 5.0);
     ADD_FAILURE() << "no InputError";
-  } catch (const InputError& e) {
+  } catch (const base::core::InputError& e) {
     EXPECT_EQ(e.input(), url);
     EXPECT_THAT(e.what(), HasSubstr("Overpass request failed"));
   }
-  EXPECT_THROW((void)fetch_overpass(url, "x", 0.0), std::invalid_argument);
+  EXPECT_THROW((void)osm::fetch_overpass(url, "x", 0.0), std::invalid_argument);
 }
 
 } // namespace

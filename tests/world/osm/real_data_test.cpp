@@ -1,6 +1,6 @@
 // The reader on the real Monaco extract: PBF and XML agree, and every polygon that osmium-tool's
 // own `osmium export` builds is one of our valid (not needs_repair) features.
-#include "ave/world/osm_reader.hpp"
+#include "ave/world/osm/osm_reader.hpp"
 
 #include "test_support.hpp"
 
@@ -18,17 +18,17 @@
 namespace ave::world {
 namespace {
 
-std::set<OsmId> ids_of(const std::vector<OsmFeature>& features, bool repair) {
-  std::set<OsmId> ids;
+std::set<model::OsmId> ids_of(const std::vector<osm::OsmFeature>& features, bool repair) {
+  std::set<model::OsmId> ids;
   for (const auto& f : features) {
     if (f.needs_repair == repair) ids.insert(f.id);
   }
   return ids;
 }
 
-std::size_t with_holes(const std::vector<OsmFeature>& features) {
-  return static_cast<std::size_t>(std::count_if(features.begin(), features.end(), [](const OsmFeature& f) {
-    return std::any_of(f.polygons.begin(), f.polygons.end(), [](const GeoPolygon& p) { return !p.holes.empty(); });
+std::size_t with_holes(const std::vector<osm::OsmFeature>& features) {
+  return static_cast<std::size_t>(std::count_if(features.begin(), features.end(), [](const osm::OsmFeature& f) {
+    return std::any_of(f.polygons.begin(), f.polygons.end(), [](const osm::GeoPolygon& p) { return !p.holes.empty(); });
   }));
 }
 
@@ -38,7 +38,7 @@ std::string counts_text(const std::map<std::string, std::size_t>& counts) {
   return out.empty() ? " (none)" : out;
 }
 
-void print_summary(const std::string& name, const OsmReadResult& r) {
+void print_summary(const std::string& name, const osm::OsmReadResult& r) {
   std::cout << name << ": " << r.buildings.size() << " buildings (" << with_holes(r.buildings) << " with holes, "
             << ids_of(r.buildings, true).size() << " need repair), " << r.parts.size() << " parts ("
             << ids_of(r.parts, true).size() << " need repair) from " << r.building_objects << " building and "
@@ -50,8 +50,8 @@ void print_summary(const std::string& name, const OsmReadResult& r) {
 TEST(OsmReaderRealData, MonacoPbfAndXmlGiveTheSameFeatures) {
   AVE_REQUIRE_SHARED_FILE(pbf, "data/geo/monaco-latest.osm.pbf");
   AVE_REQUIRE_SHARED_FILE(xml, "data/geo/monaco-buildings.osm");
-  const auto from_pbf = read_osm_buildings(pbf);
-  const auto from_xml = read_osm_buildings(xml);
+  const auto from_pbf = osm::read_osm_buildings(pbf);
+  const auto from_xml = osm::read_osm_buildings(xml);
   print_summary("monaco-latest.osm.pbf", from_pbf);
   print_summary("monaco-buildings.osm", from_xml);
 
@@ -89,10 +89,10 @@ TEST(OsmReaderRealData, MonacoPbfAndXmlGiveTheSameFeatures) {
 
 TEST(OsmReaderRealData, BboxFilterOnMonaco) {
   AVE_REQUIRE_SHARED_FILE(pbf, "data/geo/monaco-latest.osm.pbf");
-  OsmReadOptions options;
-  options.bbox = GeoBounds{7.415, 43.725, 7.425, 43.735};  // around Monaco-Ville
-  const auto all = read_osm_buildings(pbf);
-  const auto some = read_osm_buildings(pbf, options);
+  osm::OsmReadOptions options;
+  options.bbox = osm::GeoBounds{7.415, 43.725, 7.425, 43.735};  // around Monaco-Ville
+  const auto all = osm::read_osm_buildings(pbf);
+  const auto some = osm::read_osm_buildings(pbf, options);
   EXPECT_GT(some.buildings.size(), 50U);
   EXPECT_LT(some.buildings.size(), all.buildings.size());
   EXPECT_EQ(some.buildings.size() + some.parts.size() + some.skipped.at("outside_bbox"),
@@ -102,8 +102,8 @@ TEST(OsmReaderRealData, BboxFilterOnMonaco) {
 // The ids of the features `osmium export` writes as polygons, split into buildings and parts by
 // their tags as we classify them (building=no and building:part=no do not count).
 struct OsmiumPolygons {
-  std::set<OsmId> buildings;
-  std::set<OsmId> parts;
+  std::set<model::OsmId> buildings;
+  std::set<model::OsmId> parts;
 };
 
 OsmiumPolygons osmium_export_polygons(const std::filesystem::path& pbf, const ave::test::ScratchDir& dir) {
@@ -127,7 +127,7 @@ OsmiumPolygons osmium_export_polygons(const std::filesystem::path& pbf, const av
     const std::string id = feature.at("id").get<std::string>();
     EXPECT_EQ(id.front(), 'a') << id;
     const std::int64_t area_id = std::stoll(id.substr(1));
-    const OsmId osm_id{area_id % 2 == 0 ? OsmType::way : OsmType::relation, area_id / 2};
+    const model::OsmId osm_id{area_id % 2 == 0 ? model::OsmType::way : model::OsmType::relation, area_id / 2};
     const auto& props = feature.at("properties");
     const auto tag = [&](const char* key) { return props.contains(key) ? props.at(key).get<std::string>() : "no"; };
     if (tag("building") != "no") out.buildings.insert(osm_id);
@@ -136,7 +136,7 @@ OsmiumPolygons osmium_export_polygons(const std::filesystem::path& pbf, const av
   return out;
 }
 
-std::string some_ids(const std::set<OsmId>& ids) {
+std::string some_ids(const std::set<model::OsmId>& ids) {
   std::string out;
   std::size_t n = 0;
   for (const auto& id : ids) {
@@ -173,20 +173,20 @@ std::size_t osmium_tagged_objects(const std::filesystem::path& file, const std::
   return n;
 }
 
-OsmReadResult compare_with_osmium(const std::filesystem::path& file) {
+osm::OsmReadResult compare_with_osmium(const std::filesystem::path& file) {
   ave::test::ScratchDir dir;
   const OsmiumPolygons osmium = osmium_export_polygons(file, dir);
-  const auto ours = read_osm_buildings(file);
+  const auto ours = osm::read_osm_buildings(file);
   print_summary(file.filename().string(), ours);
   EXPECT_EQ(ours.building_objects, osmium_tagged_objects(file, "building", dir));
   EXPECT_EQ(ours.part_objects, osmium_tagged_objects(file, "building:part", dir));
 
   for (const auto& [osmium_ids, features, what] :
        {std::tuple{&osmium.buildings, &ours.buildings, "buildings"}, std::tuple{&osmium.parts, &ours.parts, "parts"}}) {
-    const std::set<OsmId> valid = ids_of(*features, false);
-    const std::set<OsmId> repair = ids_of(*features, true);
-    std::set<OsmId> merged;   // osmium writes a tagged outer way and its relation both
-    std::set<OsmId> missing;  // osmium has it, we do not have it as a valid feature
+    const std::set<model::OsmId> valid = ids_of(*features, false);
+    const std::set<model::OsmId> repair = ids_of(*features, true);
+    std::set<model::OsmId> merged;   // osmium writes a tagged outer way and its relation both
+    std::set<model::OsmId> missing;  // osmium has it, we do not have it as a valid feature
     for (const auto& id : *osmium_ids) {
       if (ours.outer_ways_merged.count(id) != 0) {
         merged.insert(id);

@@ -1,7 +1,7 @@
-#include "ave/world/raycaster.hpp"
+#include "ave/world/raycast/raycaster.hpp"
 
-#include "ave/world/synth_town.hpp"
-#include "ave/world/world_builder.hpp"
+#include "ave/world/synth/synth_town.hpp"
+#include "ave/world/build/world_builder.hpp"
 #include "test_support.hpp"
 
 #include <Eigen/Geometry>
@@ -17,8 +17,8 @@ namespace ave::world {
 namespace {
 
 // A closed axis-aligned box, counter-clockwise seen from outside (outward normals).
-Mesh box_mesh(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  Mesh m;
+model::Mesh box_mesh(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  model::Mesh m;
   const auto quad = [&m](const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
                          const Eigen::Vector3d& d) {
     const auto base = static_cast<std::uint32_t>(m.positions_m.size());
@@ -37,19 +37,19 @@ Mesh box_mesh(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
 }
 
 // A flat square of terrain at height z, facing up.
-Mesh flat_terrain(double half_size_m, double z) {
-  Mesh m;
+model::Mesh flat_terrain(double half_size_m, double z) {
+  model::Mesh m;
   m.positions_m = {{-half_size_m, -half_size_m, z}, {half_size_m, -half_size_m, z},
                    {half_size_m, half_size_m, z}, {-half_size_m, half_size_m, z}};
   m.indices = {0, 1, 2, 0, 2, 3};
   return m;
 }
 
-BuiltBuilding building(std::int64_t id, Mesh mesh, std::int64_t part_id = 0) {
-  BuiltBuilding b;
-  b.id = OsmId{OsmType::way, id};
-  BuiltVolume v;
-  v.id = OsmId{OsmType::way, part_id == 0 ? id : part_id};
+model::BuiltBuilding building(std::int64_t id, model::Mesh mesh, std::int64_t part_id = 0) {
+  model::BuiltBuilding b;
+  b.id = model::OsmId{model::OsmType::way, id};
+  model::BuiltVolume v;
+  v.id = model::OsmId{model::OsmType::way, part_id == 0 ? id : part_id};
   v.mesh = std::move(mesh);
   b.volumes.push_back(std::move(v));
   return b;
@@ -58,14 +58,14 @@ BuiltBuilding building(std::int64_t id, Mesh mesh, std::int64_t part_id = 0) {
 // Terrain at z = 0 (200 m square), a box building w10 over x in [10, 20], y in [-5, 5], z in
 // [0, 8], and a gabled roof w20 (slopes of ±40°) and an overhang (a part w31 of w30 starting 3 m
 // up, so its floor faces down).
-WorldModel hand_made_world() {
-  WorldModel w;
+model::WorldModel hand_made_world() {
+  model::WorldModel w;
   w.terrain = flat_terrain(100.0, 0.0);
   w.buildings.push_back(building(10, box_mesh({10, -5, 0}, {20, 5, 8})));
   // Gable: two slopes meeting at a ridge along y at x = -20, 4 m wide each side, ridge 3.36 m
   // above the eaves at z = 6 (tan 40° · 4 m).
   const double ridge = 6.0 + 4.0 * std::tan(40.0 * std::numbers::pi / 180.0);
-  Mesh gable;
+  model::Mesh gable;
   gable.positions_m = {{-24, -5, 6}, {-20, -5, ridge}, {-20, 5, ridge}, {-24, 5, 6},
                        {-20, -5, ridge}, {-16, -5, 6}, {-16, 5, 6}, {-20, 5, ridge}};
   // Counter-clockwise from above-outside: west slope faces -x/+z, east slope +x/+z.
@@ -82,14 +82,14 @@ WorldModel hand_made_world() {
 }
 
 TEST(Raycaster, HitsAKnownWallAtTheKnownDistance) {
-  const WorldRaycaster rc(hand_made_world());
+  const raycast::WorldRaycaster rc(hand_made_world());
   EXPECT_EQ(rc.stats().triangles, 2U + 12U + 4U + 12U);
   const auto hit = rc.cast({0, 0, 1.5}, {1, 0, 0});
   ASSERT_TRUE(hit);
   EXPECT_NEAR(hit->distance_m, 10.0, 1e-12);
   EXPECT_TRUE(hit->point_W_m.isApprox(Eigen::Vector3d(10, 0, 1.5), 1e-12));
   EXPECT_TRUE(hit->normal_W.isApprox(Eigen::Vector3d(-1, 0, 0), 1e-12));
-  EXPECT_EQ(hit->kind, SurfaceKind::building_wall);
+  EXPECT_EQ(hit->kind, raycast::SurfaceKind::building_wall);
   EXPECT_TRUE(hit->front_face);
   ASSERT_TRUE(hit->building);
   EXPECT_EQ(hit->building->to_string(), "w10");
@@ -103,46 +103,46 @@ TEST(Raycaster, HitsAKnownWallAtTheKnownDistance) {
 }
 
 TEST(Raycaster, ClassifiesRoofWallTerrainAndFloor) {
-  const WorldRaycaster rc(hand_made_world());
+  const raycast::WorldRaycaster rc(hand_made_world());
   const Eigen::Vector3d down(0, 0, -1);
   // Straight down onto the flat roof.
   auto h = rc.cast({15, 0, 50}, down);
   ASSERT_TRUE(h);
-  EXPECT_EQ(h->kind, SurfaceKind::building_roof);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::building_roof);
   EXPECT_NEAR(h->distance_m, 42.0, 1e-12);
   EXPECT_TRUE(h->normal_W.isApprox(Eigen::Vector3d::UnitZ(), 1e-12));
   // Onto the 40° gable: a roof, normal tilted by 40° from up.
   h = rc.cast({-22, 0, 50}, down);
   ASSERT_TRUE(h);
-  EXPECT_EQ(h->kind, SurfaceKind::building_roof);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::building_roof);
   EXPECT_EQ(h->building->to_string(), "w20");
   EXPECT_NEAR(std::acos(h->normal_W.z()) * 180.0 / std::numbers::pi, 40.0, 1e-9);
   EXPECT_NEAR(h->point_W_m.z(), 6.0 + 2.0 * std::tan(40.0 * std::numbers::pi / 180.0), 1e-9);
   // Next to the buildings: terrain at z = 0.
   h = rc.cast({0, -50, 30}, down);
   ASSERT_TRUE(h);
-  EXPECT_EQ(h->kind, SurfaceKind::terrain);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::terrain);
   EXPECT_FALSE(h->building);
   EXPECT_NEAR(h->point_W_m.z(), 0.0, 1e-12);
   // From under the overhang (part w31 of w30, 3 m up) upwards: its floor.
   h = rc.cast({0, 35, 1}, {0, 0, 1});
   ASSERT_TRUE(h);
-  EXPECT_EQ(h->kind, SurfaceKind::building_floor);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::building_floor);
   EXPECT_EQ(h->building->to_string(), "w30");
   EXPECT_EQ(h->volume->to_string(), "w31");
   EXPECT_NEAR(h->distance_m, 2.0, 1e-12);
   EXPECT_TRUE(h->front_face);
   // The threshold decides: with walls allowed up to |n.z| 0.8, the 40° gable (n.z 0.766) is a wall.
-  RaycastOptions steep;
+  raycast::RaycastOptions steep;
   steep.wall_max_abs_normal_z = 0.8;
-  const WorldRaycaster rc_steep(hand_made_world(), steep);
+  const raycast::WorldRaycaster rc_steep(hand_made_world(), steep);
   h = rc_steep.cast({-22, 0, 50}, down);
   ASSERT_TRUE(h);
-  EXPECT_EQ(h->kind, SurfaceKind::building_wall);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::building_wall);
 }
 
 TEST(Raycaster, MissesAndRangeLimits) {
-  const WorldRaycaster rc(hand_made_world());
+  const raycast::WorldRaycaster rc(hand_made_world());
   EXPECT_FALSE(rc.cast({0, 0, 1.5}, {0, 0, 1}));          // sky
   EXPECT_FALSE(rc.cast({0, 0, 1.5}, {-1, 0, 0.01}));      // away from everything, slightly up
   EXPECT_FALSE(rc.cast({0, 0, 1.5}, {1, 0, 0}, 9.99));    // the wall is 10 m away
@@ -159,38 +159,38 @@ TEST(Raycaster, MissesAndRangeLimits) {
 
 TEST(Raycaster, ParallelRaysDoNotHitTheFaceTheyRunAlong) {
   // A lone wall (one quad in the plane x = 0) and a ground plane: rays in their planes miss them.
-  WorldModel w;
-  Mesh wall;
+  model::WorldModel w;
+  model::Mesh wall;
   wall.positions_m = {{0, -5, 0}, {0, 5, 0}, {0, 5, 5}, {0, -5, 5}};
   wall.indices = {0, 1, 2, 0, 2, 3};
   w.buildings.push_back(building(1, wall));
-  const WorldRaycaster rc(w);
+  const raycast::WorldRaycaster rc(w);
   EXPECT_FALSE(rc.cast({0, -20, 2}, {0, 1, 0}));
   EXPECT_FALSE(rc.cast({0, -20, 2}, {0, 1, 0.01}));  // still in the plane x = 0
   ASSERT_TRUE(rc.cast({-1, -20, 2}, {0.05, 1, 0}));  // leaves the plane: hits at x = 0
-  const WorldRaycaster plane = WorldRaycaster::ground_plane(0.0);
+  const raycast::WorldRaycaster plane = raycast::WorldRaycaster::ground_plane(0.0);
   EXPECT_FALSE(plane.cast({0, 0, 0}, {1, 0, 0}));
   EXPECT_FALSE(plane.cast({0, 0, 1}, {1, 1, 0}));
 }
 
 TEST(Raycaster, FromInsideABuildingTheWallIsHitFromBehind) {
-  const WorldRaycaster rc(hand_made_world());
+  const raycast::WorldRaycaster rc(hand_made_world());
   const auto h = rc.cast({15, 0, 2}, {1, 0, 0});
   ASSERT_TRUE(h);
   EXPECT_NEAR(h->distance_m, 5.0, 1e-12);
-  EXPECT_EQ(h->kind, SurfaceKind::building_wall);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::building_wall);
   EXPECT_FALSE(h->front_face);
   EXPECT_TRUE(h->normal_W.isApprox(Eigen::Vector3d::UnitX(), 1e-12));  // outward, not towards the ray
   EXPECT_EQ(h->building->to_string(), "w10");
   EXPECT_TRUE(rc.occluded({15, 0, 2}, {30, 0, 2}));
   const auto up = rc.cast({15, 0, 2}, {0, 0, 1});
   ASSERT_TRUE(up);
-  EXPECT_EQ(up->kind, SurfaceKind::building_roof);
+  EXPECT_EQ(up->kind, raycast::SurfaceKind::building_roof);
   EXPECT_FALSE(up->front_face);
 }
 
 TEST(Raycaster, VisibilityOfSegments) {
-  const WorldRaycaster rc(hand_made_world());
+  const raycast::WorldRaycaster rc(hand_made_world());
   EXPECT_TRUE(rc.occluded({0, 0, 1.5}, {30, 0, 1.5}));   // through the box
   EXPECT_TRUE(rc.visible({0, 10, 1.5}, {30, 10, 1.5}));  // beside it
   EXPECT_TRUE(rc.visible({0, 0, 1.5}, {9.5, 0, 1.5}));   // ends before the wall
@@ -202,14 +202,14 @@ TEST(Raycaster, VisibilityOfSegments) {
   EXPECT_TRUE(rc.visible({0, 0, 30}, {30, 0, 1}));
   EXPECT_TRUE(rc.occluded({0, 0, 1.7}, {30, 0, 1.0}));
   // The ground plane occludes like any surface.
-  const WorldRaycaster plane = WorldRaycaster::ground_plane(2.0);
+  const raycast::WorldRaycaster plane = raycast::WorldRaycaster::ground_plane(2.0);
   EXPECT_TRUE(plane.occluded({0, 0, 5}, {0, 0, -1}));
   EXPECT_TRUE(plane.visible({0, 0, 5}, {10, 0, 2}));
   EXPECT_FALSE(plane.occluded({0, 0, 5}, {0, 0, 5.001}));  // shorter than the tolerances
 }
 
 TEST(Raycaster, GroundPlaneAloneAndUnderAWorld) {
-  const WorldRaycaster plane = WorldRaycaster::ground_plane(1.25);
+  const raycast::WorldRaycaster plane = raycast::WorldRaycaster::ground_plane(1.25);
   EXPECT_EQ(plane.stats().triangles, 0U);
   const Eigen::Vector3d c(0, 0, 7.25), target(3, 4, 1.25);
   auto h = plane.cast(c, target - c);
@@ -217,39 +217,39 @@ TEST(Raycaster, GroundPlaneAloneAndUnderAWorld) {
   EXPECT_NEAR(h->distance_m, (target - c).norm(), 1e-12);
   EXPECT_TRUE(h->point_W_m.isApprox(target, 1e-12));
   EXPECT_EQ(h->point_W_m.z(), 1.25);
-  EXPECT_EQ(h->kind, SurfaceKind::ground_plane);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::ground_plane);
   EXPECT_TRUE(h->front_face);
   EXPECT_FALSE(plane.cast(c, {1, 0, 0.001}));  // upwards: sky
   h = plane.cast({0, 0, -3}, {0, 0, 1});       // from below
   ASSERT_TRUE(h);
   EXPECT_FALSE(h->front_face);
-  EXPECT_THROW((void)WorldRaycaster::ground_plane(NAN), std::invalid_argument);
+  EXPECT_THROW((void)raycast::WorldRaycaster::ground_plane(NAN), std::invalid_argument);
 
   // Under a world: the plane catches what the meshes miss, and the meshes come first.
-  WorldModel w = hand_made_world();
+  model::WorldModel w = hand_made_world();
   w.terrain.reset();
-  RaycastOptions o;
+  raycast::RaycastOptions o;
   o.ground_plane_z_m = 0.0;
-  const WorldRaycaster rc(w, o);
+  const raycast::WorldRaycaster rc(w, o);
   h = rc.cast({0, -50, 30}, {0, 0, -1});
   ASSERT_TRUE(h);
-  EXPECT_EQ(h->kind, SurfaceKind::ground_plane);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::ground_plane);
   h = rc.cast({15, 0, 30}, {0, 0, -1});
   ASSERT_TRUE(h);
-  EXPECT_EQ(h->kind, SurfaceKind::building_roof);
+  EXPECT_EQ(h->kind, raycast::SurfaceKind::building_roof);
 }
 
 TEST(Raycaster, DegenerateTrianglesAreSkippedNotFatal) {
-  WorldModel w;
-  Mesh m;
+  model::WorldModel w;
+  model::Mesh m;
   m.positions_m = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {0, 0, NAN}, {0, 1, 0}};
   m.indices = {0, 1, 2, 0, 1, 3, 0, 1, 99, 0, 1, 4};
   w.terrain = m;
-  const WorldRaycaster rc(w);
+  const raycast::WorldRaycaster rc(w);
   EXPECT_EQ(rc.stats().triangles, 1U);
   EXPECT_EQ(rc.stats().degenerate_skipped, 3U);
   EXPECT_TRUE(rc.cast({0.2, 0.2, 1}, {0, 0, -1}));
-  const WorldRaycaster empty{WorldModel{}};
+  const raycast::WorldRaycaster empty{model::WorldModel{}};
   EXPECT_FALSE(empty.cast({0, 0, 1}, {0, 0, -1}));
   EXPECT_FALSE(empty.occluded({0, 0, 1}, {0, 0, -1}));
 }
@@ -260,13 +260,13 @@ class SynthTownRaycast : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
     dir_ = std::make_unique<test::ScratchDir>();
-    town_ = write_synth_town(dir_->path());
-    WorldBuildOptions options;
+    town_ = synth::write_synth_town(dir_->path());
+    build::WorldBuildOptions options;
     options.osm_file = town_.osm_file;
     options.dem_file = town_.dem_file;
     options.terrain_spacing_m = 2.0;
-    built_ = std::make_unique<WorldBuildResult>(build_world(options));
-    rc_ = std::make_unique<WorldRaycaster>(built_->world);
+    built_ = std::make_unique<build::WorldBuildResult>(build::build_world(options));
+    rc_ = std::make_unique<raycast::WorldRaycaster>(built_->world);
   }
   static void TearDownTestSuite() {
     rc_.reset();
@@ -274,17 +274,17 @@ protected:
     dir_.reset();
   }
   static std::unique_ptr<test::ScratchDir> dir_;
-  static SynthTownManifest town_;
-  static std::unique_ptr<WorldBuildResult> built_;
-  static std::unique_ptr<WorldRaycaster> rc_;
+  static synth::SynthTownManifest town_;
+  static std::unique_ptr<build::WorldBuildResult> built_;
+  static std::unique_ptr<raycast::WorldRaycaster> rc_;
 };
 std::unique_ptr<test::ScratchDir> SynthTownRaycast::dir_;
-SynthTownManifest SynthTownRaycast::town_;
-std::unique_ptr<WorldBuildResult> SynthTownRaycast::built_;
-std::unique_ptr<WorldRaycaster> SynthTownRaycast::rc_;
+synth::SynthTownManifest SynthTownRaycast::town_;
+std::unique_ptr<build::WorldBuildResult> SynthTownRaycast::built_;
+std::unique_ptr<raycast::WorldRaycaster> SynthTownRaycast::rc_;
 
 // Random rays from around and inside the town in all directions.
-std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> random_rays(const WorldRaycaster& rc, std::size_t n,
+std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> random_rays(const raycast::WorldRaycaster& rc, std::size_t n,
                                                                      std::uint32_t seed) {
   std::mt19937 rng(seed);
   const Eigen::Vector3d lo = rc.bounds_min_m(), hi = rc.bounds_max_m();
@@ -321,7 +321,7 @@ TEST_F(SynthTownRaycast, BvhAgreesWithBruteForce) {
 }
 
 TEST_F(SynthTownRaycast, TerrainHitsLieOnTheTrueTerrain) {
-  const WorldAnchor& a = built_->world.anchor;
+  const model::WorldAnchor& a = built_->world.anchor;
   std::mt19937 rng(3);
   const Eigen::Vector3d lo = rc_->bounds_min_m(), hi = rc_->bounds_max_m();
   std::uniform_real_distribution<double> ux(lo.x() + 5, hi.x() - 5), uy(lo.y() + 5, hi.y() - 5);
@@ -331,11 +331,11 @@ TEST_F(SynthTownRaycast, TerrainHitsLieOnTheTrueTerrain) {
     const Eigen::Vector3d o(ux(rng), uy(rng), hi.z() + 10.0);
     const auto h = rc_->cast(o, {0, 0, -1});
     ASSERT_TRUE(h);
-    if (h->kind != SurfaceKind::terrain) continue;
+    if (h->kind != raycast::SurfaceKind::terrain) continue;
     ++terrain_hits;
     EXPECT_FALSE(h->building);
     EXPECT_GT(h->normal_W.z(), 0.0);
-    const double truth = synth_terrain_height_m(town_, h->point_W_m.x() + a.easting_m, h->point_W_m.y() + a.northing_m);
+    const double truth = synth::synth_terrain_height_m(town_, h->point_W_m.x() + a.easting_m, h->point_W_m.y() + a.northing_m);
     worst_m = std::max(worst_m, std::abs(h->point_W_m.z() - truth));
   }
   EXPECT_GT(terrain_hits, 1000U);
@@ -347,8 +347,8 @@ TEST_F(SynthTownRaycast, TerrainHitsLieOnTheTrueTerrain) {
 
 TEST_F(SynthTownRaycast, EveryBuildingsRoofAndWallsAreHitAsSuch) {
   std::size_t roofs = 0, walls = 0;
-  for (const BuiltBuilding& b : built_->world.buildings) {
-    for (const BuiltVolume& v : b.volumes) {
+  for (const model::BuiltBuilding& b : built_->world.buildings) {
+    for (const model::BuiltVolume& v : b.volumes) {
       // The largest upward and the largest vertical triangle of this volume, as the truth.
       double best_roof = 0, best_wall = 0;
       Eigen::Vector3d roof_c, wall_c, wall_n;
@@ -373,7 +373,7 @@ TEST_F(SynthTownRaycast, EveryBuildingsRoofAndWallsAreHitAsSuch) {
         // From straight above: this building's roof, unless a higher part of the same building covers it.
         const auto h = rc_->cast(roof_c + Eigen::Vector3d(0, 0, 200), {0, 0, -1});
         ASSERT_TRUE(h);
-        EXPECT_EQ(h->kind, SurfaceKind::building_roof) << v.id.to_string();
+        EXPECT_EQ(h->kind, raycast::SurfaceKind::building_roof) << v.id.to_string();
         EXPECT_EQ(h->building, b.id) << v.id.to_string();
         if (h->volume == v.id) {
           EXPECT_NEAR(h->point_W_m.z(), roof_c.z(), 1e-6);
@@ -386,7 +386,7 @@ TEST_F(SynthTownRaycast, EveryBuildingsRoofAndWallsAreHitAsSuch) {
         ASSERT_TRUE(h);
         if (h->volume == v.id) {
           EXPECT_NEAR(h->distance_m, 2.0, 1e-6) << v.id.to_string();
-          EXPECT_EQ(h->kind, SurfaceKind::building_wall) << v.id.to_string();
+          EXPECT_EQ(h->kind, raycast::SurfaceKind::building_wall) << v.id.to_string();
           EXPECT_TRUE(h->front_face);
           ++walls;
         } else {

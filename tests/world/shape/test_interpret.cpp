@@ -1,7 +1,7 @@
 // interpret_building_tags: each S3DB rule, the defaults table, warnings, and invariants over a
 // broad hand-written tag sweep and over every building and part in Monaco's OSM data.
-#include "ave/core/error.hpp"
-#include "ave/world/s3db_tags.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/world/shape/s3db_tags.hpp"
 #include "test_support.hpp"
 
 #include <gmock/gmock.h>
@@ -22,18 +22,18 @@ using ::testing::IsEmpty;
 using ::testing::SizeIs;
 using ::testing::StartsWith;
 
-BuildingShape building(const Tags& tags) { return interpret_building_tags(tags, false); }
-BuildingShape part(const Tags& tags) { return interpret_building_tags(tags, true); }
+model::BuildingShape building(const model::Tags& tags) { return shape::interpret_building_tags(tags, false); }
+model::BuildingShape part(const model::Tags& tags) { return shape::interpret_building_tags(tags, true); }
 
 // The guarantees of interpret_building_tags, for any tags.
-void expect_invariants(const BuildingShape& s, const std::string& context) {
+void expect_invariants(const model::BuildingShape& s, const std::string& context) {
   EXPECT_TRUE(std::isfinite(s.height_m) && std::isfinite(s.min_height_m) && std::isfinite(s.roof_height_m))
       << context;
   EXPECT_GE(s.min_height_m, 0.0) << context;
   EXPECT_LT(s.min_height_m, s.height_m) << context;
   EXPECT_GE(s.roof_height_m, 0.0) << context;
   EXPECT_LE(s.roof_height_m, s.height_m - s.min_height_m + 1e-9) << context;
-  if (s.roof_shape == RoofShape::flat) {
+  if (s.roof_shape == model::RoofShape::flat) {
     EXPECT_EQ(s.roof_height_m, 0.0) << context;
   }
   if (s.roof_direction_rad) {
@@ -43,11 +43,11 @@ void expect_invariants(const BuildingShape& s, const std::string& context) {
 }
 
 // The same checks without gtest's per-assertion cost, for the big sweep.
-bool invariants_hold(const BuildingShape& s) {
+bool invariants_hold(const model::BuildingShape& s) {
   return std::isfinite(s.height_m) && std::isfinite(s.min_height_m) && std::isfinite(s.roof_height_m) &&
          s.min_height_m >= 0.0 && s.min_height_m < s.height_m && s.roof_height_m >= 0.0 &&
          s.roof_height_m <= s.height_m - s.min_height_m + 1e-9 &&
-         (s.roof_shape != RoofShape::flat || s.roof_height_m == 0.0);
+         (s.roof_shape != model::RoofShape::flat || s.roof_height_m == 0.0);
 }
 
 TEST(Interpret, TaggedHeightIsTotalHeight) {
@@ -55,7 +55,7 @@ TEST(Interpret, TaggedHeightIsTotalHeight) {
   EXPECT_DOUBLE_EQ(s.height_m, 12.5);  // height wins over levels
   EXPECT_DOUBLE_EQ(s.min_height_m, 0.0);
   EXPECT_DOUBLE_EQ(s.roof_height_m, 0.0);
-  EXPECT_EQ(s.height_source, HeightSource::tagged_height);
+  EXPECT_EQ(s.height_source, model::HeightSource::tagged_height);
   EXPECT_THAT(s.warnings, IsEmpty());
 }
 
@@ -67,14 +67,14 @@ TEST(Interpret, HeightWithUnits) {
 TEST(Interpret, LevelsGiveHeight) {
   const auto s = building({{"building", "apartments"}, {"building:levels", "4"}});
   EXPECT_DOUBLE_EQ(s.height_m, 12.0);
-  EXPECT_EQ(s.height_source, HeightSource::levels);
+  EXPECT_EQ(s.height_source, model::HeightSource::levels);
   EXPECT_THAT(s.warnings, IsEmpty());
 }
 
 TEST(Interpret, LevelHeightComesFromDefaults) {
-  ShapeDefaults d;
+  shape::ShapeDefaults d;
   d.level_height_m = 2.5;
-  EXPECT_DOUBLE_EQ(interpret_building_tags({{"building:levels", "4"}}, false, d).height_m, 10.0);
+  EXPECT_DOUBLE_EQ(shape::interpret_building_tags({{"building:levels", "4"}}, false, d).height_m, 10.0);
 }
 
 TEST(Interpret, RoofLevelsAddToDerivedHeight) {
@@ -85,8 +85,8 @@ TEST(Interpret, RoofLevelsAddToDerivedHeight) {
                        {"roof:shape", "pyramidal"}});
   EXPECT_DOUBLE_EQ(p.height_m, 34.5);
   EXPECT_DOUBLE_EQ(p.roof_height_m, 1.5);
-  EXPECT_EQ(p.roof_shape, RoofShape::pyramidal);
-  EXPECT_EQ(p.height_source, HeightSource::levels);
+  EXPECT_EQ(p.roof_shape, model::RoofShape::pyramidal);
+  EXPECT_EQ(p.height_source, model::HeightSource::levels);
 }
 
 TEST(Interpret, RoofHeightTaggedWinsOverRoofLevels) {
@@ -104,16 +104,16 @@ TEST(Interpret, RoofInsideTaggedHeight) {
 }
 
 TEST(Interpret, DefaultPitchedRoof) {
-  ShapeDefaults d;
+  shape::ShapeDefaults d;
   // Derived height: the default roof goes on top of the storeys.
-  const auto a = interpret_building_tags({{"building:levels", "2"}, {"roof:shape", "gabled"}}, false, d);
+  const auto a = shape::interpret_building_tags({{"building:levels", "2"}, {"roof:shape", "gabled"}}, false, d);
   EXPECT_DOUBLE_EQ(a.roof_height_m, d.pitched_roof_height_m);
   EXPECT_DOUBLE_EQ(a.height_m, 6.0 + d.pitched_roof_height_m);
   // Tagged height: the default roof fits inside, at most half of it.
-  const auto b = interpret_building_tags({{"height", "4"}, {"roof:shape", "gabled"}}, false, d);
+  const auto b = shape::interpret_building_tags({{"height", "4"}, {"roof:shape", "gabled"}}, false, d);
   EXPECT_DOUBLE_EQ(b.height_m, 4.0);
   EXPECT_DOUBLE_EQ(b.roof_height_m, 2.0);
-  const auto c = interpret_building_tags({{"height", "30"}, {"roof:shape", "dome"}}, false, d);
+  const auto c = shape::interpret_building_tags({{"height", "30"}, {"roof:shape", "dome"}}, false, d);
   EXPECT_DOUBLE_EQ(c.roof_height_m, d.pitched_roof_height_m);
   EXPECT_THAT(b.warnings, IsEmpty());  // a defaulted roof is not a tagging error
 }
@@ -152,7 +152,7 @@ TEST(Interpret, PartWithOnlyMinLevelGetsAStoreyAboveIt) {
   const auto s = part({{"building:part", "yes"}, {"building:min_level", "1"}});
   EXPECT_DOUBLE_EQ(s.min_height_m, 3.0);
   EXPECT_GT(s.height_m, s.min_height_m);
-  EXPECT_EQ(s.height_source, HeightSource::default_for_type);
+  EXPECT_EQ(s.height_source, model::HeightSource::default_for_type);
   EXPECT_THAT(s.warnings, IsEmpty());
   const auto t = part({{"building:part", "yes"}, {"building:min_level", "7"}});
   EXPECT_DOUBLE_EQ(t.min_height_m, 21.0);
@@ -160,19 +160,19 @@ TEST(Interpret, PartWithOnlyMinLevelGetsAStoreyAboveIt) {
 }
 
 TEST(Interpret, RoofShapes) {
-  const std::vector<std::pair<std::string, RoofShape>> shapes = {
-      {"flat", RoofShape::flat},         {"skillion", RoofShape::skillion},   {"gabled", RoofShape::gabled},
-      {"half-hipped", RoofShape::half_hipped}, {"half_hipped", RoofShape::half_hipped},
-      {"hipped", RoofShape::hipped},     {"pyramidal", RoofShape::pyramidal}, {"dome", RoofShape::dome},
-      {"onion", RoofShape::onion},       {"round", RoofShape::round},         {"gambrel", RoofShape::gambrel},
-      {"mansard", RoofShape::mansard},   {"saltbox", RoofShape::saltbox},     {"cone", RoofShape::cone},
-      {"Gabled", RoofShape::gabled},
+  const std::vector<std::pair<std::string, model::RoofShape>> shapes = {
+      {"flat", model::RoofShape::flat},         {"skillion", model::RoofShape::skillion},   {"gabled", model::RoofShape::gabled},
+      {"half-hipped", model::RoofShape::half_hipped}, {"half_hipped", model::RoofShape::half_hipped},
+      {"hipped", model::RoofShape::hipped},     {"pyramidal", model::RoofShape::pyramidal}, {"dome", model::RoofShape::dome},
+      {"onion", model::RoofShape::onion},       {"round", model::RoofShape::round},         {"gambrel", model::RoofShape::gambrel},
+      {"mansard", model::RoofShape::mansard},   {"saltbox", model::RoofShape::saltbox},     {"cone", model::RoofShape::cone},
+      {"Gabled", model::RoofShape::gabled},
   };
   for (const auto& [value, shape] : shapes) {
     const auto s = building({{"building", "house"}, {"roof:shape", value}});
     EXPECT_EQ(s.roof_shape, shape) << value;
     EXPECT_THAT(s.warnings, IsEmpty()) << value;
-    if (shape != RoofShape::flat) {
+    if (shape != model::RoofShape::flat) {
       EXPECT_GT(s.roof_height_m, 0.0) << value;
     }
   }
@@ -181,7 +181,7 @@ TEST(Interpret, RoofShapes) {
 TEST(Interpret, UnknownRoofShapeFallsBackToFlatWithWarning) {
   for (const std::string value : {"many", "crosspitched", "", "gabled;hipped"}) {
     const auto s = building({{"building", "public"}, {"height", "11"}, {"roof:shape", value}});
-    EXPECT_EQ(s.roof_shape, RoofShape::flat) << value;
+    EXPECT_EQ(s.roof_shape, model::RoofShape::flat) << value;
     EXPECT_DOUBLE_EQ(s.roof_height_m, 0.0);
     ASSERT_THAT(s.warnings, SizeIs(1)) << value;
     EXPECT_THAT(s.warnings[0], StartsWith("roof:shape=" + value + ": "));
@@ -192,15 +192,15 @@ TEST(Interpret, RoofDirectionAndOrientation) {
   const auto s = part({{"roof:shape", "half-hipped"}, {"roof:direction", "SW"}, {"roof:orientation", "across"}});
   ASSERT_TRUE(s.roof_direction_rad.has_value());
   EXPECT_NEAR(*s.roof_direction_rad, 225.0 * std::numbers::pi / 180.0, 1e-12);
-  EXPECT_EQ(s.roof_orientation, RoofOrientation::across);
+  EXPECT_EQ(s.roof_orientation, model::RoofOrientation::across);
   const auto t = building({{"roof:shape", "skillion"}, {"roof:direction", "90"}});
   EXPECT_NEAR(*t.roof_direction_rad, std::numbers::pi / 2.0, 1e-12);
-  EXPECT_EQ(t.roof_orientation, RoofOrientation::along);
+  EXPECT_EQ(t.roof_orientation, model::RoofOrientation::along);
   EXPECT_FALSE(building({{"roof:shape", "gabled"}}).roof_direction_rad.has_value());
 
   const auto bad = building({{"roof:direction", "up"}, {"roof:orientation", "sideways"}});
   EXPECT_FALSE(bad.roof_direction_rad.has_value());
-  EXPECT_EQ(bad.roof_orientation, RoofOrientation::along);
+  EXPECT_EQ(bad.roof_orientation, model::RoofOrientation::along);
   ASSERT_THAT(bad.warnings, SizeIs(2));
   EXPECT_THAT(bad.warnings[0], StartsWith("roof:direction=up: "));
   EXPECT_THAT(bad.warnings[1], StartsWith("roof:orientation=sideways: "));
@@ -209,18 +209,18 @@ TEST(Interpret, RoofDirectionAndOrientation) {
 TEST(Interpret, ColoursAndMaterials) {
   const auto s = building({{"building:colour", "white"}, {"colour", "red"}, {"roof:colour", "#BDB9BA"},
                            {"building:material", "plaster"}, {"roof:material", "roof_tiles"}});
-  EXPECT_EQ(s.building_colour, (Rgb8{255, 255, 255}));  // building:colour wins over colour
-  EXPECT_EQ(s.roof_colour, (Rgb8{0xBD, 0xB9, 0xBA}));
+  EXPECT_EQ(s.building_colour, (model::Rgb8{255, 255, 255}));  // building:colour wins over colour
+  EXPECT_EQ(s.roof_colour, (model::Rgb8{0xBD, 0xB9, 0xBA}));
   EXPECT_EQ(s.building_material, "plaster");
   EXPECT_EQ(s.roof_material, "roof_tiles");
-  EXPECT_EQ(building({{"colour", "red"}}).building_colour, (Rgb8{255, 0, 0}));
+  EXPECT_EQ(building({{"colour", "red"}}).building_colour, (model::Rgb8{255, 0, 0}));
   const auto none = building({{"building", "yes"}});
   EXPECT_FALSE(none.building_colour.has_value());
   EXPECT_FALSE(none.roof_colour.has_value());
   EXPECT_THAT(none.building_material, IsEmpty());
 
   const auto bad = building({{"building:colour", "sparkly"}, {"colour", "blue"}, {"roof:colour", "#12"}});
-  EXPECT_EQ(bad.building_colour, (Rgb8{0, 0, 255}));  // falls back to colour
+  EXPECT_EQ(bad.building_colour, (model::Rgb8{0, 0, 255}));  // falls back to colour
   EXPECT_FALSE(bad.roof_colour.has_value());
   ASSERT_THAT(bad.warnings, SizeIs(2));
   EXPECT_THAT(bad.warnings[0], StartsWith("building:colour=sparkly: "));
@@ -228,7 +228,7 @@ TEST(Interpret, ColoursAndMaterials) {
 }
 
 TEST(Interpret, DefaultsByType) {
-  const ShapeDefaults d;
+  const shape::ShapeDefaults d;
   for (const auto& [type, levels] : std::vector<std::pair<std::string, double>>{
            {"house", 2}, {"detached", 2}, {"semidetached_house", 2}, {"apartments", 4}, {"residential", 3},
            {"commercial", 3}, {"retail", 2}, {"office", 5}, {"industrial", 3}, {"warehouse", 3},
@@ -236,7 +236,7 @@ TEST(Interpret, DefaultsByType) {
     const auto s = building({{"building", type}});
     EXPECT_DOUBLE_EQ(s.height_m, levels * d.level_height_m) << type;
     EXPECT_DOUBLE_EQ(s.min_height_m, 0.0) << type;
-    EXPECT_EQ(s.height_source, HeightSource::default_for_type) << type;
+    EXPECT_EQ(s.height_source, model::HeightSource::default_for_type) << type;
     EXPECT_THAT(s.warnings, IsEmpty()) << type;
   }
   // Unknown and missing types use the row of "yes" without a warning: they are not errors.
@@ -250,7 +250,7 @@ TEST(Interpret, DefaultsByType) {
 }
 
 TEST(Interpret, RoofOnlyStructures) {
-  const ShapeDefaults d;
+  const shape::ShapeDefaults d;
   const auto roof = building({{"building", "roof"}});
   EXPECT_DOUBLE_EQ(roof.height_m, d.level_height_m);
   EXPECT_DOUBLE_EQ(roof.min_height_m, d.level_height_m - d.roof_structure_thickness_m);
@@ -271,7 +271,7 @@ TEST(Interpret, RoofOnlyStructures) {
 
 TEST(Interpret, WarnsAboutBadValues) {
   struct Case {
-    Tags tags;
+    model::Tags tags;
     std::string warning_prefix;
   };
   const std::vector<Case> cases = {
@@ -308,10 +308,10 @@ TEST(Interpret, FallbacksAfterBadValues) {
   // A bad height falls back to the levels, then to the type.
   const auto a = building({{"building", "house"}, {"height", "abc"}, {"building:levels", "3"}});
   EXPECT_DOUBLE_EQ(a.height_m, 9.0);
-  EXPECT_EQ(a.height_source, HeightSource::levels);
+  EXPECT_EQ(a.height_source, model::HeightSource::levels);
   const auto b = building({{"building", "house"}, {"height", "abc"}, {"building:levels", "x"}});
   EXPECT_DOUBLE_EQ(b.height_m, 6.0);
-  EXPECT_EQ(b.height_source, HeightSource::default_for_type);
+  EXPECT_EQ(b.height_source, model::HeightSource::default_for_type);
   EXPECT_THAT(b.warnings, SizeIs(2));
   // min_height >= height is dropped; a roof taller than the volume is clamped to it.
   const auto c = building({{"height", "10"}, {"min_height", "20"}});
@@ -326,26 +326,26 @@ TEST(Interpret, FallbacksAfterBadValues) {
 }
 
 TEST(Interpret, RejectsInvalidDefaults) {
-  ShapeDefaults d;
+  shape::ShapeDefaults d;
   d.level_height_m = 0.0;
-  EXPECT_THROW(interpret_building_tags({}, false, d), InputError);
+  EXPECT_THROW(shape::interpret_building_tags({}, false, d), base::core::InputError);
   d = {};
   d.roof_level_height_m = std::nan("");
-  EXPECT_THROW(validate_shape_defaults(d), InputError);
+  EXPECT_THROW(shape::validate_shape_defaults(d), base::core::InputError);
   d = {};
   d.max_default_roof_fraction = 1.5;
-  EXPECT_THROW(validate_shape_defaults(d), InputError);
+  EXPECT_THROW(shape::validate_shape_defaults(d), base::core::InputError);
   d = {};
   d.pitched_roof_height_m = 1e9;
-  EXPECT_THROW(validate_shape_defaults(d), InputError);
+  EXPECT_THROW(shape::validate_shape_defaults(d), base::core::InputError);
   d = {};
   d.roof_structure_thickness_m = -1.0;
-  EXPECT_THROW(validate_shape_defaults(d), InputError);
-  EXPECT_NO_THROW(validate_shape_defaults(ShapeDefaults{}));
+  EXPECT_THROW(shape::validate_shape_defaults(d), base::core::InputError);
+  EXPECT_NO_THROW(shape::validate_shape_defaults(shape::ShapeDefaults{}));
 }
 
 TEST(DefaultsTable, IsSortedCompleteAndPlausible) {
-  const auto table = building_type_defaults();
+  const auto table = shape::building_type_defaults();
   ASSERT_FALSE(table.empty());
   for (std::size_t i = 0; i < table.size(); ++i) {
     if (i > 0) {
@@ -353,16 +353,16 @@ TEST(DefaultsTable, IsSortedCompleteAndPlausible) {
     }
     EXPECT_GE(table[i].levels, 1.0) << table[i].type;
     EXPECT_LE(table[i].levels, 10.0) << table[i].type;
-    EXPECT_EQ(&building_type_defaults_for(table[i].type), &table[i]);
+    EXPECT_EQ(&shape::building_type_defaults_for(table[i].type), &table[i]);
     const auto s = building({{"building", std::string(table[i].type)}});
     expect_invariants(s, std::string(table[i].type));
     EXPECT_THAT(s.warnings, IsEmpty()) << table[i].type;
     EXPECT_EQ(table[i].roof_only, s.min_height_m > 0.0) << table[i].type;
   }
-  EXPECT_EQ(building_type_defaults_for("no such type").type, "yes");
-  EXPECT_TRUE(building_type_defaults_for("roof").roof_only);
-  EXPECT_TRUE(building_type_defaults_for("carport").roof_only);
-  EXPECT_FALSE(building_type_defaults_for("house").roof_only);
+  EXPECT_EQ(shape::building_type_defaults_for("no such type").type, "yes");
+  EXPECT_TRUE(shape::building_type_defaults_for("roof").roof_only);
+  EXPECT_TRUE(shape::building_type_defaults_for("carport").roof_only);
+  EXPECT_FALSE(shape::building_type_defaults_for("house").roof_only);
 }
 
 // Every combination of a broad set of values, valid and not, for the height-related keys.
@@ -385,7 +385,7 @@ TEST(Interpret, InvariantsOverTagSweep) {
             for (const auto& rl : roof_levels)
               for (const auto& rh : roof_heights)
                 for (const auto& rs : roof_shapes) {
-                  Tags tags{{"building", type}};
+                  model::Tags tags{{"building", type}};
                   const auto put = [&](const char* key, const std::string& value) {
                     if (!value.empty()) tags[key] = value;
                   };
@@ -396,7 +396,7 @@ TEST(Interpret, InvariantsOverTagSweep) {
                   put("roof:levels", rl);
                   put("roof:height", rh);
                   put("roof:shape", rs);
-                  const auto s = interpret_building_tags(tags, (count % 2) == 1);
+                  const auto s = shape::interpret_building_tags(tags, (count % 2) == 1);
                   ++count;
                   if (invariants_hold(s)) continue;
                   std::ostringstream context;
@@ -430,9 +430,9 @@ std::string unescape_xml(std::string_view text) {
 }
 
 // The tags of each <way> and <relation> (osmium writes one element or tag per line).
-std::vector<Tags> read_way_and_relation_tags(const std::filesystem::path& path) {
+std::vector<model::Tags> read_way_and_relation_tags(const std::filesystem::path& path) {
   std::ifstream in(path);
-  std::vector<Tags> objects;
+  std::vector<model::Tags> objects;
   bool inside = false;
   std::string line;
   while (std::getline(in, line)) {
@@ -462,19 +462,19 @@ TEST(Interpret, MonacoBuildingsKeepInvariants) {
     const bool is_part = tags.contains("building:part") && !tags.contains("building");
     if (!is_part && !tags.contains("building")) continue;
     (is_part ? parts : buildings) += 1;
-    const auto s = interpret_building_tags(tags, is_part);
+    const auto s = shape::interpret_building_tags(tags, is_part);
     std::ostringstream context;
     for (const auto& [k, v] : tags) context << k << '=' << v << ' ';
     expect_invariants(s, context.str());
-    if (s.height_source == HeightSource::tagged_height) ++tagged;
-    if (s.height_source == HeightSource::levels) ++from_levels;
+    if (s.height_source == model::HeightSource::tagged_height) ++tagged;
+    if (s.height_source == model::HeightSource::levels) ++from_levels;
     if (tags.contains("roof:shape") && tags.at("roof:shape") == "many") {
       ++many_warnings;
       EXPECT_THAT(s.warnings, ::testing::Contains(StartsWith("roof:shape=many: ")));
     }
     if (tags.contains("height")) {
       // Every height in Monaco is a plain number of metres (README: 5 to 170 m).
-      EXPECT_EQ(s.height_source, HeightSource::tagged_height) << context.str();
+      EXPECT_EQ(s.height_source, model::HeightSource::tagged_height) << context.str();
       EXPECT_GE(s.height_m, 5.0);
       EXPECT_LE(s.height_m, 170.0);
     }

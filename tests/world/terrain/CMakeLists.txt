@@ -1,1 +1,1 @@
-ave_add_gtest(test_world_terrain SOURCES terrain_test.cpp LIBS ave_world_terrain ave_geo GDAL::GDAL)
+ave_add_gtest(test_world_terrain SOURCES terrain_test.cpp LIBS ave_world_terrain ave_base_geo GDAL::GDAL)

@@ -1,9 +1,9 @@
 // Tests of ave_world_terrain: the real SRTM tile and its AAIGrid crop, reprojected copies,
 // synthetic GeoTIFFs with known surfaces, errors, voids, footprints and the mesh.
-#include "ave/world/terrain.hpp"
+#include "ave/world/terrain/terrain.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/geo/world_frame.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/geo/world_frame.hpp"
 #include "test_support.hpp"
 
 #include <Eigen/Geometry>
@@ -23,14 +23,14 @@
 
 namespace {
 
-using ave::InputError;
-using ave::geo::Geodetic;
-using ave::geo::WorldFrame;
-using ave::world::Box2;
-using ave::world::load_terrain;
-using ave::world::TerrainGrid;
-using ave::world::TerrainOptions;
-using ave::world::TerrainReport;
+using ave::base::core::InputError;
+using ave::base::geo::Geodetic;
+using ave::base::geo::WorldFrame;
+using ave::world::terrain::Box2;
+using ave::world::terrain::load_terrain;
+using ave::world::terrain::TerrainGrid;
+using ave::world::terrain::TerrainOptions;
+using ave::world::terrain::TerrainReport;
 namespace fs = std::filesystem;
 
 const Geodetic kMonaco{43.7384, 7.4246};
@@ -94,7 +94,7 @@ PlaneDem plane_around(const WorldFrame& frame) {
 }
 
 double max_abs_error_vs_plane(const TerrainGrid& g, const WorldFrame& frame, const PlaneDem& p, int* checked) {
-  const ave::geo::UtmProjection utm32({32, true});
+  const ave::base::geo::UtmProjection utm32({32, true});
   double worst = 0.0;
   *checked = 0;
   for (int j = 0; j < g.ny; ++j)
@@ -264,7 +264,7 @@ TEST(TerrainSynthetic, ProjectedPlaneIsReproducedExactly) {
   EXPECT_LT(g.vertical_resolution_m, 1e-6);
 
   // The same DEM in a world frame on UTM 31 (rotated grid, ~2.7 deg convergence): still exact.
-  const WorldFrame frame31(kMonaco, ave::geo::UtmZone{31, true});
+  const WorldFrame frame31(kMonaco, ave::base::geo::UtmZone{31, true});
   const Eigen::Vector2d c31 = frame31.to_local_m(kMonaco);
   const TerrainGrid g31 = load_terrain(tif, frame31, box(c31.x() - 1500, c31.y() - 1500, c31.x() + 1500,
                                                          c31.y() + 1500), {.spacing_m = 11.0});
@@ -464,10 +464,10 @@ TEST(TerrainFootprint, MinimumOverSlopeAndBowl) {
   write_geotiff(tif, "EPSG:32632", p.gt(), p.w, p.h, GDT_Float64, [&](int c, int r) { return p.post(c, r); });
   const TerrainGrid g = load_terrain(tif, frame, box(-300, -300, 300, 300), {.spacing_m = 10.0});
   // A rotated, concave footprint with a hole; on a plane the minimum is at a vertex of the outer ring.
-  ave::world::Polygon2 fp;
+  ave::world::model::Polygon2 fp;
   fp.outer.points_m = {{-43.3, -17.1}, {12.7, -61.9}, {57.2, 3.3}, {11.1, 8.8}, {21.9, 49.4}, {-38.5, 31.7}};
   fp.holes.push_back({{{0.0, 0.0}, {5.0, 10.0}, {-5.0, 10.0}}});
-  const ave::geo::UtmProjection utm32({32, true});
+  const ave::base::geo::UtmProjection utm32({32, true});
   double want = 1e9;
   for (const auto& v : fp.outer.points_m) {
     const auto en = utm32.forward(frame.to_geodetic(v));
@@ -491,17 +491,17 @@ TEST(TerrainFootprint, MinimumOverSlopeAndBowl) {
   EXPECT_GE(*gotb, 100.0 - 1e-3);
   EXPECT_LE(*gotb, 100.0 + 2 * k * 25.0 + 2 * k + 1e-3);  // + the 2 m grid's own offset
   // A footprint off the data or degenerate: nullopt.
-  ave::world::Polygon2 off;
+  ave::world::model::Polygon2 off;
   off.outer.points_m = {{1000, 1000}, {1010, 1000}, {1010, 1010}};
   EXPECT_FALSE(g.min_height_under_m(off));
-  EXPECT_FALSE(g.min_height_under_m(ave::world::Polygon2{}));
+  EXPECT_FALSE(g.min_height_under_m(ave::world::model::Polygon2{}));
   std::printf("[ figures  ] footprint min: plane %.4f m (analytic %.4f), bowl %.4f m (analytic 100)\n", *got, want,
               *gotb);
 }
 
 // --- mesh ----------------------------------------------------------------------------------
 
-void expect_mesh_up_and_finite(const ave::world::Mesh& m) {
+void expect_mesh_up_and_finite(const ave::world::model::Mesh& m) {
   ASSERT_EQ(m.normals.size(), m.positions_m.size());
   ASSERT_EQ(m.uvs_m.size(), m.positions_m.size());
   for (std::size_t v = 0; v < m.positions_m.size(); ++v) {
@@ -526,7 +526,7 @@ TEST(TerrainMesh, CountsNormalsAndHoles) {
   g.ny = 5;
   for (int j = 0; j < g.ny; ++j)
     for (int i = 0; i < g.nx; ++i) g.h_msl_m.push_back(static_cast<float>(10.0 + 3.0 * i - 2.0 * j + 0.5 * i * j));
-  const ave::world::Mesh full = terrain_mesh(g);
+  const ave::world::model::Mesh full = terrain_mesh(g);
   EXPECT_EQ(full.triangle_count(), 2u * 6u * 4u);
   EXPECT_EQ(full.positions_m.size(), 35u);
   expect_mesh_up_and_finite(full);
@@ -540,7 +540,7 @@ TEST(TerrainMesh, CountsNormalsAndHoles) {
   // An interior sample without data removes its 4 cells; a corner one removes 1 cell and itself.
   g.h_msl_m[2 * 7 + 3] = std::numeric_limits<float>::quiet_NaN();
   g.h_msl_m[0] = std::numeric_limits<float>::quiet_NaN();
-  const ave::world::Mesh holed = terrain_mesh(g);
+  const ave::world::model::Mesh holed = terrain_mesh(g);
   EXPECT_EQ(holed.triangle_count(), 48u - 8u - 2u);
   EXPECT_EQ(holed.positions_m.size(), 33u);
   expect_mesh_up_and_finite(holed);
@@ -550,7 +550,7 @@ TEST(TerrainMesh, MonacoSrtm) {
   AVE_REQUIRE_SHARED_FILE(hgt, kHgt);
   const WorldFrame frame(kMonaco);
   const TerrainGrid g = load_terrain(hgt, frame, box(-1000, -1000, 1000, 1000), {.spacing_m = 20.0});
-  const ave::world::Mesh m = terrain_mesh(g);
+  const ave::world::model::Mesh m = terrain_mesh(g);
   EXPECT_EQ(m.triangle_count(), 2u * (g.nx - 1) * (g.ny - 1));
   expect_mesh_up_and_finite(m);
   std::printf("[ figures  ] Monaco 2x2 km at 20 m: %zu vertices, %zu triangles\n", m.positions_m.size(),

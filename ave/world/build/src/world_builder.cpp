@@ -1,11 +1,11 @@
-#include "ave/world/world_builder.hpp"
+#include "ave/world/build/world_builder.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/world/building_mesh.hpp"
-#include "ave/world/mesh_checks.hpp"
-#include "ave/world/polygon_ops.hpp"
-#include "ave/world/s3db_tags.hpp"
-#include "ave/world/terrain.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/world/mesh/building_mesh.hpp"
+#include "ave/world/mesh/mesh_checks.hpp"
+#include "ave/world/mesh/polygon_ops.hpp"
+#include "ave/world/shape/s3db_tags.hpp"
+#include "ave/world/terrain/terrain.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -19,7 +19,7 @@
 #include <numbers>
 #include <stdexcept>
 
-namespace ave::world {
+namespace ave::world::build {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -30,28 +30,28 @@ double seconds_since(Clock::time_point start) {
 
 // A feature projected into W and repaired: the polygons it will be meshed from.
 struct ProjectedFeature {
-  const OsmFeature* source = nullptr;
-  MultiPolygon2 polygons;
-  Box2 bounds;
+  const osm::OsmFeature* source = nullptr;
+  model::MultiPolygon2 polygons;
+  terrain::Box2 bounds;
   double area_m2 = 0.0;
 };
 
-Box2 empty_box() {
+terrain::Box2 empty_box() {
   constexpr double inf = std::numeric_limits<double>::infinity();
-  return Box2{Eigen::Vector2d(inf, inf), Eigen::Vector2d(-inf, -inf)};
+  return terrain::Box2{Eigen::Vector2d(inf, inf), Eigen::Vector2d(-inf, -inf)};
 }
 
-void extend(Box2& box, const Eigen::Vector2d& p) {
+void extend(terrain::Box2& box, const Eigen::Vector2d& p) {
   box.min_m = box.min_m.cwiseMin(p);
   box.max_m = box.max_m.cwiseMax(p);
 }
 
-bool box_contains(const Box2& box, const Eigen::Vector2d& p) {
+bool box_contains(const terrain::Box2& box, const Eigen::Vector2d& p) {
   return p.x() >= box.min_m.x() && p.x() <= box.max_m.x() && p.y() >= box.min_m.y() && p.y() <= box.max_m.y();
 }
 
 // Even-odd ray crossing: holes count as outside because they add one crossing each.
-bool ring_contains(const Ring2& ring, const Eigen::Vector2d& p) {
+bool ring_contains(const model::Ring2& ring, const Eigen::Vector2d& p) {
   bool inside = false;
   const auto& pts = ring.points_m;
   for (std::size_t i = 0, j = pts.size() - 1; i < pts.size(); j = i++) {
@@ -65,23 +65,23 @@ bool ring_contains(const Ring2& ring, const Eigen::Vector2d& p) {
   return inside;
 }
 
-bool polygon_contains(const Polygon2& poly, const Eigen::Vector2d& p) {
+bool polygon_contains(const model::Polygon2& poly, const Eigen::Vector2d& p) {
   if (!ring_contains(poly.outer, p)) return false;
-  return std::none_of(poly.holes.begin(), poly.holes.end(), [&](const Ring2& h) { return ring_contains(h, p); });
+  return std::none_of(poly.holes.begin(), poly.holes.end(), [&](const model::Ring2& h) { return ring_contains(h, p); });
 }
 
 bool feature_contains(const ProjectedFeature& f, const Eigen::Vector2d& p) {
   if (!box_contains(f.bounds, p)) return false;
-  return std::any_of(f.polygons.begin(), f.polygons.end(), [&](const Polygon2& poly) { return polygon_contains(poly, p); });
+  return std::any_of(f.polygons.begin(), f.polygons.end(), [&](const model::Polygon2& poly) { return polygon_contains(poly, p); });
 }
 
 // A point inside the feature's largest polygon: the centroid of its largest triangle, which,
 // unlike the polygon's centroid, cannot fall outside a concave or holed footprint.
-Eigen::Vector2d interior_point(const GeosContext& geos, const ProjectedFeature& f) {
-  const Polygon2* largest = &f.polygons.front();
+Eigen::Vector2d interior_point(const mesh::GeosContext& geos, const ProjectedFeature& f) {
+  const model::Polygon2* largest = &f.polygons.front();
   double largest_area = -1.0;
-  for (const Polygon2& p : f.polygons) {
-    const double a = area_m2(p);
+  for (const model::Polygon2& p : f.polygons) {
+    const double a = mesh::area_m2(p);
     if (a > largest_area) {
       largest_area = a;
       largest = &p;
@@ -89,7 +89,7 @@ Eigen::Vector2d interior_point(const GeosContext& geos, const ProjectedFeature& 
   }
   Eigen::Vector2d best = largest->outer.points_m.front();
   double best_area = -1.0;
-  for (const Triangle2& t : triangulate(geos, *largest)) {
+  for (const mesh::Triangle2& t : mesh::triangulate(geos, *largest)) {
     const double a = 0.5 * std::abs((t.v[1] - t.v[0]).x() * (t.v[2] - t.v[0]).y() -
                                     (t.v[1] - t.v[0]).y() * (t.v[2] - t.v[0]).x());
     if (a > best_area) {
@@ -100,38 +100,38 @@ Eigen::Vector2d interior_point(const GeosContext& geos, const ProjectedFeature& 
   return best;
 }
 
-Polygon2 project(const geo::WorldFrame& frame, const GeoPolygon& g) {
-  auto ring = [&](const GeoRing& r) {
-    Ring2 out;
+model::Polygon2 project(const base::geo::WorldFrame& frame, const osm::GeoPolygon& g) {
+  auto ring = [&](const osm::GeoRing& r) {
+    model::Ring2 out;
     out.points_m.reserve(r.points.size());
-    for (const LonLat& ll : r.points) out.points_m.push_back(frame.to_local_m({ll.lat_deg, ll.lon_deg}));
+    for (const osm::LonLat& ll : r.points) out.points_m.push_back(frame.to_local_m({ll.lat_deg, ll.lon_deg}));
     return out;
   };
-  Polygon2 p;
+  model::Polygon2 p;
   p.outer = ring(g.outer);
-  for (const GeoRing& h : g.holes) p.holes.push_back(ring(h));
+  for (const osm::GeoRing& h : g.holes) p.holes.push_back(ring(h));
   return p;
 }
 
-std::vector<ProjectedFeature> project_and_repair(const std::vector<OsmFeature>& features, const geo::WorldFrame& frame,
-                                                 const GeosContext& geos, const WorldBuildOptions& options,
+std::vector<ProjectedFeature> project_and_repair(const std::vector<osm::OsmFeature>& features, const base::geo::WorldFrame& frame,
+                                                 const mesh::GeosContext& geos, const WorldBuildOptions& options,
                                                  WorldBuildStats& stats) {
   std::vector<ProjectedFeature> out;
   out.reserve(features.size());
-  for (const OsmFeature& f : features) {
+  for (const osm::OsmFeature& f : features) {
     ProjectedFeature pf;
     pf.source = &f;
     pf.bounds = empty_box();
     bool repaired = false;
     std::string drop_reason;
-    for (const GeoPolygon& g : f.polygons) {
-      RepairOutcome outcome;
-      MultiPolygon2 valid = make_valid(geos, project(frame, g), options.min_footprint_area_m2, &outcome);
-      if (outcome.kind == RepairOutcome::Kind::repaired) repaired = true;
-      if (outcome.kind == RepairOutcome::Kind::dropped) drop_reason = outcome.reason;
-      for (Polygon2& p : valid) {
+    for (const osm::GeoPolygon& g : f.polygons) {
+      mesh::RepairOutcome outcome;
+      model::MultiPolygon2 valid = mesh::make_valid(geos, project(frame, g), options.min_footprint_area_m2, &outcome);
+      if (outcome.kind == mesh::RepairOutcome::Kind::repaired) repaired = true;
+      if (outcome.kind == mesh::RepairOutcome::Kind::dropped) drop_reason = outcome.reason;
+      for (model::Polygon2& p : valid) {
         for (const auto& pt : p.outer.points_m) extend(pf.bounds, pt);
-        pf.area_m2 += area_m2(p);
+        pf.area_m2 += mesh::area_m2(p);
         pf.polygons.push_back(std::move(p));
       }
     }
@@ -145,7 +145,7 @@ std::vector<ProjectedFeature> project_and_repair(const std::vector<OsmFeature>& 
   return out;
 }
 
-void count_warnings(const BuildingShape& shape, WorldBuildStats& stats) {
+void count_warnings(const model::BuildingShape& shape, WorldBuildStats& stats) {
   for (const std::string& w : shape.warnings) {
     const auto eq = w.find('=');
     ++stats.warnings["tag_" + (eq == std::string::npos ? w : w.substr(0, eq))];
@@ -202,7 +202,7 @@ nlohmann::json WorldBuildStats::to_json() const {
   return j;
 }
 
-GeoBounds parse_bbox(std::string_view text) {
+osm::GeoBounds parse_bbox(std::string_view text) {
   double v[4] = {0, 0, 0, 0};
   std::size_t pos = 0;
   for (int i = 0; i < 4; ++i) {
@@ -215,7 +215,7 @@ GeoBounds parse_bbox(std::string_view text) {
       throw std::invalid_argument(fmt::format("bbox '{}': '{}' is not a number", text, field));
     pos = comma + 1;
   }
-  GeoBounds b{v[0], v[1], v[2], v[3]};
+  osm::GeoBounds b{v[0], v[1], v[2], v[3]};
   if (b.west_deg < -180 || b.east_deg > 180 || b.south_deg < -90 || b.north_deg > 90)
     throw std::invalid_argument(fmt::format("bbox '{}' is outside [-180,180] x [-90,90]", text));
   if (!(b.west_deg < b.east_deg) || !(b.south_deg < b.north_deg))
@@ -227,31 +227,31 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
   const std::string osm_name = options.osm_file.string();
   if (!(options.terrain_spacing_m > 0.0)) throw std::invalid_argument("terrain spacing must be > 0 m");
   if (options.bbox && (!(options.bbox->west_deg < options.bbox->east_deg) || !(options.bbox->south_deg < options.bbox->north_deg)))
-    throw InputError("--bbox", "the bbox is empty: west must be < east and south < north");
+    throw base::core::InputError("--bbox", "the bbox is empty: west must be < east and south < north");
 
   WorldBuildResult result;
   WorldBuildStats& stats = result.stats;
 
-  OsmReadOptions read_options;
+  osm::OsmReadOptions read_options;
   read_options.bbox = options.bbox;
-  const OsmReadResult osm = read_osm_buildings(options.osm_file, read_options);
+  const osm::OsmReadResult osm = osm::read_osm_buildings(options.osm_file, read_options);
   stats.add_stage("read", osm.read_s);
   stats.add_stage("assemble", osm.assemble_s);
   for (const auto& [reason, n] : osm.skipped) stats.skipped[reason] += n;
   if (osm.buildings.empty() && osm.parts.empty()) {
-    throw InputError(osm_name, options.bbox ? fmt::format("no buildings intersect the bbox {},{},{},{}", options.bbox->west_deg,
+    throw base::core::InputError(osm_name, options.bbox ? fmt::format("no buildings intersect the bbox {},{},{},{}", options.bbox->west_deg,
                                                           options.bbox->south_deg, options.bbox->east_deg, options.bbox->north_deg)
                                             : std::string("the file holds no buildings"));
   }
 
   // Anchor: the caller's, else the centre of the bbox, else of the data, so W's origin sits
   // in the middle of the area and float offsets stay small everywhere.
-  geo::Geodetic anchor;
+  base::geo::Geodetic anchor;
   if (options.anchor) anchor = *options.anchor;
   else if (options.bbox) anchor = {0.5 * (options.bbox->south_deg + options.bbox->north_deg), 0.5 * (options.bbox->west_deg + options.bbox->east_deg)};
   else anchor = {0.5 * (osm.bounds->south_deg + osm.bounds->north_deg), 0.5 * (osm.bounds->west_deg + osm.bounds->east_deg)};
-  const geo::WorldFrame frame(anchor);
-  WorldAnchor& wa = result.world.anchor;
+  const base::geo::WorldFrame frame(anchor);
+  model::WorldAnchor& wa = result.world.anchor;
   wa.lat_deg = anchor.lat_deg;
   wa.lon_deg = anchor.lon_deg;
   wa.utm_zone = frame.projection().zone().zone;
@@ -262,7 +262,7 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
   // Roof directions are tagged against true north; W's y axis is grid north.
   const double convergence_rad = frame.grid_convergence_rad(anchor);
 
-  const GeosContext geos;
+  const mesh::GeosContext geos;
   auto t_assemble = Clock::now();
   std::vector<ProjectedFeature> buildings = project_and_repair(osm.buildings, frame, geos, options, stats);
   std::vector<ProjectedFeature> parts = project_and_repair(osm.parts, frame, geos, options, stats);
@@ -284,48 +284,48 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
   stats.orphan_parts = orphans.size();
   stats.add_stage("assemble", seconds_since(t_assemble));
 
-  Box2 extent = empty_box();
+  terrain::Box2 extent = empty_box();
   for (const auto* list : {&buildings, &parts})
     for (const ProjectedFeature& f : *list) {
       extend(extent, f.bounds.min_m);
       extend(extent, f.bounds.max_m);
     }
 
-  std::optional<TerrainGrid> terrain;
+  std::optional<terrain::TerrainGrid> terrain;
   if (options.dem_file) {
     const auto t_terrain = Clock::now();
     const Eigen::Vector2d margin(options.terrain_margin_m, options.terrain_margin_m);
-    TerrainOptions terrain_options;
+    terrain::TerrainOptions terrain_options;
     terrain_options.spacing_m = options.terrain_spacing_m;
-    TerrainReport report;
-    terrain = load_terrain(*options.dem_file, frame, Box2{extent.min_m - margin, extent.max_m + margin}, terrain_options, &report);
+    terrain::TerrainReport report;
+    terrain = terrain::load_terrain(*options.dem_file, frame, terrain::Box2{extent.min_m - margin, extent.max_m + margin}, terrain_options, &report);
     stats.terrain_nodata_samples = report.nodata_samples;
-    Mesh mesh = terrain_mesh(*terrain);
+    model::Mesh mesh = terrain::terrain_mesh(*terrain);
     stats.terrain_triangles = mesh.triangle_count();
     result.world.terrain = std::move(mesh);
     stats.add_stage("terrain", seconds_since(t_terrain));
   }
 
   const auto t_mesh = Clock::now();
-  VolumeMeshOptions mesh_options;
+  mesh::VolumeMeshOptions mesh_options;
   mesh_options.grid_convergence_rad = convergence_rad;
 
   // One volume per polygon: a repaired outline can fall apart into pieces that touch at a point,
   // and each piece is a closed solid of its own.
   auto mesh_volumes = [&](const ProjectedFeature& f, bool is_part, double ground_z_m) {
-    std::vector<BuiltVolume> volumes;
-    const BuildingShape shape = interpret_building_tags(f.source->tags, is_part);
+    std::vector<model::BuiltVolume> volumes;
+    const model::BuildingShape shape = shape::interpret_building_tags(f.source->tags, is_part);
     count_warnings(shape, stats);
-    for (const Polygon2& poly : f.polygons) {
-      BuiltVolume v;
+    for (const model::Polygon2& poly : f.polygons) {
+      model::BuiltVolume v;
       v.id = f.source->id;
       v.shape = shape;
-      VolumeMeshOutcome outcome;
-      v.mesh = build_volume_mesh(geos, poly, v.shape, ground_z_m, mesh_options, &outcome);
-      if (outcome.kind == VolumeMeshOutcome::skipped) ++stats.skipped["volume_" + outcome.reason];
-      else if (outcome.kind == VolumeMeshOutcome::adjusted) ++stats.warnings["volume_" + outcome.reason];
+      mesh::VolumeMeshOutcome outcome;
+      v.mesh = mesh::build_volume_mesh(geos, poly, v.shape, ground_z_m, mesh_options, &outcome);
+      if (outcome.kind == mesh::VolumeMeshOutcome::skipped) ++stats.skipped["volume_" + outcome.reason];
+      else if (outcome.kind == mesh::VolumeMeshOutcome::adjusted) ++stats.warnings["volume_" + outcome.reason];
       if (v.mesh.indices.empty()) continue;
-      if (!check_mesh(v.mesh).closed()) ++stats.open_meshes;
+      if (!mesh::check_mesh(v.mesh).closed()) ++stats.open_meshes;
       volumes.push_back(std::move(v));
     }
     return volumes;
@@ -336,7 +336,7 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
     if (!terrain) return 0.0;
     std::optional<double> lowest;
     for (const ProjectedFeature* f : footprints)
-      for (const Polygon2& poly : f->polygons)
+      for (const model::Polygon2& poly : f->polygons)
         if (auto h = terrain->min_height_under_m(poly); h && (!lowest || *h < *lowest)) lowest = h;
     return lowest;
   };
@@ -351,14 +351,14 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
       ++stats.skipped["no_terrain_under_footprint"];
       return;
     }
-    BuiltBuilding b;
+    model::BuiltBuilding b;
     b.id = outline.source->id;
     b.tags = outline.source->tags;
     b.base_z_m = *ground;
-    auto add = [&](std::vector<BuiltVolume> volumes, bool counts_as_part) {
+    auto add = [&](std::vector<model::BuiltVolume> volumes, bool counts_as_part) {
       if (volumes.empty()) return;  // skipped and counted by mesh_volumes
       if (counts_as_part) ++stats.building_parts;
-      for (BuiltVolume& v : volumes) b.volumes.push_back(std::move(v));
+      for (model::BuiltVolume& v : volumes) b.volumes.push_back(std::move(v));
     };
     if (part_indices.empty()) add(mesh_volumes(outline, outline_is_part, *ground), outline_is_part);
     else
@@ -367,7 +367,7 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
       ++stats.skipped["no_buildable_volume"];
       return;
     }
-    for (const BuiltVolume& v : b.volumes) stats.building_triangles += v.mesh.triangle_count();
+    for (const model::BuiltVolume& v : b.volumes) stats.building_triangles += v.mesh.triangle_count();
     stats.volumes += b.volumes.size();
     ++stats.buildings;
     result.world.buildings.push_back(std::move(b));
@@ -383,7 +383,7 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
   stats.triangles = stats.building_triangles + stats.terrain_triangles;
   stats.add_stage("mesh", seconds_since(t_mesh));
 
-  if (result.world.buildings.empty()) throw InputError(osm_name, "no building could be built (see the skip counts)");
+  if (result.world.buildings.empty()) throw base::core::InputError(osm_name, "no building could be built (see the skip counts)");
   result.world.attribution = options.dem_file ? "© OpenStreetMap contributors; terrain: " + options.dem_file->filename().string()
                                               : "© OpenStreetMap contributors";
   spdlog::info("{}: built {} buildings ({} parts, {} volumes, {} triangles); {} footprints repaired; {} skipped", osm_name,
@@ -396,7 +396,7 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
   return result;
 }
 
-WorldModel build_square_area(const SquareAreaOptions& options) {
+model::WorldModel build_square_area(const SquareAreaOptions& options) {
   if (!(options.half_size_m > 0.0)) throw std::invalid_argument("square area: half_size_m must be > 0");
   // A spherical metres-per-degree is enough here: the square only selects buildings.
   constexpr double kMetresPerDegreeLat = 111320.0;
@@ -406,11 +406,11 @@ WorldModel build_square_area(const SquareAreaOptions& options) {
   WorldBuildOptions b;
   b.osm_file = options.osm_file;
   b.dem_file = options.dem_file;
-  b.bbox = GeoBounds{options.centre_lon_deg - dlon, options.centre_lat_deg - dlat, options.centre_lon_deg + dlon,
+  b.bbox = osm::GeoBounds{options.centre_lon_deg - dlon, options.centre_lat_deg - dlat, options.centre_lon_deg + dlon,
                      options.centre_lat_deg + dlat};
-  b.anchor = geo::Geodetic{options.centre_lat_deg, options.centre_lon_deg};
+  b.anchor = base::geo::Geodetic{options.centre_lat_deg, options.centre_lon_deg};
   b.terrain_spacing_m = options.terrain_spacing_m;
   return build_world(b).world;
 }
 
-} // namespace ave::world
+} // namespace ave::world::build

@@ -1,10 +1,10 @@
-#include "ave/world/camera_model.hpp"
+#include "ave/world/camera/camera_model.hpp"
 
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
 
-namespace ave::world {
+namespace ave::world::camera {
 namespace {
 
 constexpr double deg = std::numbers::pi / 180.0;
@@ -137,4 +137,4 @@ AxisDirection optical_axis_direction(const CameraPose& pose) {
   return d;
 }
 
-} // namespace ave::world
+} // namespace ave::world::camera

@@ -1,6 +1,6 @@
-#include "ave/world/tsai_camera.hpp"
+#include "ave/world/camera/tsai_camera.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <expat.h>
 
@@ -15,7 +15,7 @@
 #include <stdexcept>
 #include <string_view>
 
-namespace ave::world {
+namespace ave::world::camera {
 namespace {
 
 constexpr double kMmPerM = 1000.0;
@@ -35,11 +35,11 @@ void XMLCALL on_start(void* user, const XML_Char* name, const XML_Char** atts) {
 
 XmlElements parse_xml(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string(), "cannot open the Tsai calibration file");
+  if (!in) throw base::core::InputError(path.string(), "cannot open the Tsai calibration file");
   std::ostringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str();
-  if (text.size() > (1U << 20)) throw InputError(path.string(), "Tsai calibration file is larger than 1 MiB");
+  if (text.size() > (1U << 20)) throw base::core::InputError(path.string(), "Tsai calibration file is larger than 1 MiB");
 
   XmlElements doc;
   const std::unique_ptr<XML_ParserStruct, decltype(&XML_ParserFree)> parser(XML_ParserCreate(nullptr), &XML_ParserFree);
@@ -47,7 +47,7 @@ XmlElements parse_xml(const std::filesystem::path& path) {
   XML_SetUserData(parser.get(), &doc);
   XML_SetStartElementHandler(parser.get(), on_start);
   if (XML_Parse(parser.get(), text.data(), static_cast<int>(text.size()), XML_TRUE) == XML_STATUS_ERROR) {
-    throw InputError(path.string(), "malformed XML at line " + std::to_string(XML_GetCurrentLineNumber(parser.get())) +
+    throw base::core::InputError(path.string(), "malformed XML at line " + std::to_string(XML_GetCurrentLineNumber(parser.get())) +
                                         ": " + XML_ErrorString(XML_GetErrorCode(parser.get())));
   }
   return doc;
@@ -56,16 +56,16 @@ XmlElements parse_xml(const std::filesystem::path& path) {
 double attribute(const XmlElements& doc, const std::filesystem::path& path, const std::string& element,
                  const std::string& name) {
   const auto e = doc.attributes.find(element);
-  if (e == doc.attributes.end()) throw InputError(path.string(), "no <" + element + "> element");
+  if (e == doc.attributes.end()) throw base::core::InputError(path.string(), "no <" + element + "> element");
   const auto a = e->second.find(name);
-  if (a == e->second.end()) throw InputError(path.string(), "<" + element + "> has no attribute '" + name + "'");
+  if (a == e->second.end()) throw base::core::InputError(path.string(), "<" + element + "> has no attribute '" + name + "'");
   std::string_view s = a->second;
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
   double v = 0.0;
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (s.empty() || ec != std::errc() || end != s.data() + s.size() || !std::isfinite(v))
-    throw InputError(path.string(), "<" + element + "> attribute " + name + "=\"" + a->second + "\" is not a finite number");
+    throw base::core::InputError(path.string(), "<" + element + "> attribute " + name + "=\"" + a->second + "\" is not a finite number");
   return v;
 }
 
@@ -79,7 +79,7 @@ std::optional<double> optional_attribute(const XmlElements& doc, const std::file
 int size_attribute(const XmlElements& doc, const std::filesystem::path& path, const std::string& name) {
   const double v = attribute(doc, path, "Geometry", name);
   if (!(v >= 1.0 && v <= 1e6) || v != std::floor(v))
-    throw InputError(path.string(), "<Geometry> " + name + " must be a positive whole number of pixels");
+    throw base::core::InputError(path.string(), "<Geometry> " + name + " must be a positive whole number of pixels");
   return static_cast<int>(v);
 }
 
@@ -137,7 +137,7 @@ TsaiCamera::TsaiCamera(const TsaiParameters& p) : p_(p) {
 
 TsaiCamera TsaiCamera::from_xml_file(const std::filesystem::path& path) {
   const XmlElements doc = parse_xml(path);
-  if (doc.root != "Camera") throw InputError(path.string(), "root element is <" + doc.root + ">, not <Camera>");
+  if (doc.root != "Camera") throw base::core::InputError(path.string(), "root element is <" + doc.root + ">, not <Camera>");
   TsaiParameters p;
   p.width_px = size_attribute(doc, path, "width");
   p.height_px = size_attribute(doc, path, "height");
@@ -159,14 +159,14 @@ TsaiCamera TsaiCamera::from_xml_file(const std::filesystem::path& path) {
   const std::initializer_list<std::pair<const char*, double>> positive = {
       {"ncx", p.ncx}, {"nfx", p.nfx}, {"dx", p.dx_mm}, {"dy", p.dy_mm}, {"focal", p.focal_mm}, {"sx", p.sx}};
   for (const auto& [name, v] : positive)
-    if (!(v > 0.0)) throw InputError(path.string(), std::string(name) + " must be positive");
+    if (!(v > 0.0)) throw base::core::InputError(path.string(), std::string(name) + " must be positive");
   p.dpx_mm = p.dx_mm * p.ncx / p.nfx;
   p.dpy_mm = p.dy_mm;
   // A file whose stored dpx/dpy disagree with its own sensor geometry is not one model.
   const auto check = [&](const char* name, double derived) {
     if (const auto stored = optional_attribute(doc, path, "Geometry", name);
         stored && std::abs(*stored - derived) > 1e-6 * derived)
-      throw InputError(path.string(), std::string("<Geometry> ") + name + "=" + std::to_string(*stored) +
+      throw base::core::InputError(path.string(), std::string("<Geometry> ") + name + "=" + std::to_string(*stored) +
                                           " disagrees with the sensor geometry (" + std::to_string(derived) + ")");
   };
   check("dpx", p.dpx_mm);
@@ -219,4 +219,4 @@ CameraPose TsaiCamera::pose_W_C() const {
   return pose;
 }
 
-} // namespace ave::world
+} // namespace ave::world::camera

@@ -1,4 +1,4 @@
-#include "ave/world/building_mesh.hpp"
+#include "ave/world/mesh/building_mesh.hpp"
 
 #include <geos_c.h>
 
@@ -15,7 +15,7 @@
 #include <utility>
 #include <vector>
 
-namespace ave::world {
+namespace ave::world::mesh {
 
 namespace {
 
@@ -74,10 +74,10 @@ bool inside_ring(const std::vector<Vec2>& ring, const Vec2& p) {
   return inside;
 }
 
-bool inside_polygon(const Polygon2& polygon, const Vec2& p) {
+bool inside_polygon(const model::Polygon2& polygon, const Vec2& p) {
   if (!inside_ring(polygon.outer.points_m, p)) return false;
   return std::none_of(polygon.holes.begin(), polygon.holes.end(),
-                      [&](const Ring2& hole) { return inside_ring(hole.points_m, p); });
+                      [&](const model::Ring2& hole) { return inside_ring(hole.points_m, p); });
 }
 
 void orient(std::vector<Vec2>& ring, bool counter_clockwise) {
@@ -131,7 +131,7 @@ RoofFrame frame_with_axes(const std::vector<Vec2>& hull, const Vec2& u) {
   return f;
 }
 
-RoofFrame roof_frame(const std::vector<Vec2>& hull, const BuildingShape& shape, double convergence_rad) {
+RoofFrame roof_frame(const std::vector<Vec2>& hull, const model::BuildingShape& shape, double convergence_rad) {
   if (shape.roof_direction_rad && std::isfinite(*shape.roof_direction_rad)) {
     // roof:direction is the compass bearing the slope faces; the ridge runs across it.
     const double bearing_grid = *shape.roof_direction_rad - convergence_rad;
@@ -153,7 +153,7 @@ RoofFrame roof_frame(const std::vector<Vec2>& hull, const BuildingShape& shape, 
     }
   }
   const bool u_is_long = best.half_length_m >= best.half_width_m;
-  const bool want_long = shape.roof_orientation == RoofOrientation::along;
+  const bool want_long = shape.roof_orientation == model::RoofOrientation::along;
   if (u_is_long != want_long) best = frame_with_axes(hull, best.v);
   return best;
 }
@@ -255,23 +255,23 @@ RoofSurface radial_roof(const std::vector<Vec2>& hull, double eaves_z, double to
   return s;
 }
 
-RoofSurface roof_surface(RoofShape shape_kind, const BuildingShape& shape, const std::vector<Vec2>& hull,
+RoofSurface roof_surface(model::RoofShape shape_kind, const model::BuildingShape& shape, const std::vector<Vec2>& hull,
                          const std::vector<Vec2>& bounds, double eaves_z, double top_z,
                          const VolumeMeshOptions& options) {
   const double h = top_z - eaves_z;
   const int n = std::max(1, options.curve_segments);
   const double E = eaves_z, T = top_z;
   switch (shape_kind) {
-  case RoofShape::pyramidal:
-  case RoofShape::cone:
+  case model::RoofShape::pyramidal:
+  case model::RoofShape::cone:
     return radial_roof(hull, E, T, {}, [](double t) { return 1.0 - t; });
-  case RoofShape::dome: {
+  case model::RoofShape::dome: {
     // Rings evenly spaced in angle on a quarter circle: dense near the steep eaves.
     std::vector<double> gauges;
     for (int k = 1; k < n; ++k) gauges.push_back(std::cos(0.5 * std::numbers::pi * k / n));
     return radial_roof(hull, E, T, gauges, [](double t) { return std::sqrt(std::max(0.0, 1.0 - t * t)); });
   }
-  case RoofShape::onion: {
+  case model::RoofShape::onion: {
     // A height field cannot overhang: a steep bulb that narrows to a point.
     std::vector<double> gauges;
     for (int k = 1; k < n; ++k) gauges.push_back(static_cast<double>(k) / n);
@@ -291,23 +291,23 @@ RoofSurface roof_surface(RoofShape shape_kind, const BuildingShape& shape, const
   // half width; both parts are planes, the upper one less steep, so the envelope is concave.
   const double lower_slope = 0.6 * h / (0.25 * W), upper_slope = 0.4 * h / (0.75 * W);
   switch (shape_kind) {
-  case RoofShape::skillion:
+  case model::RoofShape::skillion:
     // High along the far side from the downhill direction v.
     planes.push_back(frame_plane(f, T - 0.5 * h, 0.0, -h / (2.0 * W)));
     break;
-  case RoofShape::gabled:
+  case model::RoofShape::gabled:
     for (double sigma : {1.0, -1.0}) planes.push_back(frame_plane(f, T, 0.0, -sigma * h / W));
     break;
-  case RoofShape::saltbox: {
+  case model::RoofShape::saltbox: {
     const double r = 0.4 * W;  // ridge offset towards +v: a short steep side and a long one
     planes.push_back(frame_plane(f, T + h * r / (W - r), 0.0, -h / (W - r)));
     planes.push_back(frame_plane(f, T - h * r / (W + r), 0.0, h / (W + r)));
     break;
   }
-  case RoofShape::hipped:
-  case RoofShape::half_hipped: {
+  case model::RoofShape::hipped:
+  case model::RoofShape::half_hipped: {
     // Hips at the slope of the sides; a half-hip starts at half the roof height.
-    const double hip_base = shape_kind == RoofShape::hipped ? E : E + 0.5 * h;
+    const double hip_base = shape_kind == model::RoofShape::hipped ? E : E + 0.5 * h;
     for (double sigma : {1.0, -1.0}) {
       planes.push_back(frame_plane(f, T, 0.0, -sigma * h / W));
       planes.push_back(frame_plane(f, hip_base + h * L / W, -sigma * h / W, 0.0));
@@ -315,19 +315,19 @@ RoofSurface roof_surface(RoofShape shape_kind, const BuildingShape& shape, const
     planes.push_back(top);
     break;
   }
-  case RoofShape::gambrel:
-  case RoofShape::mansard:
+  case model::RoofShape::gambrel:
+  case model::RoofShape::mansard:
     for (double sigma : {1.0, -1.0}) {
       planes.push_back(frame_plane(f, E + lower_slope * W, 0.0, -sigma * lower_slope));
       planes.push_back(frame_plane(f, T, 0.0, -sigma * upper_slope));
-      if (shape_kind == RoofShape::mansard) {
+      if (shape_kind == model::RoofShape::mansard) {
         planes.push_back(frame_plane(f, E + lower_slope * L, -sigma * lower_slope, 0.0));
         planes.push_back(frame_plane(f, E + 0.6 * h + upper_slope * (L - 0.25 * W), -sigma * upper_slope, 0.0));
       }
     }
     planes.push_back(top);
     break;
-  case RoofShape::round:
+  case model::RoofShape::round:
     // A barrel: chords of a quarter circle on each side; the chords of a concave profile are
     // its lower envelope.
     for (double sigma : {1.0, -1.0}) {
@@ -367,7 +367,7 @@ GeosGeometryPtr line_string(const GeosContext& context, const std::vector<Vec2>&
 
 // The faces of the arrangement of the footprint's rings and the creases that lie inside the
 // footprint, as valid polygons in local coordinates.
-MultiPolygon2 roof_faces(const GeosContext& context, const Polygon2& footprint, const RoofSurface& surface,
+model::MultiPolygon2 roof_faces(const GeosContext& context, const model::Polygon2& footprint, const RoofSurface& surface,
                          double snap_grid_m) {
   if (surface.flat && footprint.holes.empty()) return {footprint};
   const GEOSContextHandle_t h = context.handle();
@@ -389,7 +389,7 @@ MultiPolygon2 roof_faces(const GeosContext& context, const Polygon2& footprint, 
   GeosGeometryPtr noded = own(context, GEOSUnaryUnionPrec_r(h, collection.get(), snap_grid_m), "GEOSUnaryUnionPrec_r");
   const GEOSGeometry* noded_raw = noded.get();
   GeosGeometryPtr faces = own(context, GEOSPolygonize_r(h, &noded_raw, 1), "GEOSPolygonize_r");
-  MultiPolygon2 out;
+  model::MultiPolygon2 out;
   const int count = GEOSGetNumGeometries_r(h, faces.get());
   for (int i = 0; i < count; ++i) {
     const GEOSGeometry* face = GEOSGetGeometryN_r(h, faces.get(), i);
@@ -433,11 +433,11 @@ public:
     return Eigen::Vector2f(static_cast<float>(local.x() + origin_.x()), static_cast<float>(local.y() + origin_.y()));
   }
 
-  Mesh take() { return std::move(mesh_); }
+  model::Mesh take() { return std::move(mesh_); }
 
 private:
   Vec2 origin_;
-  Mesh mesh_;
+  model::Mesh mesh_;
   std::map<std::array<double, 8>, std::uint32_t> index_;
 };
 
@@ -459,20 +459,20 @@ struct EdgeLess {
   }
 };
 
-bool finite_ring(const Ring2& ring) {
+bool finite_ring(const model::Ring2& ring) {
   return std::all_of(ring.points_m.begin(), ring.points_m.end(), [](const Vec2& p) { return p.allFinite(); });
 }
 
 } // namespace
 
-Mesh build_volume_mesh(const GeosContext& context, const Polygon2& footprint, const BuildingShape& shape,
+model::Mesh build_volume_mesh(const GeosContext& context, const model::Polygon2& footprint, const model::BuildingShape& shape,
                        double ground_z_m, const VolumeMeshOptions& options, VolumeMeshOutcome* outcome_out) {
   VolumeMeshOutcome outcome;
   auto skip = [&](const std::string& reason) {
     outcome.kind = VolumeMeshOutcome::skipped;
     outcome.reason = reason;
     if (outcome_out != nullptr) *outcome_out = outcome;
-    return Mesh{};
+    return model::Mesh{};
   };
   auto adjust = [&](const std::string& reason) {
     outcome.kind = VolumeMeshOutcome::adjusted;
@@ -497,23 +497,23 @@ Mesh build_volume_mesh(const GeosContext& context, const Polygon2& footprint, co
     adjust(shape.roof_height_m > shape.height_m ? "roof_taller_than_volume" : "roof_below_floor");
     eaves_z = floor_z;
   }
-  RoofShape kind = shape.roof_shape;
-  if (!(top_z > eaves_z)) kind = RoofShape::flat;
+  model::RoofShape kind = shape.roof_shape;
+  if (!(top_z > eaves_z)) kind = model::RoofShape::flat;
 
   // Local copy of the footprint, normalised: outer CCW, holes CW.
   const Vec2 origin = footprint.outer.points_m.front();
-  Polygon2 local;
+  model::Polygon2 local;
   for (const auto& p : footprint.outer.points_m) local.outer.points_m.push_back(p - origin);
   orient(local.outer.points_m, true);
   for (const auto& hole : footprint.holes) {
-    Ring2 ring;
+    model::Ring2 ring;
     for (const auto& p : hole.points_m) ring.points_m.push_back(p - origin);
     orient(ring.points_m, false);
     local.holes.push_back(std::move(ring));
   }
 
   RoofSurface surface;
-  if (kind == RoofShape::flat) {
+  if (kind == model::RoofShape::flat) {
     surface.flat = true;
     surface.height_m = [top_z](const Vec2&) { return top_z; };
   } else {
@@ -556,14 +556,14 @@ Mesh build_volume_mesh(const GeosContext& context, const Polygon2& footprint, co
 
   try {
     const double grid = options.snap_grid_m > 0.0 ? options.snap_grid_m : 1e-5;
-    const MultiPolygon2 faces = roof_faces(context, local, surface, grid);
+    const model::MultiPolygon2 faces = roof_faces(context, local, surface, grid);
     if (faces.empty()) return skip("degenerate_footprint");
 
     MeshBuilder builder(origin);
     const Eigen::Vector3f up(0.0f, 0.0f, 1.0f), down(0.0f, 0.0f, -1.0f);
     std::set<Edge2, EdgeLess> directed;
     for (const auto& face_in : faces) {
-      Polygon2 face = face_in;
+      model::Polygon2 face = face_in;
       orient(face.outer.points_m, true);
       for (auto& hole : face.holes) orient(hole.points_m, false);
       auto add_ring = [&](const std::vector<Vec2>& ring) {
@@ -621,4 +621,4 @@ Mesh build_volume_mesh(const GeosContext& context, const Polygon2& footprint, co
   }
 }
 
-} // namespace ave::world
+} // namespace ave::world::mesh

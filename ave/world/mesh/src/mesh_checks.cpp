@@ -1,4 +1,4 @@
-#include "ave/world/mesh_checks.hpp"
+#include "ave/world/mesh/mesh_checks.hpp"
 
 #include <Eigen/Geometry>
 
@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace ave::world {
+namespace ave::world::mesh {
 
 namespace {
 
@@ -115,7 +115,7 @@ std::vector<std::uint32_t> weld(const std::vector<Eigen::Vector3d>& positions, d
 
 } // namespace
 
-MeshCheck check_mesh(const Mesh& mesh, double weld_tolerance_m) {
+MeshCheck check_mesh(const model::Mesh& mesh, double weld_tolerance_m) {
   MeshCheck check;
   const std::size_t n = mesh.positions_m.size();
   check.triangles = mesh.triangle_count();
@@ -198,7 +198,7 @@ MeshCheck check_mesh(const Mesh& mesh, double weld_tolerance_m) {
   return check;
 }
 
-double roof_projected_area_m2(const Mesh& mesh) {
+double roof_projected_area_m2(const model::Mesh& mesh) {
   double area = 0.0;
   const std::size_t n = mesh.positions_m.size();
   const Eigen::Vector3d origin = n > 0 ? mesh.positions_m.front() : Eigen::Vector3d::Zero();
@@ -214,4 +214,4 @@ double roof_projected_area_m2(const Mesh& mesh) {
   return area;
 }
 
-} // namespace ave::world
+} // namespace ave::world::mesh

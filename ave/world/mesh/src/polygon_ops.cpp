@@ -1,4 +1,4 @@
-#include "ave/world/polygon_ops.hpp"
+#include "ave/world/mesh/polygon_ops.hpp"
 
 #include <geos_c.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <utility>
 
-namespace ave::world {
+namespace ave::world::mesh {
 
 // ---------------------------------------------------------------------------------------------
 // Context
@@ -81,7 +81,7 @@ GeosGeometryPtr own(const GeosContext& context, GEOSGeom_t* geometry, const std:
 
 namespace {
 
-GEOSGeometry* make_ring(const GeosContext& context, const Ring2& ring) {
+GEOSGeometry* make_ring(const GeosContext& context, const model::Ring2& ring) {
   if (ring.points_m.size() < 3) throw GeosError("to_geos: ring with fewer than 3 points");
   std::vector<double> xy;
   xy.reserve(2 * ring.points_m.size() + 2);
@@ -100,8 +100,8 @@ GEOSGeometry* make_ring(const GeosContext& context, const Ring2& ring) {
   return result;
 }
 
-Ring2 ring_from_geos(const GeosContext& context, const GEOSGeometry* ring) {
-  Ring2 out;
+model::Ring2 ring_from_geos(const GeosContext& context, const GEOSGeometry* ring) {
+  model::Ring2 out;
   const GEOSCoordSequence* sequence = GEOSGeom_getCoordSeq_r(context.handle(), ring);
   if (sequence == nullptr) context.fail("GEOSGeom_getCoordSeq_r");
   unsigned int size = 0;
@@ -117,11 +117,11 @@ Ring2 ring_from_geos(const GeosContext& context, const GEOSGeometry* ring) {
   return out;
 }
 
-void collect_polygons(const GeosContext& context, const GEOSGeometry* geometry, MultiPolygon2& out) {
+void collect_polygons(const GeosContext& context, const GEOSGeometry* geometry, model::MultiPolygon2& out) {
   const int type = GEOSGeomTypeId_r(context.handle(), geometry);
   if (type == GEOS_POLYGON) {
     if (GEOSisEmpty_r(context.handle(), geometry) == 1) return;
-    Polygon2 polygon;
+    model::Polygon2 polygon;
     const GEOSGeometry* shell = GEOSGetExteriorRing_r(context.handle(), geometry);
     if (shell == nullptr) context.fail("GEOSGetExteriorRing_r");
     polygon.outer = ring_from_geos(context, shell);
@@ -145,7 +145,7 @@ void collect_polygons(const GeosContext& context, const GEOSGeometry* geometry, 
 
 } // namespace
 
-GeosGeometryPtr to_geos(const GeosContext& context, const Polygon2& polygon) {
+GeosGeometryPtr to_geos(const GeosContext& context, const model::Polygon2& polygon) {
   // Rings are owned by this vector until GEOSGeom_createPolygon_r takes them all.
   std::vector<GeosGeometryPtr> rings;
   rings.push_back(own(context, make_ring(context, polygon.outer), "to_geos"));
@@ -159,8 +159,8 @@ GeosGeometryPtr to_geos(const GeosContext& context, const Polygon2& polygon) {
   return GeosGeometryPtr(result, GeosGeometryDeleter{context.handle()});
 }
 
-MultiPolygon2 polygons_from_geos(const GeosContext& context, const GEOSGeom_t* geometry) {
-  MultiPolygon2 out;
+model::MultiPolygon2 polygons_from_geos(const GeosContext& context, const GEOSGeom_t* geometry) {
+  model::MultiPolygon2 out;
   if (geometry != nullptr) collect_polygons(context, geometry, out);
   return out;
 }
@@ -168,7 +168,7 @@ MultiPolygon2 polygons_from_geos(const GeosContext& context, const GEOSGeom_t* g
 // ---------------------------------------------------------------------------------------------
 // Areas
 
-double signed_area_m2(const Ring2& ring) {
+double signed_area_m2(const model::Ring2& ring) {
   const auto& p = ring.points_m;
   if (p.size() < 3) return 0.0;
   // Relative to the first point: world coordinates can be kilometres from the anchor, and
@@ -183,7 +183,7 @@ double signed_area_m2(const Ring2& ring) {
   return 0.5 * twice;
 }
 
-double area_m2(const Polygon2& polygon) {
+double area_m2(const model::Polygon2& polygon) {
   double area = std::abs(signed_area_m2(polygon.outer));
   for (const auto& hole : polygon.holes) area -= std::abs(signed_area_m2(hole));
   return area;
@@ -206,7 +206,7 @@ void add_reason(RepairOutcome& outcome, const std::string& reason) {
   outcome.reason += reason;
 }
 
-bool finite(const Ring2& ring) {
+bool finite(const model::Ring2& ring) {
   return std::all_of(ring.points_m.begin(), ring.points_m.end(),
                      [](const Eigen::Vector2d& p) { return p.allFinite(); });
 }
@@ -218,7 +218,7 @@ struct CleanResult {
   bool repeated = false;
   bool spike = false;
 };
-CleanResult clean_ring(Ring2& ring) {
+CleanResult clean_ring(model::Ring2& ring) {
   auto& p = ring.points_m;
   CleanResult result;
   bool& changed = result.repeated;
@@ -266,12 +266,12 @@ CleanResult clean_ring(Ring2& ring) {
   return result;
 }
 
-void orient(Ring2& ring, bool counter_clockwise) {
+void orient(model::Ring2& ring, bool counter_clockwise) {
   if ((signed_area_m2(ring) > 0.0) != counter_clockwise)
     std::reverse(ring.points_m.begin(), ring.points_m.end());
 }
 
-void normalise(Polygon2& polygon) {
+void normalise(model::Polygon2& polygon) {
   orient(polygon.outer, true);
   for (auto& hole : polygon.holes) orient(hole, false);
 }
@@ -292,10 +292,10 @@ struct MakeValidParamsDeleter {
 
 } // namespace
 
-MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, double min_area_m2,
+model::MultiPolygon2 make_valid(const GeosContext& context, const model::Polygon2& input, double min_area_m2,
                          RepairOutcome* outcome_out) {
   RepairOutcome outcome;
-  MultiPolygon2 result;
+  model::MultiPolygon2 result;
   auto finish = [&](RepairOutcome::Kind kind) {
     outcome.kind = kind;
     if (kind == RepairOutcome::dropped) result.clear();
@@ -307,7 +307,7 @@ MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, doub
     add_reason(outcome, "nan_coordinate");
     return finish(RepairOutcome::dropped);
   }
-  Polygon2 polygon;
+  model::Polygon2 polygon;
   polygon.outer = input.outer;
   bool repaired = false;
   auto note_clean = [&](const CleanResult& cleaned) {
@@ -321,7 +321,7 @@ MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, doub
     return finish(RepairOutcome::dropped);
   }
   for (const auto& hole_in : input.holes) {
-    Ring2 hole = hole_in;
+    model::Ring2 hole = hole_in;
     note_clean(clean_ring(hole));
     if (hole.points_m.size() < 3 || signed_area_m2(hole) == 0.0) {
       add_reason(outcome, "invalid_hole");  // a hole without area removes nothing
@@ -337,7 +337,7 @@ MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, doub
   char* reason_text = nullptr;
   const char valid = GEOSisValidDetail_r(h, geometry.get(), 0, &reason_text, nullptr);
   if (valid == 2) context.fail("GEOSisValidDetail_r");
-  MultiPolygon2 parts;
+  model::MultiPolygon2 parts;
   if (valid == 1) {
     parts.push_back(polygon);  // keep the exact input coordinates
   } else {
@@ -385,12 +385,12 @@ MultiPolygon2 make_valid(const GeosContext& context, const Polygon2& input, doub
 // ---------------------------------------------------------------------------------------------
 // Triangulation
 
-std::vector<Triangle2> triangulate(const GeosContext& context, const Polygon2& valid_polygon) {
+std::vector<Triangle2> triangulate(const GeosContext& context, const model::Polygon2& valid_polygon) {
   GeosGeometryPtr geometry = to_geos(context, valid_polygon);
   GeosGeometryPtr triangles =
       own(context, GEOSConstrainedDelaunayTriangulation_r(context.handle(), geometry.get()),
           "GEOSConstrainedDelaunayTriangulation_r");
-  const MultiPolygon2 parts = polygons_from_geos(context, triangles.get());
+  const model::MultiPolygon2 parts = polygons_from_geos(context, triangles.get());
   std::vector<Triangle2> out;
   out.reserve(parts.size());
   for (const auto& part : parts) {
@@ -402,4 +402,4 @@ std::vector<Triangle2> triangulate(const GeosContext& context, const Polygon2& v
   return out;
 }
 
-} // namespace ave::world
+} // namespace ave::world::mesh

@@ -1,6 +1,6 @@
-#include "ave/world/building_shape.hpp"
+#include "ave/world/model/building_shape.hpp"
 
-namespace ave::world {
+namespace ave::world::model {
 
 std::string_view to_string(RoofShape shape) {
   switch (shape) {
@@ -21,4 +21,4 @@ std::string_view to_string(RoofShape shape) {
   return "flat";
 }
 
-} // namespace ave::world
+} // namespace ave::world::model

@@ -1,9 +1,9 @@
-#include "ave/world/geometry.hpp"
+#include "ave/world/model/geometry.hpp"
 
 #include <limits>
 #include <stdexcept>
 
-namespace ave::world {
+namespace ave::world::model {
 
 void Mesh::append(const Mesh& other) {
   if (positions_m.size() + other.positions_m.size() > std::numeric_limits<std::uint32_t>::max())
@@ -16,4 +16,4 @@ void Mesh::append(const Mesh& other) {
   for (std::uint32_t i : other.indices) indices.push_back(i + offset);
 }
 
-} // namespace ave::world
+} // namespace ave::world::model

@@ -1,9 +1,9 @@
-#include "ave/world/osm_reader.hpp"
+#include "ave/world/osm/osm_reader.hpp"
 
 #include "osmium_includes.hpp"
 #include "overpass_json.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -20,7 +20,7 @@
 #include <unordered_set>
 #include <utility>
 
-namespace ave::world {
+namespace ave::world::osm {
 
 bool GeoBounds::valid() const {
   const std::array<double, 4> values{west_deg, south_deg, east_deg, north_deg};
@@ -63,8 +63,8 @@ Kinds classify(const osmium::TagList& tags) {
   return {building != nullptr && std::strcmp(building, "no") != 0, part != nullptr && std::strcmp(part, "no") != 0};
 }
 
-Tags to_tags(const osmium::TagList& tags) {
-  Tags out;
+model::Tags to_tags(const osmium::TagList& tags) {
+  model::Tags out;
   for (const auto& tag : tags) out.emplace(tag.key(), tag.value());
   return out;
 }
@@ -86,7 +86,7 @@ RawNodes raw_nodes(const osmium::Way& way) {
 struct WayRecord {
   osmium::object_id_type id = 0;
   Kinds kinds;
-  Tags tags;
+  model::Tags tags;
   RawNodes nodes;
 };
 
@@ -98,7 +98,7 @@ struct RelationMemberWay {
 struct RelationRecord {
   osmium::object_id_type id = 0;
   Kinds kinds;
-  Tags tags;
+  model::Tags tags;
   std::vector<RelationMemberWay> ways;
 };
 
@@ -388,16 +388,16 @@ public:
       // relation (old-style tagging, or tags on both); counting both would build it twice.
       if (const auto it = collected_.outer_member_of.find(way.id); it != collected_.outer_member_of.end()) {
         for (const std::size_t index : it->second) {
-          const OsmId relation_id{OsmType::relation, collected_.relations[index].id};
+          const model::OsmId relation_id{model::OsmType::relation, collected_.relations[index].id};
           if (remaining.building && relation_kept_building[index]) {
             remaining.building = false;
             collected_.skip({true, false}, "outer_way_of_relation");
-            result_.outer_ways_merged[{OsmType::way, way.id}] = relation_id;
+            result_.outer_ways_merged[{model::OsmType::way, way.id}] = relation_id;
           }
           if (remaining.part && relation_kept_part[index]) {
             remaining.part = false;
             collected_.skip({false, true}, "outer_way_of_relation");
-            result_.outer_ways_merged[{OsmType::way, way.id}] = relation_id;
+            result_.outer_ways_merged[{model::OsmType::way, way.id}] = relation_id;
           }
         }
       }
@@ -407,7 +407,7 @@ public:
 
 private:
   bool build_relation(const RelationRecord& relation) {
-    const OsmId id{OsmType::relation, relation.id};
+    const model::OsmId id{model::OsmType::relation, relation.id};
     if (relation.ways.empty()) return skip(relation.kinds, id, "no_outer_ring");
     std::vector<std::vector<osmium::Location>> outer_pieces;
     std::vector<std::vector<osmium::Location>> inner_pieces;
@@ -446,7 +446,7 @@ private:
   }
 
   void build_way(const WayRecord& way, Kinds kinds) {
-    const OsmId id{OsmType::way, way.id};
+    const model::OsmId id{model::OsmType::way, way.id};
     if (const auto reason = unusable_reason(way.nodes); !reason.empty()) {
       skip(kinds, id, reason);
       return;
@@ -471,7 +471,7 @@ private:
     keep(std::move(feature), kinds);
   }
 
-  bool skip(Kinds kinds, const OsmId& id, const std::string& reason) {
+  bool skip(Kinds kinds, const model::OsmId& id, const std::string& reason) {
     collected_.skip(kinds, reason);
     spdlog::debug("{}: skipped: {}", id.to_string(), reason);
     return false;
@@ -518,11 +518,11 @@ struct Source {
 
 Source detect_format(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "cannot open file");
+  if (!in) throw base::core::InputError(file.string(), "cannot open file");
   std::array<char, 64> head{};
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   const auto n = static_cast<std::size_t>(in.gcount());
-  if (n == 0) throw InputError(file.string(), "empty file");
+  if (n == 0) throw base::core::InputError(file.string(), "empty file");
   const auto byte = [&](std::size_t i) { return i < n ? static_cast<unsigned char>(head[i]) : 0U; };
   // Content first: a file named .osm that holds JSON or PBF is still read correctly.
   std::size_t i = 0;
@@ -544,10 +544,10 @@ Source detect_format(const std::filesystem::path& file) {
 
 std::string slurp(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "cannot open file");
+  if (!in) throw base::core::InputError(file.string(), "cannot open file");
   std::ostringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) throw InputError(file.string(), "read error");
+  if (in.bad()) throw base::core::InputError(file.string(), "read error");
   return ss.str();
 }
 
@@ -559,9 +559,9 @@ using LocationHandler = osmium::handler::NodeLocationsForWays<LocationIndex, Loc
 OsmReadResult read_osm_buildings(const std::filesystem::path& file, const OsmReadOptions& options) {
   const std::string name = file.string();
   if (options.bbox && !options.bbox->valid())
-    throw InputError("bbox", "invalid box (want west <= east, south <= north, within lon/lat range)");
+    throw base::core::InputError("bbox", "invalid box (want west <= east, south <= north, within lon/lat range)");
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) throw InputError(name, "no such file");
+  if (!std::filesystem::is_regular_file(file, ec)) throw base::core::InputError(name, "no such file");
   const Source source = detect_format(file);
 
   OsmReadResult result;
@@ -613,11 +613,11 @@ OsmReadResult read_osm_buildings(const std::filesystem::path& file, const OsmRea
         reader.close();
       }
     }
-  } catch (const InputError&) {
+  } catch (const base::core::InputError&) {
     throw;
   } catch (const std::exception& e) {
     // Truncated PBF, malformed XML, bad compression: osmium's message, never a partial result.
-    throw InputError(name, std::string("cannot read OSM data: ") + e.what());
+    throw base::core::InputError(name, std::string("cannot read OSM data: ") + e.what());
   }
   const double pass_s = seconds_since(start);
   result.assemble_s = manager_s;
@@ -657,4 +657,4 @@ OsmReadResult read_osm_buildings(const std::filesystem::path& file, const OsmRea
   return result;
 }
 
-} // namespace ave::world
+} // namespace ave::world::osm

@@ -1,8 +1,8 @@
 // The Overpass API client: the one place AVE talks to the network for OSM data, behind an
 // explicit call, so builds and tests never depend on a server.
-#include "ave/world/osm_reader.hpp"
+#include "ave/world/osm/osm_reader.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <curl/curl.h>
 #include <fmt/format.h>
@@ -13,7 +13,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace ave::world {
+namespace ave::world::osm {
 namespace {
 
 struct CurlEasyDeleter {
@@ -74,10 +74,10 @@ std::string fetch_overpass(const std::string& endpoint_url, const std::string& q
     throw std::invalid_argument("fetch_overpass: timeout_s must be positive and finite");
   ensure_curl_initialised();
   const CurlEasy curl{curl_easy_init()};
-  if (!curl) throw InputError(endpoint_url, "cannot create a libcurl handle");
+  if (!curl) throw base::core::InputError(endpoint_url, "cannot create a libcurl handle");
 
   const CurlString escaped{curl_easy_escape(curl.get(), query.c_str(), static_cast<int>(query.size()))};
-  if (!escaped) throw InputError(endpoint_url, "cannot URL-encode the query");
+  if (!escaped) throw base::core::InputError(endpoint_url, "cannot URL-encode the query");
   const std::string form = std::string("data=") + escaped.get();
   std::string body;
   std::array<char, CURL_ERROR_SIZE> error{};
@@ -101,14 +101,14 @@ std::string fetch_overpass(const std::string& endpoint_url, const std::string& q
   const CURLcode rc = curl_easy_perform(curl.get());
   if (rc != CURLE_OK) {
     const std::string detail = error[0] != '\0' ? std::string(error.data()) : curl_easy_strerror(rc);
-    throw InputError(endpoint_url, "Overpass request failed: " + detail);
+    throw base::core::InputError(endpoint_url, "Overpass request failed: " + detail);
   }
   long status = 0;
   curl_easy_getinfo(curl.get(), CURLINFO_RESPONSE_CODE, &status);
   if (status != 200)
-    throw InputError(endpoint_url, fmt::format("Overpass answered HTTP {}: {}", status, body_excerpt(body)));
+    throw base::core::InputError(endpoint_url, fmt::format("Overpass answered HTTP {}: {}", status, body_excerpt(body)));
   spdlog::info("{}: Overpass answered {} bytes", endpoint_url, body.size());
   return body;
 }
 
-} // namespace ave::world
+} // namespace ave::world::osm

@@ -1,6 +1,6 @@
 #include "overpass_json.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-namespace ave::world::detail {
+namespace ave::world::osm::detail {
 namespace {
 
 using json = nlohmann::json;
@@ -118,20 +118,20 @@ OverpassBuffer overpass_json_to_buffer(const std::string& text, const std::strin
   try {
     document = json::parse(text);
   } catch (const json::parse_error& e) {
-    throw InputError(input_name, std::string("invalid JSON: ") + e.what());
+    throw base::core::InputError(input_name, std::string("invalid JSON: ") + e.what());
   }
-  if (!document.is_object()) throw InputError(input_name, "not Overpass JSON: the top level is not an object");
+  if (!document.is_object()) throw base::core::InputError(input_name, "not Overpass JSON: the top level is not an object");
   if (const auto remark = document.find("remark"); remark != document.end() && remark->is_string()) {
     // Overpass answers a timed-out or out-of-memory query with HTTP 200, partial elements and a
     // remark; using them would present an incomplete area as complete.
     const auto message = remark->get<std::string>();
     if (message.find("error") != std::string::npos)
-      throw InputError(input_name, "Overpass reports an incomplete result: " + message);
+      throw base::core::InputError(input_name, "Overpass reports an incomplete result: " + message);
     spdlog::warn("{}: Overpass remark: {}", input_name, message);
   }
   const auto elements = document.find("elements");
   if (elements == document.end() || !elements->is_array())
-    throw InputError(input_name, "not Overpass JSON: no \"elements\" array");
+    throw base::core::InputError(input_name, "not Overpass JSON: no \"elements\" array");
 
   OverpassBuffer out;
   std::map<std::int64_t, JsonNode> nodes;
@@ -270,4 +270,4 @@ OverpassBuffer overpass_json_to_buffer(const std::string& text, const std::strin
   return out;
 }
 
-} // namespace ave::world::detail
+} // namespace ave::world::osm::detail

@@ -6,7 +6,7 @@
 #include <cstddef>
 #include <string>
 
-namespace ave::world::detail {
+namespace ave::world::osm::detail {
 
 struct OverpassBuffer {
   osmium::memory::Buffer buffer{1024 * 1024, osmium::memory::Buffer::auto_grow::yes};
@@ -18,8 +18,8 @@ struct OverpassBuffer {
 // nodes, then ways, then relations, each sorted by id and without duplicates (Overpass repeats an
 // element that several output statements select; their data is merged). Positions out of lon/lat
 // range are kept as defined-but-invalid locations, so the reader counts them like XML's.
-// Throws ave::InputError(input_name, ...) for invalid JSON, a missing "elements" array, or a
+// Throws ave::base::core::InputError(input_name, ...) for invalid JSON, a missing "elements" array, or a
 // server "remark" reporting an error (the response would be incomplete).
 OverpassBuffer overpass_json_to_buffer(const std::string& text, const std::string& input_name);
 
-} // namespace ave::world::detail
+} // namespace ave::world::osm::detail

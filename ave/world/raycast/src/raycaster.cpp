@@ -1,4 +1,4 @@
-#include "ave/world/raycaster.hpp"
+#include "ave/world/raycast/raycaster.hpp"
 
 #include <Eigen/Geometry>
 
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 
-namespace ave::world {
+namespace ave::world::raycast {
 namespace {
 
 constexpr std::size_t kBins = 16;
@@ -83,11 +83,11 @@ struct WorldRaycaster::BuildScratch {
   std::vector<std::uint32_t> order;        // the BVH's triangle order
 };
 
-WorldRaycaster::WorldRaycaster(const WorldModel& world, const RaycastOptions& options) : options_(options) {
+WorldRaycaster::WorldRaycaster(const model::WorldModel& world, const RaycastOptions& options) : options_(options) {
   if (options_.max_leaf_triangles == 0) options_.max_leaf_triangles = 1;
   if (world.terrain) add_mesh(*world.terrain, true, -1);
-  for (const BuiltBuilding& b : world.buildings) {
-    for (const BuiltVolume& v : b.volumes) {
+  for (const model::BuiltBuilding& b : world.buildings) {
+    for (const model::BuiltVolume& v : b.volumes) {
       owners_.push_back(Owner{b.id, v.id});
       add_mesh(v.mesh, false, static_cast<std::int32_t>(owners_.size() - 1));
     }
@@ -102,7 +102,7 @@ WorldRaycaster WorldRaycaster::ground_plane(double z0_m) {
   return r;
 }
 
-void WorldRaycaster::add_mesh(const Mesh& mesh, bool terrain, std::int32_t owner) {
+void WorldRaycaster::add_mesh(const model::Mesh& mesh, bool terrain, std::int32_t owner) {
   const std::size_t nv = mesh.positions_m.size();
   for (std::size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
     const std::uint32_t ia = mesh.indices[i], ib = mesh.indices[i + 1], ic = mesh.indices[i + 2];
@@ -425,4 +425,4 @@ Eigen::Vector3d WorldRaycaster::bounds_max_m() const {
   return Eigen::Vector3d(nodes_[0].hi[0], nodes_[0].hi[1], nodes_[0].hi[2]);
 }
 
-} // namespace ave::world
+} // namespace ave::world::raycast

@@ -14,12 +14,12 @@
 //   8          cathedrals and towers (~24 m)
 // roof_only: building=roof and carport are roofs on posts: one storey high, and the volume is
 // the roof slab alone (see ShapeDefaults::roof_structure_thickness_m).
-#include "ave/world/s3db_tags.hpp"
+#include "ave/world/shape/s3db_tags.hpp"
 
 #include <algorithm>
 #include <array>
 
-namespace ave::world {
+namespace ave::world::shape {
 namespace {
 
 constexpr std::array kTypes{
@@ -114,4 +114,4 @@ const BuildingTypeDefaults& building_type_defaults_for(std::string_view type) {
   return *find_type("yes");
 }
 
-} // namespace ave::world
+} // namespace ave::world::shape

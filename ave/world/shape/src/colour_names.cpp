@@ -6,7 +6,7 @@
 #include <array>
 #include <cstdint>
 
-namespace ave::world::detail {
+namespace ave::world::shape::detail {
 namespace {
 
 struct NamedColour {
@@ -190,14 +190,14 @@ static_assert(count_css() == 147, "CSS3/SVG defines 147 colour names");
 
 } // namespace
 
-std::optional<Rgb8> colour_by_name(std::string_view normalised_name) {
+std::optional<model::Rgb8> colour_by_name(std::string_view normalised_name) {
   const auto* it = std::lower_bound(kColours.begin(), kColours.end(), normalised_name,
                                     [](const NamedColour& c, std::string_view n) { return c.name < n; });
   if (it == kColours.end() || it->name != normalised_name) return std::nullopt;
-  return Rgb8{static_cast<std::uint8_t>((it->rgb >> 16) & 0xFFU), static_cast<std::uint8_t>((it->rgb >> 8) & 0xFFU),
+  return model::Rgb8{static_cast<std::uint8_t>((it->rgb >> 16) & 0xFFU), static_cast<std::uint8_t>((it->rgb >> 8) & 0xFFU),
               static_cast<std::uint8_t>(it->rgb & 0xFFU)};
 }
 
 std::size_t css_colour_name_count() { return count_css(); }
 
-} // namespace ave::world::detail
+} // namespace ave::world::shape::detail

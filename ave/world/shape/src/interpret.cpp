@@ -2,10 +2,10 @@
 // the roof's extent feeds a derived height, the height (with building:levels) gives the storey
 // height used for building:min_level, and the height bounds min_height and the roof. Every tag
 // is parsed once up front so that each bad value yields exactly one warning.
-#include "ave/world/s3db_tags.hpp"
+#include "ave/world/shape/s3db_tags.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/core/text.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/base/core/text.hpp"
 #include "parse.hpp"
 
 #include <algorithm>
@@ -13,7 +13,7 @@
 #include <cmath>
 #include <string>
 
-namespace ave::world {
+namespace ave::world::shape {
 namespace {
 
 // The tallest building is 828 m and the most storeys 163: larger values are typos (a height in
@@ -23,18 +23,18 @@ constexpr double kMaxLevels = 200.0;
 
 struct RoofShapeName {
   std::string_view name;
-  RoofShape shape;
+  model::RoofShape shape;
 };
 
 constexpr std::array kRoofShapes{
-    RoofShapeName{"flat", RoofShape::flat},           RoofShapeName{"skillion", RoofShape::skillion},
-    RoofShapeName{"gabled", RoofShape::gabled},       RoofShapeName{"half-hipped", RoofShape::half_hipped},
-    RoofShapeName{"half_hipped", RoofShape::half_hipped},  // a common misspelling with one meaning
-    RoofShapeName{"hipped", RoofShape::hipped},       RoofShapeName{"pyramidal", RoofShape::pyramidal},
-    RoofShapeName{"dome", RoofShape::dome},           RoofShapeName{"onion", RoofShape::onion},
-    RoofShapeName{"round", RoofShape::round},         RoofShapeName{"gambrel", RoofShape::gambrel},
-    RoofShapeName{"mansard", RoofShape::mansard},     RoofShapeName{"saltbox", RoofShape::saltbox},
-    RoofShapeName{"cone", RoofShape::cone},
+    RoofShapeName{"flat", model::RoofShape::flat},           RoofShapeName{"skillion", model::RoofShape::skillion},
+    RoofShapeName{"gabled", model::RoofShape::gabled},       RoofShapeName{"half-hipped", model::RoofShape::half_hipped},
+    RoofShapeName{"half_hipped", model::RoofShape::half_hipped},  // a common misspelling with one meaning
+    RoofShapeName{"hipped", model::RoofShape::hipped},       RoofShapeName{"pyramidal", model::RoofShape::pyramidal},
+    RoofShapeName{"dome", model::RoofShape::dome},           RoofShapeName{"onion", model::RoofShape::onion},
+    RoofShapeName{"round", model::RoofShape::round},         RoofShapeName{"gambrel", model::RoofShape::gambrel},
+    RoofShapeName{"mansard", model::RoofShape::mansard},     RoofShapeName{"saltbox", model::RoofShape::saltbox},
+    RoofShapeName{"cone", model::RoofShape::cone},
 };
 
 std::string lower(std::string_view text) {
@@ -55,7 +55,7 @@ std::string format_m(double value_m) {
 // Reads the tags and records warnings in the shape being built.
 class TagReader {
 public:
-  TagReader(const Tags& tags, BuildingShape& shape) : tags_(tags), shape_(shape) {}
+  TagReader(const model::Tags& tags, model::BuildingShape& shape) : tags_(tags), shape_(shape) {}
 
   const std::string* get(const std::string& key) const {
     const auto it = tags_.find(key);
@@ -106,8 +106,8 @@ private:
     return parsed.value;
   }
 
-  const Tags& tags_;
-  BuildingShape& shape_;
+  const model::Tags& tags_;
+  model::BuildingShape& shape_;
 };
 
 // The type whose defaults apply: building:part=* for a part (S3DB allows building:part=<type>),
@@ -121,8 +121,8 @@ std::string_view building_type(const TagReader& reader, bool is_part) {
   return building ? std::string_view(*building) : std::string_view("yes");
 }
 
-void interpret_appearance(TagReader& reader, BuildingShape& shape) {
-  const auto colour = [&](const std::string& key) -> std::optional<Rgb8> {
+void interpret_appearance(TagReader& reader, model::BuildingShape& shape) {
+  const auto colour = [&](const std::string& key) -> std::optional<model::Rgb8> {
     const std::string* value = reader.get(key);
     if (!value) return std::nullopt;
     const auto parsed = detail::parse_colour(*value);
@@ -136,7 +136,7 @@ void interpret_appearance(TagReader& reader, BuildingShape& shape) {
   if (const std::string* v = reader.get("roof:material")) shape.roof_material = *v;
 
   if (const std::string* v = reader.get("roof:shape")) {
-    const std::string name = lower(trim(*v));
+    const std::string name = lower(base::core::trim(*v));
     const auto* it = std::find_if(kRoofShapes.begin(), kRoofShapes.end(),
                                   [&](const RoofShapeName& row) { return row.name == name; });
     if (it != kRoofShapes.end()) shape.roof_shape = it->shape;
@@ -148,9 +148,9 @@ void interpret_appearance(TagReader& reader, BuildingShape& shape) {
     else reader.warn("roof:direction", parsed.why);
   }
   if (const std::string* v = reader.get("roof:orientation")) {
-    const std::string name = lower(trim(*v));
-    if (name == "along") shape.roof_orientation = RoofOrientation::along;
-    else if (name == "across") shape.roof_orientation = RoofOrientation::across;
+    const std::string name = lower(base::core::trim(*v));
+    if (name == "along") shape.roof_orientation = model::RoofOrientation::along;
+    else if (name == "across") shape.roof_orientation = model::RoofOrientation::across;
     else reader.warn("roof:orientation", "not along or across; using along");
   }
 }
@@ -160,20 +160,20 @@ void interpret_appearance(TagReader& reader, BuildingShape& shape) {
 void validate_shape_defaults(const ShapeDefaults& d) {
   // 100 m bounds every storey or roof anyone could mean, and keeps derived heights finite.
   const auto positive = [](double v) { return std::isfinite(v) && v > 0.0 && v <= 100.0; };
-  if (!positive(d.level_height_m)) throw InputError("shape defaults", "level_height_m must be in (0, 100]");
+  if (!positive(d.level_height_m)) throw base::core::InputError("shape defaults", "level_height_m must be in (0, 100]");
   if (!positive(d.roof_level_height_m))
-    throw InputError("shape defaults", "roof_level_height_m must be in (0, 100]");
+    throw base::core::InputError("shape defaults", "roof_level_height_m must be in (0, 100]");
   if (!positive(d.pitched_roof_height_m))
-    throw InputError("shape defaults", "pitched_roof_height_m must be in (0, 100]");
+    throw base::core::InputError("shape defaults", "pitched_roof_height_m must be in (0, 100]");
   if (!positive(d.max_default_roof_fraction) || d.max_default_roof_fraction > 1.0)
-    throw InputError("shape defaults", "max_default_roof_fraction must be in (0, 1]");
+    throw base::core::InputError("shape defaults", "max_default_roof_fraction must be in (0, 1]");
   if (!positive(d.roof_structure_thickness_m))
-    throw InputError("shape defaults", "roof_structure_thickness_m must be in (0, 100]");
+    throw base::core::InputError("shape defaults", "roof_structure_thickness_m must be in (0, 100]");
 }
 
-BuildingShape interpret_building_tags(const Tags& tags, bool is_part, const ShapeDefaults& defaults) {
+model::BuildingShape interpret_building_tags(const model::Tags& tags, bool is_part, const ShapeDefaults& defaults) {
   validate_shape_defaults(defaults);
-  BuildingShape shape;
+  model::BuildingShape shape;
   TagReader reader(tags, shape);
   interpret_appearance(reader, shape);
 
@@ -193,7 +193,7 @@ BuildingShape interpret_building_tags(const Tags& tags, bool is_part, const Shap
   double roof_extent_m = 0.0;
   if (roof_height_tag) roof_extent_m = *roof_height_tag;
   else if (roof_levels_tag) roof_extent_m = *roof_levels_tag * defaults.roof_level_height_m;
-  else if (shape.roof_shape != RoofShape::flat) roof_extent_m = defaults.pitched_roof_height_m;
+  else if (shape.roof_shape != model::RoofShape::flat) roof_extent_m = defaults.pitched_roof_height_m;
 
   // The storey height for building:min_level: with height and building:levels both tagged, the
   // tagged height fixes it, so a part starting at min_level=k sits on top of k real storeys.
@@ -217,7 +217,7 @@ BuildingShape interpret_building_tags(const Tags& tags, bool is_part, const Shap
   double height_m = 0.0;
   if (height_tag) {
     height_m = *height_tag;
-    shape.height_source = HeightSource::tagged_height;
+    shape.height_source = model::HeightSource::tagged_height;
   } else {
     bool from_levels = false;
     if (levels_tag) {
@@ -231,13 +231,13 @@ BuildingShape interpret_building_tags(const Tags& tags, bool is_part, const Shap
       }
     }
     if (from_levels) {
-      shape.height_source = HeightSource::levels;
+      shape.height_source = model::HeightSource::levels;
     } else {
       // At least one storey above a tagged bottom, so a part tagged only with min_level works.
       const double walls_m =
           std::max(row.levels * defaults.level_height_m, min_tagged_m.value_or(0.0) + defaults.level_height_m);
       height_m = walls_m + roof_extent_m;
-      shape.height_source = HeightSource::default_for_type;
+      shape.height_source = model::HeightSource::default_for_type;
     }
   }
   // Only a derived height can get here (tagged lengths are capped); keep the invariant anyway.
@@ -245,10 +245,10 @@ BuildingShape interpret_building_tags(const Tags& tags, bool is_part, const Shap
     reader.warn(levels_tag ? std::string("building:levels") : min_key,
                 "implausibly large height; using the default for the building type");
     height_m = row.levels * defaults.level_height_m + std::min(roof_extent_m, defaults.pitched_roof_height_m);
-    shape.height_source = HeightSource::default_for_type;
+    shape.height_source = model::HeightSource::default_for_type;
   }
 
-  double roof_height_m = shape.roof_shape == RoofShape::flat ? 0.0 : roof_extent_m;
+  double roof_height_m = shape.roof_shape == model::RoofShape::flat ? 0.0 : roof_extent_m;
 
   if (min_tagged_m) {
     if (*min_tagged_m < height_m) {
@@ -277,4 +277,4 @@ BuildingShape interpret_building_tags(const Tags& tags, bool is_part, const Shap
   return shape;
 }
 
-} // namespace ave::world
+} // namespace ave::world::shape

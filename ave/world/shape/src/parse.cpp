@@ -3,8 +3,8 @@
 // with a warning that names the value, so bad data is visible in the build statistics.
 #include "parse.hpp"
 
-#include "ave/core/text.hpp"
-#include "ave/world/s3db_tags.hpp"
+#include "ave/base/core/text.hpp"
+#include "ave/world/shape/s3db_tags.hpp"
 
 #include <array>
 #include <charconv>
@@ -12,7 +12,7 @@
 #include <numbers>
 #include <string>
 
-namespace ave::world::detail {
+namespace ave::world::shape::detail {
 namespace {
 
 constexpr char ascii_lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
@@ -60,13 +60,13 @@ constexpr double kInch_m = 0.0254;
 
 // Imperial "F'", "F' I\"" or "F'I\"" after the feet number `feet`; `rest` starts after the '.
 Parsed<double> parse_feet_inches(double feet, std::string_view rest) {
-  rest = trim(rest);
+  rest = base::core::trim(rest);
   if (rest.empty()) return {feet * kFoot_m, {}};
   const std::size_t n = number_prefix(rest);
   if (n == 0) return {std::nullopt, "expected inches after feet"};
   const auto inches = parse_decimal(rest.substr(0, n));
   if (!inches.value) return {std::nullopt, inches.why};
-  if (trim(rest.substr(n)) != "\"") return {std::nullopt, "expected '\"' after inches"};
+  if (base::core::trim(rest.substr(n)) != "\"") return {std::nullopt, "expected '\"' after inches"};
   if (*inches.value >= 12.0) return {std::nullopt, "inches must be below 12"};
   return {feet * kFoot_m + *inches.value * kInch_m, {}};
 }
@@ -93,7 +93,7 @@ std::optional<int> hex_digit(char c) {
 } // namespace
 
 Parsed<double> parse_decimal(std::string_view text) {
-  text = trim(text);
+  text = base::core::trim(text);
   const std::size_t n = number_prefix(text);
   if (n == 0) return {std::nullopt, why_not_number(text)};
   if (n != text.size()) {
@@ -113,13 +113,13 @@ Parsed<double> parse_decimal(std::string_view text) {
 }
 
 Parsed<double> parse_length(std::string_view text) {
-  text = trim(text);
+  text = base::core::trim(text);
   if (text.find(';') != std::string_view::npos) return {std::nullopt, "several values"};
   const std::size_t n = number_prefix(text);
   if (n == 0) return {std::nullopt, why_not_number(text)};
   const auto number = parse_decimal(text.substr(0, n));
   if (!number.value) return number;
-  const std::string_view rest = trim(text.substr(n));
+  const std::string_view rest = base::core::trim(text.substr(n));
   if (rest.empty()) return number;  // S3DB: a bare number is metres
   if (rest.front() == ',') return {std::nullopt, "comma decimal separator (OSM uses '.')"};
   if (rest.front() == '\'') return parse_feet_inches(*number.value, rest.substr(1));
@@ -129,8 +129,8 @@ Parsed<double> parse_length(std::string_view text) {
   return {std::nullopt, "unknown unit"};
 }
 
-Parsed<Rgb8> parse_colour(std::string_view text) {
-  text = trim(text);
+Parsed<model::Rgb8> parse_colour(std::string_view text) {
+  text = base::core::trim(text);
   if (text.empty()) return {std::nullopt, "empty value"};
   if (text.front() == '#') {
     const std::string_view hex = text.substr(1);
@@ -146,7 +146,7 @@ Parsed<Rgb8> parse_colour(std::string_view text) {
       return hex.size() == 3 ? static_cast<std::uint8_t>(d[i] * 17)
                              : static_cast<std::uint8_t>(d[2 * i] * 16 + d[2 * i + 1]);
     };
-    return {Rgb8{channel(0), channel(1), channel(2)}, {}};
+    return {model::Rgb8{channel(0), channel(1), channel(2)}, {}};
   }
   // OSM mappers write CSS names with blanks, '_' or '-' ("light grey", "dark_red"); CSS names
   // never contain them, so dropping them is unambiguous.
@@ -159,7 +159,7 @@ Parsed<Rgb8> parse_colour(std::string_view text) {
 }
 
 Parsed<double> parse_direction(std::string_view text) {
-  text = trim(text);
+  text = base::core::trim(text);
   for (const Compass& point : kCompass)
     if (iequals(text, point.name)) return {point.degrees * std::numbers::pi / 180.0, {}};
   bool negative = false;
@@ -182,14 +182,14 @@ Parsed<double> parse_direction(std::string_view text) {
   return {rad, {}};
 }
 
-} // namespace ave::world::detail
+} // namespace ave::world::shape::detail
 
-namespace ave::world {
+namespace ave::world::shape {
 
 std::optional<double> parse_length_m(std::string_view value) { return detail::parse_length(value).value; }
-std::optional<Rgb8> parse_colour(std::string_view value) { return detail::parse_colour(value).value; }
+std::optional<model::Rgb8> parse_colour(std::string_view value) { return detail::parse_colour(value).value; }
 std::optional<double> parse_direction_rad(std::string_view value) {
   return detail::parse_direction(value).value;
 }
 
-} // namespace ave::world
+} // namespace ave::world::shape

@@ -1,6 +1,6 @@
-#include "ave/world/synth_town.hpp"
+#include "ave/world/synth/synth_town.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
 #include <gdal_priv.h>
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-namespace ave::world {
+namespace ave::world::synth {
 namespace {
 
 
@@ -35,10 +35,10 @@ private:
 
 class OsmXmlWriter {
 public:
-  explicit OsmXmlWriter(const geo::WorldFrame& frame) : frame_(frame) {}
+  explicit OsmXmlWriter(const base::geo::WorldFrame& frame) : frame_(frame) {}
 
   std::int64_t node(const Eigen::Vector2d& p_m) {
-    const geo::Geodetic g = frame_.to_geodetic(p_m);
+    const base::geo::Geodetic g = frame_.to_geodetic(p_m);
     const std::int64_t id = next_node_++;
     nodes_ += fmt::format("  <node id=\"{}\" version=\"1\" lat=\"{:.9f}\" lon=\"{:.9f}\"/>\n", id, g.lat_deg, g.lon_deg);
     return id;
@@ -77,7 +77,7 @@ public:
   }
 
 private:
-  const geo::WorldFrame& frame_;
+  const base::geo::WorldFrame& frame_;
   std::int64_t next_node_ = 1;
   std::int64_t next_way_ = 1000;
   std::int64_t next_relation_ = 5000;
@@ -99,16 +99,16 @@ void write_file(const std::filesystem::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out << text;
   out.flush();
-  if (!out) throw OutputError(path.string(), "could not write");
+  if (!out) throw base::core::OutputError(path.string(), "could not write");
 }
 
 void write_dem(const SynthTownManifest& town, const std::filesystem::path& path, double half_extent_m, double pixel_m) {
   GDALAllRegister();
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
-  if (driver == nullptr) throw OutputError(path.string(), "GDAL has no GTiff driver");
+  if (driver == nullptr) throw base::core::OutputError(path.string(), "GDAL has no GTiff driver");
   const int n = static_cast<int>(std::ceil(2.0 * half_extent_m / pixel_m));
   GDALDatasetUniquePtr ds(driver->Create(path.c_str(), n, n, 1, GDT_Float32, nullptr));
-  if (!ds) throw OutputError(path.string(), CPLGetLastErrorMsg());
+  if (!ds) throw base::core::OutputError(path.string(), CPLGetLastErrorMsg());
   const double west = town.dem_origin_easting_m - half_extent_m;
   const double north = town.dem_origin_northing_m + half_extent_m;
   std::array<double, 6> gt{west, pixel_m, 0.0, north, 0.0, -pixel_m};
@@ -125,13 +125,13 @@ void write_dem(const SynthTownManifest& town, const std::filesystem::path& path,
     for (int c = 0; c < n; ++c)
       row[static_cast<std::size_t>(c)] = static_cast<float>(synth_terrain_height_m(town, west + (c + 0.5) * pixel_m, northing));
     if (band->RasterIO(GF_Write, 0, r, n, 1, row.data(), n, 1, GDT_Float32, 0, 0) != CE_None)
-      throw OutputError(path.string(), CPLGetLastErrorMsg());
+      throw base::core::OutputError(path.string(), CPLGetLastErrorMsg());
   }
   // GDAL 3.6 reports write errors at flush time only through its error state.
   CPLErrorReset();
   ds->FlushCache(true);
   ds.reset();
-  if (CPLGetLastErrorType() >= CE_Failure) throw OutputError(path.string(), CPLGetLastErrorMsg());
+  if (CPLGetLastErrorType() >= CE_Failure) throw base::core::OutputError(path.string(), CPLGetLastErrorMsg());
 }
 
 } // namespace
@@ -147,9 +147,9 @@ SynthTownManifest write_synth_town(const std::filesystem::path& dir, const Synth
     throw std::invalid_argument("synthetic town: blocks >= 1, spacing >= 25 m and pixel > 0 m are required");
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw OutputError(dir.string(), ec.message());
+  if (ec) throw base::core::OutputError(dir.string(), ec.message());
 
-  const geo::WorldFrame frame(options.anchor);
+  const base::geo::WorldFrame frame(options.anchor);
   SynthTownManifest town;
   town.osm_file = dir / "town.osm";
   town.dem_file = dir / "town_dem.tif";
@@ -218,4 +218,4 @@ SynthTownManifest write_synth_town(const std::filesystem::path& dir, const Synth
   return town;
 }
 
-} // namespace ave::world
+} // namespace ave::world::synth

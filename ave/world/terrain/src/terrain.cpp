@@ -1,7 +1,7 @@
 // DEM (GDAL) -> terrain grid in the world frame W.
-#include "ave/world/terrain.hpp"
+#include "ave/world/terrain/terrain.hpp"
 
-#include "ave/core/error.hpp"
+#include "ave/base/core/error.hpp"
 
 #include <cpl_error.h>
 #include <gdal_priv.h>
@@ -17,7 +17,7 @@
 #include <memory>
 #include <stdexcept>
 
-namespace ave::world {
+namespace ave::world::terrain {
 namespace {
 
 namespace fs = std::filesystem;
@@ -129,11 +129,11 @@ void fill_voids(std::vector<float>& h, std::vector<char>& filled, int w, int ht,
   }
 }
 
-std::string lonlat_text(const geo::Geodetic& g) { return fmt::format("{:.5f} E, {:.5f} N", g.lon_deg, g.lat_deg); }
+std::string lonlat_text(const base::geo::Geodetic& g) { return fmt::format("{:.5f} E, {:.5f} N", g.lon_deg, g.lat_deg); }
 
 }  // namespace
 
-TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, const Box2& area,
+TerrainGrid load_terrain(const fs::path& dem, const base::geo::WorldFrame& frame, const Box2& area,
                          const TerrainOptions& options, TerrainReport* report) {
   const std::string name = dem.string();
   TerrainReport rep;
@@ -141,19 +141,19 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
   // --- the request -------------------------------------------------------------------------
   if (!area.min_m.allFinite() || !area.max_m.allFinite() || !(area.min_m.x() < area.max_m.x()) ||
       !(area.min_m.y() < area.max_m.y()))
-    throw InputError(name, fmt::format("terrain area is empty or invalid: x [{}, {}] m, y [{}, {}] m", area.min_m.x(),
+    throw base::core::InputError(name, fmt::format("terrain area is empty or invalid: x [{}, {}] m, y [{}, {}] m", area.min_m.x(),
                                        area.max_m.x(), area.min_m.y(), area.max_m.y()));
   if (!(options.spacing_m > 0.0) || !std::isfinite(options.spacing_m))
-    throw InputError(name, fmt::format("terrain spacing must be a positive number of metres, got {}", options.spacing_m));
+    throw base::core::InputError(name, fmt::format("terrain spacing must be a positive number of metres, got {}", options.spacing_m));
   if (!(options.min_coverage > 0.0 && options.min_coverage <= 1.0))
-    throw InputError(name, fmt::format("terrain min_coverage must be in (0, 1], got {}", options.min_coverage));
+    throw base::core::InputError(name, fmt::format("terrain min_coverage must be in (0, 1], got {}", options.min_coverage));
   const double s = options.spacing_m;
   const Eigen::Vector2d extent = area.max_m - area.min_m;
   // Enough samples to reach max_m; the 1e-9 keeps an exact multiple from gaining a column.
   const double nx_d = std::ceil(extent.x() / s - 1e-9) + 1.0;
   const double ny_d = std::ceil(extent.y() / s - 1e-9) + 1.0;
   if (nx_d * ny_d > static_cast<double>(options.max_samples))
-    throw InputError(name, fmt::format("terrain area {:.0f} x {:.0f} m at {} m spacing needs {:.0f} samples, "
+    throw base::core::InputError(name, fmt::format("terrain area {:.0f} x {:.0f} m at {} m spacing needs {:.0f} samples, "
                                        "more than the limit of {}", extent.x(), extent.y(), s, nx_d * ny_d,
                                        options.max_samples));
   TerrainGrid grid;
@@ -170,24 +170,24 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
   if (!ds) {
     // Checked only after GDAL failed, since GDAL also opens virtual paths (/vsizip/, /vsicurl/).
     std::error_code ec;
-    if (!fs::exists(dem, ec)) throw InputError(name, "DEM file does not exist");
-    throw InputError(name, "GDAL cannot open it as a raster: " + GdalErrorScope::last());
+    if (!fs::exists(dem, ec)) throw base::core::InputError(name, "DEM file does not exist");
+    throw base::core::InputError(name, "GDAL cannot open it as a raster: " + GdalErrorScope::last());
   }
-  if (ds->GetRasterCount() < 1) throw InputError(name, "the DEM has no raster band");
+  if (ds->GetRasterCount() < 1) throw base::core::InputError(name, "the DEM has no raster band");
   const int dem_w = ds->GetRasterXSize();
   const int dem_h = ds->GetRasterYSize();
   rep.dem_width = dem_w;
   rep.dem_height = dem_h;
   const OGRSpatialReference* srs = ds->GetSpatialRef();
   if (srs == nullptr || srs->IsEmpty() != 0)
-    throw InputError(name, "the DEM has no coordinate reference system (CRS); add one (e.g. a .prj, or "
+    throw base::core::InputError(name, "the DEM has no coordinate reference system (CRS); add one (e.g. a .prj, or "
                            "gdal_edit.py -a_srs) so its posts can be placed");
   std::array<double, 6> gt{};
   if (ds->GetGeoTransform(gt.data()) != CE_None)
-    throw InputError(name, "the DEM has no geotransform, so its posts cannot be placed");
+    throw base::core::InputError(name, "the DEM has no geotransform, so its posts cannot be placed");
   std::array<double, 6> inv{};
   if (GDALInvGeoTransform(gt.data(), inv.data()) == 0)
-    throw InputError(name, "the DEM's geotransform is degenerate (zero pixel size)");
+    throw base::core::InputError(name, "the DEM's geotransform is degenerate (zero pixel size)");
   rep.source_crs = srs->GetName() != nullptr ? srs->GetName() : "unnamed CRS";
   const Vertical vertical = classify_vertical(*srs, rep.vertical_reference);
 
@@ -202,7 +202,7 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
   horizontal.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   CtPtr to_dem(OGRCreateCoordinateTransformation(&wgs84, &horizontal));
   if (!to_dem)
-    throw InputError(name, "no transformation from WGS84 to the DEM's CRS (" + rep.source_crs +
+    throw base::core::InputError(name, "no transformation from WGS84 to the DEM's CRS (" + rep.source_crs +
                                "): " + GdalErrorScope::last());
 
   // --- where each output sample falls in the DEM, in post coordinates ------------------------
@@ -216,11 +216,11 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
     std::vector<int> ok(static_cast<std::size_t>(grid.nx));
     for (int j = 0; j < grid.ny; ++j) {
       for (int i = 0; i < grid.nx; ++i) {
-        geo::Geodetic g;
+        base::geo::Geodetic g;
         try {
           g = frame.to_geodetic(grid.position_m(i, j));
         } catch (const std::invalid_argument& e) {
-          throw InputError(name, fmt::format("terrain area point ({}, {}) m is outside the world frame's "
+          throw base::core::InputError(name, fmt::format("terrain area point ({}, {}) m is outside the world frame's "
                                              "projection: {}", grid.position_m(i, j).x(), grid.position_m(i, j).y(),
                                              e.what()));
         }
@@ -267,7 +267,7 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
     const double y0 = gt[3] + 0.5 * gt[4] + 0.5 * gt[5];
     const double x1 = gt[0] + (dem_w - 0.5) * gt[1] + (dem_h - 0.5) * gt[2];
     const double y1 = gt[3] + (dem_w - 0.5) * gt[4] + (dem_h - 0.5) * gt[5];
-    throw InputError(
+    throw base::core::InputError(
         name, fmt::format("the DEM covers only {:.1f}% of the terrain area (at least {:.1f}% needed); not covered: "
                           "x [{:.0f}, {:.0f}] m, y [{:.0f}, {:.0f}] m in the world frame, i.e. {} to {}; "
                           "the DEM's posts span ({:.6f}, {:.6f}) to ({:.6f}, {:.6f}) in {}",
@@ -287,7 +287,7 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
   const int ww = c1 - c0 + 1;
   const int wh = r1 - r0 + 1;
   if (static_cast<double>(ww) * wh > 4.0 * static_cast<double>(options.max_samples))
-    throw InputError(name, fmt::format("the terrain area needs {} x {} DEM posts, more than the limit of {}; "
+    throw base::core::InputError(name, fmt::format("the terrain area needs {} x {} DEM posts, more than the limit of {}; "
                                        "use a coarser DEM or a smaller area", ww, wh, 4 * options.max_samples));
   GDALRasterBand* band = ds->GetRasterBand(1);
   int has_nodata = 0;
@@ -307,7 +307,7 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
     for (int r = 0; r < wh; r += kBlockRows) {
       const int rows = std::min(kBlockRows, wh - r);
       if (band->RasterIO(GF_Read, c0, r0 + r, ww, rows, buf.data(), ww, rows, GDT_Float64, 0, 0, nullptr) != CE_None)
-        throw InputError(name, fmt::format("reading DEM rows {}..{} failed: {}", r0 + r, r0 + r + rows - 1,
+        throw base::core::InputError(name, fmt::format("reading DEM rows {}..{} failed: {}", r0 + r, r0 + r + rows - 1,
                                            GdalErrorScope::last()));
       for (std::size_t k = 0; k < static_cast<std::size_t>(ww) * rows; ++k) {
         const double raw = buf[k];
@@ -353,7 +353,7 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
   if (vertical == Vertical::convert) {
     OGRSpatialReference egm96;
     if (egm96.SetFromUserInput("EPSG:4326+5773") != OGRERR_NONE)
-      throw InputError(name, "cannot build the EGM96 height CRS (EPSG:4326+5773): " + GdalErrorScope::last());
+      throw base::core::InputError(name, "cannot build the EGM96 height CRS (EPSG:4326+5773): " + GdalErrorScope::last());
     egm96.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     OGRSpatialReference source(*srs);
     source.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
@@ -362,7 +362,7 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
     ct_options.SetBallparkAllowed(false);
     CtPtr to_egm96(OGRCreateCoordinateTransformation(&source, &egm96, ct_options));
     if (!to_egm96)
-      throw InputError(name, "cannot convert the DEM's heights (" + rep.source_crs + ") to EGM96: " +
+      throw base::core::InputError(name, "cannot convert the DEM's heights (" + rep.source_crs + ") to EGM96: " +
                                  GdalErrorScope::last());
     // The shift depends on position only, so transform height 0 and add the result.
     std::vector<double> xs(static_cast<std::size_t>(grid.nx));
@@ -383,7 +383,7 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
         float& h = grid.h_msl_m[row + i];
         if (std::isnan(h)) continue;
         if (ok[i] == 0 || !std::isfinite(zs[i]))
-          throw InputError(name, "PROJ could not convert the DEM's heights to EGM96 (is the geoid grid, e.g. "
+          throw base::core::InputError(name, "PROJ could not convert the DEM's heights to EGM96 (is the geoid grid, e.g. "
                                  "egm96_15.gtx, installed?): " + GdalErrorScope::last());
         h = static_cast<float>(h + zs[i]);
       }
@@ -420,4 +420,4 @@ TerrainGrid load_terrain(const fs::path& dem, const geo::WorldFrame& frame, cons
   return grid;
 }
 
-}  // namespace ave::world
+}  // namespace ave::world::terrain

@@ -1,17 +1,17 @@
 // Queries on a TerrainGrid: bilinear heights and the lowest terrain under a footprint.
-#include "ave/world/terrain.hpp"
+#include "ave/world/terrain/terrain.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace ave::world {
+namespace ave::world::terrain {
 namespace {
 
 // Even-odd test over all rings, so holes (whatever their orientation) are outside.
-bool inside(const Polygon2& poly, const Eigen::Vector2d& p) {
+bool inside(const model::Polygon2& poly, const Eigen::Vector2d& p) {
   bool in = false;
-  auto test_ring = [&](const Ring2& ring) {
+  auto test_ring = [&](const model::Ring2& ring) {
     const auto& pts = ring.points_m;
     for (std::size_t a = 0, b = pts.size() - 1; a < pts.size(); b = a++) {
       const Eigen::Vector2d& pa = pts[a];
@@ -24,7 +24,7 @@ bool inside(const Polygon2& poly, const Eigen::Vector2d& p) {
   };
   if (poly.outer.points_m.size() < 3) return false;
   test_ring(poly.outer);
-  for (const Ring2& h : poly.holes)
+  for (const model::Ring2& h : poly.holes)
     if (h.points_m.size() >= 3) test_ring(h);
   return in;
 }
@@ -58,7 +58,7 @@ std::optional<double> TerrainGrid::height_at_m(const Eigen::Vector2d& p_m) const
   return sum;
 }
 
-std::optional<double> TerrainGrid::min_height_under_m(const Polygon2& footprint) const {
+std::optional<double> TerrainGrid::min_height_under_m(const model::Polygon2& footprint) const {
   if (footprint.outer.points_m.size() < 3 || nx < 1 || ny < 1 || !(spacing_m > 0.0)) return std::nullopt;
   double best = std::numeric_limits<double>::infinity();
   auto consider = [&](const Eigen::Vector2d& p) {
@@ -84,7 +84,7 @@ std::optional<double> TerrainGrid::min_height_under_m(const Polygon2& footprint)
 
   // The bilinear surface is linear along grid lines, so between grid samples its minimum over the
   // footprint lies on the boundary: at the ring vertices or where an edge crosses a grid line.
-  auto walk_ring = [&](const Ring2& ring) {
+  auto walk_ring = [&](const model::Ring2& ring) {
     const auto& pts = ring.points_m;
     for (std::size_t a = 0; a < pts.size(); ++a) {
       const Eigen::Vector2d& p0 = pts[a];
@@ -103,10 +103,10 @@ std::optional<double> TerrainGrid::min_height_under_m(const Polygon2& footprint)
     }
   };
   walk_ring(footprint.outer);
-  for (const Ring2& h : footprint.holes) walk_ring(h);
+  for (const model::Ring2& h : footprint.holes) walk_ring(h);
 
   if (!std::isfinite(best)) return std::nullopt;
   return best;
 }
 
-}  // namespace ave::world
+}  // namespace ave::world::terrain

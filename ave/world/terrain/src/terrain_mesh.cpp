@@ -1,15 +1,15 @@
 // The terrain grid as a triangle mesh.
-#include "ave/world/terrain.hpp"
+#include "ave/world/terrain/terrain.hpp"
 
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <stdexcept>
 
-namespace ave::world {
+namespace ave::world::terrain {
 
-Mesh terrain_mesh(const TerrainGrid& g) {
-  Mesh mesh;
+model::Mesh terrain_mesh(const TerrainGrid& g) {
+  model::Mesh mesh;
   if (g.nx < 2 || g.ny < 2) return mesh;
   const auto idx = [&](int i, int j) { return static_cast<std::size_t>(j) * g.nx + i; };
   const auto has = [&](int i, int j) { return !std::isnan(g.at(i, j)); };
@@ -69,4 +69,4 @@ Mesh terrain_mesh(const TerrainGrid& g) {
   return mesh;
 }
 
-}  // namespace ave::world
+}  // namespace ave::world::terrain

@@ -1,8 +1,8 @@
-#include "ave/ingest/photo_ingest.hpp"
+#include "ingest/store/photos/photo_ingest.hpp"
 
-#include "ave/core/error.hpp"
-#include "ave/photo/photo_metadata.hpp"
-#include "ave/store/sha256.hpp"
+#include "ave/base/core/error.hpp"
+#include "ave/perception/photo/photo_metadata.hpp"
+#include "ingest/store/sha256.hpp"
 
 #include <fmt/format.h>
 
@@ -13,7 +13,7 @@
 #include <fstream>
 #include <set>
 
-namespace ave::ingest {
+namespace ave::ingest::store::photos {
 namespace fs = std::filesystem;
 
 namespace {
@@ -38,23 +38,23 @@ std::string store_extension(const fs::path& file) {
 std::vector<std::uint8_t> read_bytes(const fs::path& file) {
   std::error_code ec;
   const auto size = fs::file_size(file, ec);
-  if (ec) throw InputError(file.string(), std::string("cannot read: ") + ec.message());
-  if (size > photo::max_photo_file_bytes)
-    throw InputError(file.string(), fmt::format("{} bytes is larger than the {} bytes a photo may have", size, photo::max_photo_file_bytes));
+  if (ec) throw base::core::InputError(file.string(), std::string("cannot read: ") + ec.message());
+  if (size > perception::photo::max_photo_file_bytes)
+    throw base::core::InputError(file.string(), fmt::format("{} bytes is larger than the {} bytes a photo may have", size, perception::photo::max_photo_file_bytes));
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), std::string("cannot open: ") + std::strerror(errno));
+  if (!in) throw base::core::InputError(file.string(), std::string("cannot open: ") + std::strerror(errno));
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
   in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
   if (in.gcount() != static_cast<std::streamsize>(bytes.size()))
-    throw InputError(file.string(), "short read (the file changed while it was read?)");
+    throw base::core::InputError(file.string(), "short read (the file changed while it was read?)");
   return bytes;
 }
 
-store::FrameRecord frame_from(const photo::PhotoMetadata& meta, std::int64_t session_id, const store::StoredImage& image,
+ingest::store::FrameRecord frame_from(const perception::photo::PhotoMetadata& meta, std::int64_t session_id, const ingest::store::StoredImage& image,
                               const fs::path& file) {
-  store::FrameRecord f;
+  ingest::store::FrameRecord f;
   f.session_id = session_id;
-  f.source = store::FrameSource::photo;
+  f.source = ingest::store::FrameSource::photo;
   if (meta.capture_time) {
     f.local_ns = meta.capture_time->local_ns;
     f.utc_offset_min = meta.capture_time->utc_offset_min;
@@ -69,25 +69,25 @@ store::FrameRecord frame_from(const photo::PhotoMetadata& meta, std::int64_t ses
   if (meta.intrinsics) {
     f.width_px = meta.intrinsics->width_px;
     f.height_px = meta.intrinsics->height_px;
-    f.intrinsics = store::FrameIntrinsics{meta.intrinsics->fx_px, meta.intrinsics->fy_px, meta.intrinsics->cx_px,
-                                          meta.intrinsics->cy_px, photo::to_string(meta.intrinsics->source)};
+    f.intrinsics = ingest::store::FrameIntrinsics{meta.intrinsics->fx_px, meta.intrinsics->fy_px, meta.intrinsics->cx_px,
+                                          meta.intrinsics->cy_px, perception::photo::to_string(meta.intrinsics->source)};
   } else if (meta.image_width_px && meta.image_height_px && *meta.image_width_px > 0 && *meta.image_height_px > 0) {
     // Orientations 5..8 transpose the image (CONVENTIONS.md: sizes are after orientation).
     const bool swap = meta.orientation >= 5 && meta.orientation <= 8;
     f.width_px = swap ? *meta.image_height_px : *meta.image_width_px;
     f.height_px = swap ? *meta.image_width_px : *meta.image_height_px;
   }
-  f.meta = photo::to_exif_json(meta);
+  f.meta = perception::photo::to_exif_json(meta);
   return f;
 }
 
 bool in_range(const std::optional<double>& v, double lo, double hi) { return v && *v >= lo && *v <= hi; }
 
-store::GeoPoseRecord geo_pose_from(const photo::GpsInfo& gps, const std::optional<photo::CameraPoseHint>& hint,
+ingest::store::GeoPoseRecord geo_pose_from(const perception::photo::GpsInfo& gps, const std::optional<perception::photo::CameraPoseHint>& hint,
                                    std::int64_t frame_id) {
-  store::GeoPoseRecord g;
+  ingest::store::GeoPoseRecord g;
   g.frame_id = frame_id;
-  g.source = store::GeoPoseSource::exif;
+  g.source = ingest::store::GeoPoseSource::exif;
   g.lat_deg = gps.lat_deg;
   g.lon_deg = gps.lon_deg;
   // EXIF GPSAltitude is above mean sea level (photo_metadata.hpp); never store it as ellipsoidal.
@@ -99,7 +99,7 @@ store::GeoPoseRecord geo_pose_from(const photo::GpsInfo& gps, const std::optiona
   if (gps.img_direction_deg && *gps.img_direction_deg >= 0.0 && *gps.img_direction_deg < 360.0) {
     if (gps.img_direction_ref) {
       g.heading_deg = gps.img_direction_deg;
-      g.heading_true_north = *gps.img_direction_ref == photo::DirectionRef::true_north;
+      g.heading_true_north = *gps.img_direction_ref == perception::photo::DirectionRef::true_north;
     } else {
       // Without GPSImgDirectionRef nobody knows which north it is; keep it for people, not as a heading.
       g.meta["img_direction_deg_unknown_ref"] = *gps.img_direction_deg;
@@ -115,7 +115,7 @@ store::GeoPoseRecord geo_pose_from(const photo::GpsInfo& gps, const std::optiona
   return g;
 }
 
-bool sound_position(const photo::GpsInfo& gps) {
+bool sound_position(const perception::photo::GpsInfo& gps) {
   return std::isfinite(gps.lat_deg) && std::isfinite(gps.lon_deg) && gps.lat_deg >= -90.0 && gps.lat_deg <= 90.0 &&
          gps.lon_deg >= -180.0 && gps.lon_deg <= 180.0;
 }
@@ -173,16 +173,16 @@ nlohmann::json PhotoIngestSummary::to_json() const {
           {"fatal_error", fatal_error ? nlohmann::json(*fatal_error) : nlohmann::json(nullptr)}};
 }
 
-PhotoIngestSummary ingest_photos(store::Store& store, const std::vector<fs::path>& files, const PhotoIngestOptions& options,
+PhotoIngestSummary ingest_photos(ingest::store::Store& store, const std::vector<fs::path>& files, const PhotoIngestOptions& options,
                                  const PhotoCallback& on_item) {
   PhotoIngestSummary summary;
   summary.files = files.size();
   {
-    store::Transaction tx(store);
-    store::SessionRecord s;
-    s.kind = store::SessionKind::photo_ingest;
+    ingest::store::Transaction tx(store);
+    ingest::store::SessionRecord s;
+    s.kind = ingest::store::SessionKind::photo_ingest;
     s.label = options.session_label;
-    s.started_utc_ns = store::utc_now_ns();
+    s.started_utc_ns = ingest::store::utc_now_ns();
     s.meta = {{"files", files.size()}};
     summary.session_id = store.add_session(s);
     tx.commit();
@@ -194,27 +194,27 @@ PhotoIngestSummary ingest_photos(store::Store& store, const std::vector<fs::path
     item.file = file;
     try {
       const std::vector<std::uint8_t> bytes = read_bytes(file);
-      item.sha256 = store::sha256_hex(bytes);
+      item.sha256 = ingest::store::sha256_hex(bytes);
       if (const auto existing = store.frame_by_image(item.sha256)) {
         item.outcome = PhotoOutcome::already_present;
         item.frame_id = existing->id;
       } else {
-        const photo::PhotoMetadata meta = photo::read_photo_metadata(bytes, file.string());
+        const perception::photo::PhotoMetadata meta = perception::photo::read_photo_metadata(bytes, file.string());
         item.warnings = meta.warnings;
         // The image first, durable, then the rows: a crash in between leaves an orphan file only.
-        const store::StoredImage image = store.put_image(bytes, store_extension(file));
-        store::Transaction tx(store);
+        const ingest::store::StoredImage image = store.put_image(bytes, store_extension(file));
+        ingest::store::Transaction tx(store);
         std::optional<std::int64_t> device_id;
         if (!meta.make.empty() || !meta.model.empty()) {
-          store::DeviceRecord d;
-          d.kind = store::DeviceKind::camera;
+          ingest::store::DeviceRecord d;
+          d.kind = ingest::store::DeviceKind::camera;
           d.make = meta.make;
           d.model = meta.model;
           device_id = store.upsert_device(d);
         }
-        store::FrameRecord frame = frame_from(meta, summary.session_id, image, file);
+        ingest::store::FrameRecord frame = frame_from(meta, summary.session_id, image, file);
         frame.device_id = device_id;
-        const store::FrameInsert ins = store.add_frame(frame);
+        const ingest::store::FrameInsert ins = store.add_frame(frame);
         item.frame_id = ins.frame_id;
         item.outcome = ins.inserted ? PhotoOutcome::stored : PhotoOutcome::already_present;
         if (ins.inserted && meta.gps && sound_position(*meta.gps)) {
@@ -223,12 +223,12 @@ PhotoIngestSummary ingest_photos(store::Store& store, const std::vector<fs::path
         }
         tx.commit();
       }
-    } catch (const OutputError& e) {
+    } catch (const base::core::OutputError& e) {
       // The store cannot take more; stop rather than fail every remaining file the same way.
       item.outcome = PhotoOutcome::failed;
       item.error = e.what();
       summary.fatal_error = e.what();
-    } catch (const InputError& e) {
+    } catch (const base::core::InputError& e) {
       item.outcome = PhotoOutcome::failed;
       item.error = e.what();
     }
@@ -247,13 +247,13 @@ PhotoIngestSummary ingest_photos(store::Store& store, const std::vector<fs::path
   }
 
   try {
-    store::Transaction tx(store);
-    store.end_session(summary.session_id, store::utc_now_ns());
+    ingest::store::Transaction tx(store);
+    store.end_session(summary.session_id, ingest::store::utc_now_ns());
     tx.commit();
-  } catch (const OutputError& e) {
+  } catch (const base::core::OutputError& e) {
     summary.fatal_error = e.what();
   }
   return summary;
 }
 
-} // namespace ave::ingest
+} // namespace ave::ingest::store::photos

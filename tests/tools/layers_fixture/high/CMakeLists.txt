@@ -1,1 +1,1 @@
-add_library(high STATIC high.c)
+add_library(ave_high STATIC high.c)

@@ -1,1 +1,1 @@
-add_library(low STATIC low.c)
+add_library(ave_low STATIC low.c)

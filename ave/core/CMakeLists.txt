@@ -1,3 +1,0 @@
-ave_library(ave_core
-  SOURCES src/error.cpp src/shared_data.cpp src/atomic_file.cpp src/token_file.cpp src/temp_dir.cpp
-  PUBLIC_DEPS fmt::fmt Eigen3::Eigen nlohmann_json::nlohmann_json)

@@ -1,0 +1,3 @@
+ave_add_gtest(test_synthetic
+  SOURCES synthetic_session_test.cpp
+  LIBS ave_app_synthetic ave_app_render ave_app_scene ave_ingest_store ave_world_build ave_world_synth)

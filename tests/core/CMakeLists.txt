@@ -1,1 +1,0 @@
-ave_add_gtest(test_core SOURCES error_test.cpp LIBS ave_core)

@@ -1,9 +1,0 @@
-# ave_render: offscreen GL (EGL, Mesa llvmpipe here), projection closed loop, goldens, baking,
-# and `ave render` through the real `ave` program. Tests skip with the reason when no EGL context can be
-# created.
-ave_add_gtest(test_render
-  SOURCES render_test_support.cpp render_basic_test.cpp projection_test.cpp golden_test.cpp bake_test.cpp
-          render_cli_test.cpp track_render_test.cpp
-  LIBS ave_render ave_viewer_core ave_world_build ave_world_synth ave_world_export ave_scene ave_store ave_core)
-target_compile_definitions(test_render PRIVATE AVE_CLI_PROGRAM="$<TARGET_FILE:ave>")
-add_dependencies(test_render ave)

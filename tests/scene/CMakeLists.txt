@@ -1,3 +1,0 @@
-ave_add_gtest(test_scene
-  SOURCES timeline_test.cpp store_frames_test.cpp surface_textures_test.cpp opensfm_test.cpp track_overlay_test.cpp
-  LIBS ave_scene ave_store ave_geo)

@@ -1,3 +1,0 @@
-ave_add_gtest(test_world_export
-  SOURCES test_gltf_export.cpp test_world_cache.cpp synthetic_world.cpp
-  LIBS ave_world_export TinyGLTF::TinyGLTF ZLIB::ZLIB)
