@@ -31,6 +31,7 @@ include(AveDependencies)
 # the command-line program on top.
 add_subdirectory(ave/base/core)
 add_subdirectory(ave/base/geo)
+add_subdirectory(ave/base/options)
 add_subdirectory(ave/world)
 add_subdirectory(ave/perception/photo)
 add_subdirectory(ave/perception/detect)

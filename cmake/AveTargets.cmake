@@ -7,6 +7,9 @@ set(AVE_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-c
     -Wimplicit-fallthrough)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   list(APPEND AVE_WARNING_FLAGS -Wno-restrict)
+  # GCC 12 reports members a designated initializer leaves to their defaults as "missing"
+  # (options specs name only what they set: {.unit = "ns", .min = 1}); clang does not.
+  list(APPEND AVE_WARNING_FLAGS -Wno-missing-field-initializers)
   # GCC warns when a class outside the main file has a member of a type in an anonymous namespace,
   # since a header's class would then differ between TUs; a unity batch #includes each .cpp into
   # one generated main file, where that cannot happen.

@@ -61,6 +61,7 @@ ave_target_defaults(ave_test_support)
 
 add_subdirectory(base/core)
 add_subdirectory(base/geo)
+add_subdirectory(base/options)
 add_subdirectory(world/osm)
 add_subdirectory(world/shape)
 add_subdirectory(world/mesh)

@@ -13,4 +13,4 @@ ave_library(ave_fusion_orientation
           src/hard_iron_calibration.cpp
           src/orientation_smoother.cpp
           src/broad.cpp
-  PUBLIC_DEPS ave_base_core Eigen3::Eigen)
+  PUBLIC_DEPS ave_base_core ave_base_options Eigen3::Eigen)

@@ -1,5 +1,4 @@
 #include "fusion/clock/clock_model.hpp"
-#include "fusion/clock/key_value_text.hpp"
 
 #include "ave/base/core/error.hpp"
 
@@ -36,53 +35,32 @@ double cross(const double ox, const double oy, const double ax, const double ay,
 // ---------------------------------------------------------------------------------------------
 // Options
 
-void ClockModelOptions::validate() const {
-  auto need = [](bool ok, const char* what) {
-    if (!ok) throw std::invalid_argument(fmt::format("clock model options: {}", what));
-  };
-  need(window_ns > 0, "window_ns must be > 0");
-  need(bucket_ns > 0 && bucket_ns < window_ns, "bucket_ns must be in (0, window_ns)");
-  need(reorder_tolerance_ns >= 0, "reorder_tolerance_ns must be >= 0");
-  need(jump_threshold_ns > 0, "jump_threshold_ns must be > 0");
-  need(max_delay_ns > 0, "max_delay_ns must be > 0");
-  need(persistent_delay_ns > 0, "persistent_delay_ns must be > 0");
-  need(jump_confirm_points >= 1, "jump_confirm_points must be >= 1");
-  need(std::isfinite(max_drift_ppm) && max_drift_ppm >= 0.0 && max_drift_ppm < 1e5,
-       "max_drift_ppm must be in [0, 1e5)");
-  need(min_drift_span_ns >= 0, "min_drift_span_ns must be >= 0");
+void ClockModelOptions::visit(base::options::Fields& f) {
+  f.add("window_ns", window_ns, {.unit = "ns", .min = 1, .doc = "sliding window of device time"})
+      .add("bucket_ns", bucket_ns, {.unit = "ns", .min = 1, .doc = "bin width of the lower envelope (< window_ns)"})
+      .add("reorder_tolerance_ns", reorder_tolerance_ns,
+           {.unit = "ns", .min = 0, .doc = "how far interleaved streams may step back in device time"})
+      .add("jump_threshold_ns", jump_threshold_ns, {.unit = "ns", .min = 1, .doc = "undercut of the line that means a jump"})
+      .add("max_delay_ns", max_delay_ns, {.unit = "ns", .min = 1, .doc = "delay above which a point is suspicious"})
+      .add("persistent_delay_ns", persistent_delay_ns,
+           {.unit = "ns", .min = 1, .doc = "host time a high-delay streak must last to be a jump"})
+      .add("jump_confirm_points", jump_confirm_points,
+           {.min = 1, .max = 1'000'000, .doc = "consecutive candidates that confirm a jump"})
+      .add("max_drift_ppm", max_drift_ppm, {.unit = "ppm", .min = 0, .max = 1e5, .doc = "|drift| bound; steeper hull edges are clamped"})
+      .add("min_drift_span_ns", min_drift_span_ns,
+           {.unit = "ns", .min = 0, .doc = "device-time span below which the drift is not re-estimated"});
 }
 
-std::string ClockModelOptions::to_string() const {
-  std::string s;
-  s += fmt::format("window_ns={}\n", window_ns);
-  s += fmt::format("bucket_ns={}\n", bucket_ns);
-  s += fmt::format("reorder_tolerance_ns={}\n", reorder_tolerance_ns);
-  s += fmt::format("jump_threshold_ns={}\n", jump_threshold_ns);
-  s += fmt::format("max_delay_ns={}\n", max_delay_ns);
-  s += fmt::format("persistent_delay_ns={}\n", persistent_delay_ns);
-  s += fmt::format("jump_confirm_points={}\n", jump_confirm_points);
-  s += fmt::format("max_drift_ppm={}\n", format_double(max_drift_ppm));
-  s += fmt::format("min_drift_span_ns={}\n", min_drift_span_ns);
-  return s;
+void ClockModelOptions::validate() const {
+  if (const std::string problem = base::options::range_problem(*this); !problem.empty())
+    throw std::invalid_argument("clock model options: " + problem);
+  if (bucket_ns >= window_ns) throw std::invalid_argument("clock model options: bucket_ns must be in (0, window_ns)");
 }
+
+std::string ClockModelOptions::to_string() const { return base::options::to_text(*this); }
 
 ClockModelOptions ClockModelOptions::parse(const std::string& text, const std::string& source) {
-  ClockModelOptions o;
-  for (const KeyValue& kv : parse_key_values(text, source)) {
-    if (kv.key == "window_ns") o.window_ns = parse_int64(kv, source);
-    else if (kv.key == "bucket_ns") o.bucket_ns = parse_int64(kv, source);
-    else if (kv.key == "reorder_tolerance_ns") o.reorder_tolerance_ns = parse_int64(kv, source);
-    else if (kv.key == "jump_threshold_ns") o.jump_threshold_ns = parse_int64(kv, source);
-    else if (kv.key == "max_delay_ns") o.max_delay_ns = parse_int64(kv, source);
-    else if (kv.key == "persistent_delay_ns") o.persistent_delay_ns = parse_int64(kv, source);
-    else if (kv.key == "jump_confirm_points") {
-      const std::int64_t v = parse_int64(kv, source);
-      if (v < 1 || v > 1'000'000) throw base::core::InputError(source, fmt::format("line {}: jump_confirm_points out of range", kv.line));
-      o.jump_confirm_points = static_cast<int>(v);
-    } else if (kv.key == "max_drift_ppm") o.max_drift_ppm = parse_double(kv, source);
-    else if (kv.key == "min_drift_span_ns") o.min_drift_span_ns = parse_int64(kv, source);
-    else throw_unknown_key(kv, source);
-  }
+  auto o = base::options::from_text<ClockModelOptions>(text, source);
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {

@@ -2,7 +2,6 @@
 
 #include "ave/base/core/error.hpp"
 #include "ave/base/core/so3.hpp"
-#include "fusion/clock/key_value_text.hpp"
 
 #include <fmt/format.h>
 
@@ -71,89 +70,57 @@ bool positive_definite(const Eigen::Matrix3d& c) {
 // ---------------------------------------------------------------------------------------------
 // Options
 
-void NavigationOptions::validate() const {
-  auto need = [](bool ok, const char* what) {
-    if (!ok) throw std::invalid_argument(fmt::format("navigation options: {}", what));
-  };
-  auto pos = [](double v) { return std::isfinite(v) && v > 0.0; };
-  auto nonneg = [](double v) { return std::isfinite(v) && v >= 0.0; };
-  need(pos(gravity_m_s2), "gravity_m_s2 must be > 0");
-  need(pos(accel_noise_density_m_s2_rt_hz), "accel_noise_density_m_s2_rt_hz must be > 0");
-  need(nonneg(accel_bias_walk_m_s3_rt_hz), "accel_bias_walk_m_s3_rt_hz must be >= 0");
-  need(pos(initial_accel_bias_sigma_m_s2), "initial_accel_bias_sigma_m_s2 must be > 0");
-  need(nonneg(attitude_error_correlation_s), "attitude_error_correlation_s must be >= 0");
-  need(pos(initial_velocity_sigma_m_s), "initial_velocity_sigma_m_s must be > 0");
-  need(pos(min_position_sigma_m), "min_position_sigma_m must be > 0");
-  need(pos(min_velocity_sigma_m_s), "min_velocity_sigma_m_s must be > 0");
-  need(std::isfinite(gnss_correlated_fraction) && gnss_correlated_fraction >= 0.0 && gnss_correlated_fraction <= 1.0,
-       "gnss_correlated_fraction must be in [0, 1]");
-  need(std::isfinite(gate_probability) && gate_probability > 0.0 && gate_probability < 1.0,
-       "gate_probability must be in (0, 1)");
-  need(max_consecutive_rejections >= 0, "max_consecutive_rejections must be >= 0");
-  need(nonneg(outage_s), "outage_s must be >= 0");
-  need(nonneg(nonholonomic_sigma_m_s), "nonholonomic_sigma_m_s must be >= 0");
-  need(nonneg(nonholonomic_relative_sigma), "nonholonomic_relative_sigma must be >= 0");
-  need(pos(nonholonomic_interval_s), "nonholonomic_interval_s must be > 0");
-  need(nonholonomic_sigma_m_s > 0.0 || nonholonomic_relative_sigma > 0.0, "nonholonomic sigmas must not both be 0");
-  need(nonneg(dead_reckoning_velocity_tau_s), "dead_reckoning_velocity_tau_s must be >= 0");
-  need(max_input_gap_ns > 0, "max_input_gap_ns must be > 0");
-  need(pos(gap_accel_sigma_m_s2), "gap_accel_sigma_m_s2 must be > 0");
-  need(history_ns > 0, "history_ns must be > 0");
+void NavigationOptions::visit(base::options::Fields& f) {
+  f.add("gravity_m_s2", gravity_m_s2, {.unit = "m/s²", .min = 0, .doc = "magnitude of g", .above_min = true})
+      .add("accel_noise_density_m_s2_rt_hz", accel_noise_density_m_s2_rt_hz,
+           {.unit = "m/s²/√Hz", .min = 0, .doc = "white noise on the specific force", .above_min = true})
+      .add("accel_bias_walk_m_s3_rt_hz", accel_bias_walk_m_s3_rt_hz,
+           {.unit = "m/s² per √s", .min = 0, .doc = "accelerometer bias random walk"})
+      .add("initial_accel_bias_sigma_m_s2", initial_accel_bias_sigma_m_s2,
+           {.unit = "m/s²", .min = 0, .doc = "prior on each accelerometer bias axis", .above_min = true})
+      .add("attitude_error_correlation_s", attitude_error_correlation_s,
+           {.unit = "s", .min = 0, .doc = "correlation time of the attitude error's effect on a_W"})
+      .add("initial_velocity_sigma_m_s", initial_velocity_sigma_m_s,
+           {.unit = "m/s", .min = 0, .doc = "velocity prior when the first fix has none", .above_min = true})
+      .add("min_position_sigma_m", min_position_sigma_m,
+           {.unit = "m", .min = 0, .doc = "floor on reported position accuracies", .above_min = true})
+      .add("min_velocity_sigma_m_s", min_velocity_sigma_m_s,
+           {.unit = "m/s", .min = 0, .doc = "floor on reported speed accuracies", .above_min = true})
+      .add("gnss_correlated_fraction", gnss_correlated_fraction,
+           {.min = 0, .max = 1, .doc = "slowly varying fraction of a fix's position variance (consider covariance)"})
+      .add("gate_probability", gate_probability,
+           {.min = 0, .max = 1, .doc = "chi-square gate probability of a fix", .above_min = true, .below_max = true})
+      .add("max_consecutive_rejections", max_consecutive_rejections,
+           {.min = 0, .doc = "rejected fixes in a row before the filter re-anchors"})
+      .add("outage_s", outage_s, {.unit = "s", .min = 0, .doc = "no accepted fix this long: dead reckoning"})
+      .add("nonholonomic_sigma_m_s", nonholonomic_sigma_m_s,
+           {.unit = "m/s", .min = 0, .doc = "σ of the zero lateral/vertical velocity (vehicles)"})
+      .add("nonholonomic_relative_sigma", nonholonomic_relative_sigma,
+           {.min = 0, .doc = "part of that σ proportional to the speed"})
+      .add("nonholonomic_interval_s", nonholonomic_interval_s,
+           {.unit = "s", .min = 0, .doc = "interval of the non-holonomic updates", .above_min = true})
+      .add("dead_reckoning_velocity_tau_s", dead_reckoning_velocity_tau_s,
+           {.unit = "s", .min = 0, .doc = "velocity damping in outages; 0: off"})
+      .add("max_input_gap_ns", max_input_gap_ns,
+           {.unit = "ns", .min = 0, .doc = "inputs further apart are a gap (not integrated)", .above_min = true})
+      .add("gap_accel_sigma_m_s2", gap_accel_sigma_m_s2,
+           {.unit = "m/s²", .min = 0, .doc = "acceleration σ assumed across a gap", .above_min = true})
+      .add("history_ns", history_ns,
+           {.unit = "ns", .min = 0, .doc = "states and inputs kept for late fixes and poses", .above_min = true})
+      .add("keep_full_history", keep_full_history, {.doc = "offline: keep every state (for smooth())"});
 }
 
-std::string NavigationOptions::to_string() const {
-  std::string s;
-  auto d = [&](const char* k, double v) { s += fmt::format("{}={}\n", k, clock::format_double(v)); };
-  auto i = [&](const char* k, std::int64_t v) { s += fmt::format("{}={}\n", k, v); };
-  d("gravity_m_s2", gravity_m_s2);
-  d("accel_noise_density_m_s2_rt_hz", accel_noise_density_m_s2_rt_hz);
-  d("accel_bias_walk_m_s3_rt_hz", accel_bias_walk_m_s3_rt_hz);
-  d("initial_accel_bias_sigma_m_s2", initial_accel_bias_sigma_m_s2);
-  d("attitude_error_correlation_s", attitude_error_correlation_s);
-  d("initial_velocity_sigma_m_s", initial_velocity_sigma_m_s);
-  d("min_position_sigma_m", min_position_sigma_m);
-  d("min_velocity_sigma_m_s", min_velocity_sigma_m_s);
-  d("gnss_correlated_fraction", gnss_correlated_fraction);
-  d("gate_probability", gate_probability);
-  i("max_consecutive_rejections", max_consecutive_rejections);
-  d("outage_s", outage_s);
-  d("nonholonomic_sigma_m_s", nonholonomic_sigma_m_s);
-  d("nonholonomic_relative_sigma", nonholonomic_relative_sigma);
-  d("nonholonomic_interval_s", nonholonomic_interval_s);
-  d("dead_reckoning_velocity_tau_s", dead_reckoning_velocity_tau_s);
-  i("max_input_gap_ns", max_input_gap_ns);
-  d("gap_accel_sigma_m_s2", gap_accel_sigma_m_s2);
-  i("history_ns", history_ns);
-  s += fmt::format("keep_full_history={}\n", keep_full_history ? "true" : "false");
-  return s;
+void NavigationOptions::validate() const {
+  if (const std::string problem = base::options::range_problem(*this); !problem.empty())
+    throw std::invalid_argument("navigation options: " + problem);
+  if (!(nonholonomic_sigma_m_s > 0.0 || nonholonomic_relative_sigma > 0.0))
+    throw std::invalid_argument("navigation options: nonholonomic sigmas must not both be 0");
 }
+
+std::string NavigationOptions::to_string() const { return base::options::to_text(*this); }
 
 NavigationOptions NavigationOptions::parse(const std::string& text, const std::string& source) {
-  NavigationOptions o;
-  for (const clock::KeyValue& kv : clock::parse_key_values(text, source)) {
-    const std::string& k = kv.key;
-    if (k == "gravity_m_s2") o.gravity_m_s2 = clock::parse_double(kv, source);
-    else if (k == "accel_noise_density_m_s2_rt_hz") o.accel_noise_density_m_s2_rt_hz = clock::parse_double(kv, source);
-    else if (k == "accel_bias_walk_m_s3_rt_hz") o.accel_bias_walk_m_s3_rt_hz = clock::parse_double(kv, source);
-    else if (k == "initial_accel_bias_sigma_m_s2") o.initial_accel_bias_sigma_m_s2 = clock::parse_double(kv, source);
-    else if (k == "attitude_error_correlation_s") o.attitude_error_correlation_s = clock::parse_double(kv, source);
-    else if (k == "initial_velocity_sigma_m_s") o.initial_velocity_sigma_m_s = clock::parse_double(kv, source);
-    else if (k == "min_position_sigma_m") o.min_position_sigma_m = clock::parse_double(kv, source);
-    else if (k == "min_velocity_sigma_m_s") o.min_velocity_sigma_m_s = clock::parse_double(kv, source);
-    else if (k == "gnss_correlated_fraction") o.gnss_correlated_fraction = clock::parse_double(kv, source);
-    else if (k == "gate_probability") o.gate_probability = clock::parse_double(kv, source);
-    else if (k == "max_consecutive_rejections") o.max_consecutive_rejections = clock::parse_int64(kv, source);
-    else if (k == "outage_s") o.outage_s = clock::parse_double(kv, source);
-    else if (k == "nonholonomic_sigma_m_s") o.nonholonomic_sigma_m_s = clock::parse_double(kv, source);
-    else if (k == "nonholonomic_relative_sigma") o.nonholonomic_relative_sigma = clock::parse_double(kv, source);
-    else if (k == "nonholonomic_interval_s") o.nonholonomic_interval_s = clock::parse_double(kv, source);
-    else if (k == "dead_reckoning_velocity_tau_s") o.dead_reckoning_velocity_tau_s = clock::parse_double(kv, source);
-    else if (k == "max_input_gap_ns") o.max_input_gap_ns = clock::parse_int64(kv, source);
-    else if (k == "gap_accel_sigma_m_s2") o.gap_accel_sigma_m_s2 = clock::parse_double(kv, source);
-    else if (k == "history_ns") o.history_ns = clock::parse_int64(kv, source);
-    else if (k == "keep_full_history") o.keep_full_history = clock::parse_bool(kv, source);
-    else clock::throw_unknown_key(kv, source);
-  }
+  auto o = base::options::from_text<NavigationOptions>(text, source);
   try {
     o.validate();
   } catch (const std::invalid_argument& e) {

@@ -1,7 +1,6 @@
 #include "fusion/navigation/pose_estimator.hpp"
 
 #include "ave/base/core/error.hpp"
-#include "fusion/clock/key_value_text.hpp"
 
 #include <fmt/format.h>
 
@@ -13,99 +12,59 @@
 #include <utility>
 
 namespace ave::fusion::navigation {
-namespace {
-
-constexpr const char* kClockPrefix = "clock.";
-constexpr const char* kOrientationPrefix = "orientation.";
-constexpr const char* kNavigationPrefix = "navigation.";
-
-std::string prefixed(const std::string& text, const std::string& prefix) {
-  std::istringstream in(text);
-  std::string line, out;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    out += prefix + line + "\n";
-  }
-  return out;
-}
-
-bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
-
-std::vector<double> parse_numbers(const clock::KeyValue& kv, std::size_t n, const std::string& source) {
-  std::istringstream in(kv.value);
-  std::vector<double> v;
-  std::string tok;
-  while (in >> tok) v.push_back(clock::parse_double(clock::KeyValue{kv.key, tok, kv.line}, source));
-  if (v.size() != n) throw base::core::InputError(source, fmt::format("line {}: {} needs {} numbers", kv.line, kv.key, n));
-  return v;
-}
-
-} // namespace
-
 std::uint64_t PoseEstimatorWarnings::total() const {
   return samples_from_other_devices + times_unmapped + fixes_unusable + accel_without_attitude + frames_too_old +
          frames_queue_full + frames_unfinished;
 }
 
-std::string PoseEstimatorOptions::to_string() const {
-  std::string s;
-  s += fmt::format("imu_device={}\n", imu_device);
-  s += fmt::format("max_pending_frames={}\n", max_pending_frames);
-  s += fmt::format("offline={}\n", offline ? "true" : "false");
-  s += fmt::format("vehicle={}\n", vehicle ? "true" : "false");
-  std::string r, t;
-  for (int i = 0; i < 3; ++i) {
-    // Appended piecewise: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
-    for (int j = 0; j < 3; ++j) {
-      if (!r.empty()) r += ' ';
-      r += clock::format_double(extrinsics.R_B_C(i, j));
-    }
-    if (!t.empty()) t += ' ';
-    t += clock::format_double(extrinsics.t_B_C_m(i));
-  }
-  s += "extrinsics.R_B_C=" + r + "\n";
-  s += "extrinsics.t_B_C_m=" + t + "\n";
-  s += prefixed(clock.to_string(), kClockPrefix);
-  s += prefixed(orientation.to_string(), kOrientationPrefix);
-  s += prefixed(navigation.to_string(), kNavigationPrefix);
-  return s;
+void PoseEstimatorOptions::visit(base::options::Fields& f) {
+  f.add("imu_device", imu_device, {.doc = "the device whose gyro, accelerometer and magnetometer drive the filters"})
+      .add("max_pending_frames", max_pending_frames,
+           {.min = 1, .max = 100'000, .doc = "frames waiting for the filters; the oldest is dropped"})
+      .add("offline", offline, {.doc = "keep the whole navigation history; finish() smooths"})
+      .add("vehicle", vehicle, {.doc = "the device rides in a vehicle mount (non-holonomic constraint)"})
+      .add_numbers(
+          "extrinsics.R_B_C", 9,
+          [this] {
+            std::vector<double> v;
+            for (int i = 0; i < 3; ++i)
+              for (int j = 0; j < 3; ++j) v.push_back(extrinsics.R_B_C(i, j));
+            return v;
+          },
+          [this](const std::vector<double>& v) {
+            for (int i = 0; i < 3; ++i)
+              for (int j = 0; j < 3; ++j) extrinsics.R_B_C(i, j) = v[static_cast<std::size_t>(3 * i + j)];
+          },
+          {.doc = "camera axes in body coordinates, row-major (a rotation)"})
+      .add_numbers(
+          "extrinsics.t_B_C_m", 3,
+          [this] { return std::vector<double>{extrinsics.t_B_C_m.x(), extrinsics.t_B_C_m.y(), extrinsics.t_B_C_m.z()}; },
+          [this](const std::vector<double>& v) { extrinsics.t_B_C_m = Eigen::Vector3d(v[0], v[1], v[2]); },
+          {.unit = "m", .doc = "camera centre in body coordinates (lever arm)"})
+      .nest("clock", clock)
+      .nest("orientation", orientation)
+      .nest("navigation", navigation);
 }
 
-PoseEstimatorOptions PoseEstimatorOptions::parse(const std::string& text, const std::string& source) {
-  PoseEstimatorOptions o;
-  std::string clock_text, orientation_text, navigation_text;
-  Eigen::Matrix3d R = o.extrinsics.R_B_C;
-  Eigen::Vector3d t = o.extrinsics.t_B_C_m;
-  for (const clock::KeyValue& kv : clock::parse_key_values(text, source)) {
-    const std::string line = kv.key + "=" + kv.value + "\n";
-    if (starts_with(kv.key, kClockPrefix)) clock_text += line.substr(std::char_traits<char>::length(kClockPrefix));
-    else if (starts_with(kv.key, kOrientationPrefix)) orientation_text += line.substr(std::char_traits<char>::length(kOrientationPrefix));
-    else if (starts_with(kv.key, kNavigationPrefix)) navigation_text += line.substr(std::char_traits<char>::length(kNavigationPrefix));
-    else if (kv.key == "imu_device") {
-      if (kv.value.empty()) throw base::core::InputError(source, fmt::format("line {}: imu_device is empty", kv.line));
-      o.imu_device = kv.value;
-    } else if (kv.key == "max_pending_frames") {
-      const std::int64_t v = clock::parse_int64(kv, source);
-      if (v < 1 || v > 100'000) throw base::core::InputError(source, fmt::format("line {}: max_pending_frames out of range", kv.line));
-      o.max_pending_frames = static_cast<std::size_t>(v);
-    } else if (kv.key == "offline") o.offline = clock::parse_bool(kv, source);
-    else if (kv.key == "vehicle") o.vehicle = clock::parse_bool(kv, source);
-    else if (kv.key == "extrinsics.R_B_C") {
-      const auto v = parse_numbers(kv, 9, source);
-      R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
-    } else if (kv.key == "extrinsics.t_B_C_m") {
-      const auto v = parse_numbers(kv, 3, source);
-      t << v[0], v[1], v[2];
-    } else clock::throw_unknown_key(kv, source);
-  }
+void PoseEstimatorOptions::validate(const std::string& source) {
+  if (imu_device.empty()) throw base::core::InputError(source, "imu_device is empty");
+  if (const std::string problem = base::options::range_problem(*this); !problem.empty())
+    throw base::core::InputError(source, problem);
   try {
-    o.extrinsics = CameraExtrinsics::from_matrix(R, t);
+    extrinsics = CameraExtrinsics::from_matrix(extrinsics.R_B_C, extrinsics.t_B_C_m);
+    clock.validate();
+    navigation.validate();
+    orientation.validate();
   } catch (const std::invalid_argument& e) {
     throw base::core::InputError(source, e.what());
   }
-  o.clock = clock::ClockModelOptions::parse(clock_text, source + " (clock.)");
-  o.orientation = orientation::OrientationFilterOptions::parse(orientation_text, source + " (orientation.)");
-  o.navigation = NavigationOptions::parse(navigation_text, source + " (navigation.)");
+}
+
+std::string PoseEstimatorOptions::to_string() const { return base::options::to_text(*this); }
+
+PoseEstimatorOptions PoseEstimatorOptions::parse(const std::string& text, const std::string& source) {
+  auto o = base::options::from_text<PoseEstimatorOptions>(text, source);
+  o.validate(source);
   return o;
 }
 

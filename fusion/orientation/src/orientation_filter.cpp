@@ -34,99 +34,6 @@
 namespace ave::fusion::orientation {
 namespace {
 
-// Visits every option with its name, so printing and parsing cannot drift apart.
-template <class Options, class F>
-void visit_options(Options& o, F&& f) {
-  f("gyro_noise_rad_s_sqrt_hz", o.gyro_noise_rad_s_sqrt_hz);
-  f("gyro_rate_noise_sqrt_s", o.gyro_rate_noise_sqrt_s);
-  f("gyro_bias_walk_rad_s_sqrt_s", o.gyro_bias_walk_rad_s_sqrt_s);
-  f("initial_bias_sigma_rad_s", o.initial_bias_sigma_rad_s);
-  f("max_bias_rad_s", o.max_bias_rad_s);
-  f("gravity_m_s2", o.gravity_m_s2);
-  f("accel_lowpass_s", o.accel_lowpass_s);
-  f("accel_tilt_noise_rad_sqrt_s", o.accel_tilt_noise_rad_sqrt_s);
-  f("accel_norm_gate_m_s2", o.accel_norm_gate_m_s2);
-  f("accel_norm_inflation", o.accel_norm_inflation);
-  f("accel_innovation_gate", o.accel_innovation_gate);
-  f("accel_bias_sigma_m_s2", o.accel_bias_sigma_m_s2);
-  f("accel_misalignment_sigma_rad", o.accel_misalignment_sigma_rad);
-  f("linear_accel_timeout_s", o.linear_accel_timeout_s);
-  f("linear_accel_correlation_s", o.linear_accel_correlation_s);
-  f("mag_heading_noise_rad_sqrt_s", o.mag_heading_noise_rad_sqrt_s);
-  f("mag_norm_gate_rel", o.mag_norm_gate_rel);
-  f("mag_dip_gate_rad", o.mag_dip_gate_rad);
-  f("mag_innovation_gate", o.mag_innovation_gate);
-  f("mag_relock_s", o.mag_relock_s);
-  f("mag_relock_hold_s", o.mag_relock_hold_s);
-  f("mag_learn_reference", o.mag_learn_reference);
-  f("mag_learn_init_s", o.mag_learn_init_s);
-  f("mag_learn_tau_s", o.mag_learn_tau_s);
-  f("mag_new_reference_s", o.mag_new_reference_s);
-  f("mag_new_reference_min_rate_rad_s", o.mag_new_reference_min_rate_rad_s);
-  f("rest_gyro_rad_s", o.rest_gyro_rad_s);
-  f("rest_accel_m_s2", o.rest_accel_m_s2);
-  f("rest_min_s", o.rest_min_s);
-  f("rest_filter_s", o.rest_filter_s);
-  f("rest_bias_noise_rad_s_sqrt_s", o.rest_bias_noise_rad_s_sqrt_s);
-  f("stuck_max_repeats", o.stuck_max_repeats);
-  f("reorder_window_ns", o.reorder_window_ns);
-  f("max_gap_ns", o.max_gap_ns);
-  f("history_capacity", o.history_capacity);
-  f("keep_smoother_history", o.keep_smoother_history);
-  f("mag_hard_iron_calibration", o.mag_hard_iron_calibration);
-  f("mag_hard_iron_min_spread_rad", o.mag_hard_iron_min_spread_rad);
-  f("mag_hard_iron_max_residual_rel", o.mag_hard_iron_max_residual_rel);
-  f("mag_hard_iron_max_sigma_uT", o.mag_hard_iron_max_sigma_uT);
-  f("mag_hard_iron_min_offset_uT", o.mag_hard_iron_min_offset_uT);
-  f("mag_hard_iron_radius_gate_rel", o.mag_hard_iron_radius_gate_rel);
-  f("mag_hard_iron_tau_s", o.mag_hard_iron_tau_s);
-}
-
-void validate(const OrientationFilterOptions& o) {
-  bool ok = true;
-  auto positive = [&](double v) { ok = ok && std::isfinite(v) && v > 0.0; };
-  auto non_negative = [&](double v) { ok = ok && std::isfinite(v) && v >= 0.0; };
-  positive(o.gyro_noise_rad_s_sqrt_hz);
-  non_negative(o.gyro_bias_walk_rad_s_sqrt_s);
-  non_negative(o.gyro_rate_noise_sqrt_s);
-  positive(o.initial_bias_sigma_rad_s);
-  positive(o.max_bias_rad_s);
-  positive(o.gravity_m_s2);
-  non_negative(o.accel_lowpass_s);
-  positive(o.accel_tilt_noise_rad_sqrt_s);
-  positive(o.accel_norm_gate_m_s2);
-  non_negative(o.accel_norm_inflation);
-  positive(o.accel_innovation_gate);
-  non_negative(o.accel_bias_sigma_m_s2);
-  non_negative(o.accel_misalignment_sigma_rad);
-  non_negative(o.linear_accel_timeout_s);
-  non_negative(o.linear_accel_correlation_s);
-  positive(o.mag_heading_noise_rad_sqrt_s);
-  positive(o.mag_norm_gate_rel);
-  positive(o.mag_dip_gate_rad);
-  positive(o.mag_innovation_gate);
-  non_negative(o.mag_relock_s);
-  non_negative(o.mag_relock_hold_s);
-  positive(o.mag_learn_init_s);
-  positive(o.mag_learn_tau_s);
-  positive(o.mag_new_reference_s);
-  non_negative(o.mag_new_reference_min_rate_rad_s);
-  positive(o.rest_gyro_rad_s);
-  positive(o.rest_accel_m_s2);
-  non_negative(o.rest_min_s);
-  positive(o.rest_filter_s);
-  positive(o.rest_bias_noise_rad_s_sqrt_s);
-  positive(o.mag_hard_iron_min_spread_rad);
-  positive(o.mag_hard_iron_max_residual_rel);
-  positive(o.mag_hard_iron_max_sigma_uT);
-  non_negative(o.mag_hard_iron_min_offset_uT);
-  positive(o.mag_hard_iron_radius_gate_rel);
-  positive(o.mag_hard_iron_tau_s);
-  ok = ok && o.mag_hard_iron_min_spread_rad <= std::numbers::pi;
-  ok = ok && o.stuck_max_repeats >= 2 && o.reorder_window_ns >= 0 && o.max_gap_ns > 0;
-  if (!ok) throw std::invalid_argument("OrientationFilterOptions: a value is out of range (see to_string())");
-}
-
 // The state at device_ns between two recorded states a (before) and b (after): slerp for the
 // attitude, linear for the rest, the discrete flags of the nearer one.
 OrientationEstimate between(const OrientationEstimate& a, const OrientationEstimate& b, std::int64_t device_ns) {
@@ -147,62 +54,72 @@ std::uint64_t OrientationWarnings::total() const {
          stuck_samples_dropped + accel_rejected + mag_rejected + mag_reference_changes + covariance_repairs;
 }
 
-std::string OrientationFilterOptions::to_string() const {
-  std::ostringstream out;
-  out.precision(17);
-  out << "mode=" << (mode == OrientationMode::imu_6d ? "imu_6d" : "marg_9d") << "\n";
-  OrientationFilterOptions copy = *this;
-  visit_options(copy, [&](const char* name, auto& v) {
-    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, bool>)
-      out << name << "=" << (v ? "true" : "false") << "\n";
-    else
-      out << name << "=" << v << "\n";
-  });
-  return out.str();
+void OrientationFilterOptions::visit(base::options::Fields& f) {
+  auto positive = [&](const char* key, double& v, std::string_view unit, std::string_view doc) {
+    f.add(key, v, {.unit = unit, .min = 0, .doc = doc, .above_min = true});
+  };
+  auto non_negative = [&](const char* key, double& v, std::string_view unit, std::string_view doc) {
+    f.add(key, v, {.unit = unit, .min = 0, .doc = doc});
+  };
+  f.add_enum("mode", mode, {{OrientationMode::imu_6d, "imu_6d"}, {OrientationMode::marg_9d, "marg_9d"}},
+             {.doc = "imu_6d: gyro + accelerometer; marg_9d: + magnetometer heading"});
+  positive("gyro_noise_rad_s_sqrt_hz", gyro_noise_rad_s_sqrt_hz, "rad/s/√Hz", "gyro angle random walk");
+  non_negative("gyro_rate_noise_sqrt_s", gyro_rate_noise_sqrt_s, "√s", "rate-proportional part of the angle random walk");
+  non_negative("gyro_bias_walk_rad_s_sqrt_s", gyro_bias_walk_rad_s_sqrt_s, "rad/s/√s", "gyro bias random walk");
+  positive("initial_bias_sigma_rad_s", initial_bias_sigma_rad_s, "rad/s", "prior on each gyro bias axis");
+  positive("max_bias_rad_s", max_bias_rad_s, "rad/s", "|bias| per axis is clamped to this");
+  positive("gravity_m_s2", gravity_m_s2, "m/s²", "magnitude of g");
+  non_negative("accel_lowpass_s", accel_lowpass_s, "s", "time constant of the specific force's low-pass in W");
+  positive("accel_tilt_noise_rad_sqrt_s", accel_tilt_noise_rad_sqrt_s, "rad·√s", "tilt measurement density");
+  positive("accel_norm_gate_m_s2", accel_norm_gate_m_s2, "m/s²", "| |f| - g | beyond this: accelerometer rejected");
+  non_negative("accel_norm_inflation", accel_norm_inflation, "per m/s²", "σ *= 1 + this · | |f| - g |");
+  positive("accel_innovation_gate", accel_innovation_gate, "σ", "chi gate on each tilt innovation");
+  non_negative("accel_bias_sigma_m_s2", accel_bias_sigma_m_s2, "m/s²", "unmodelled accelerometer zero-g offset (consider)");
+  non_negative("accel_misalignment_sigma_rad", accel_misalignment_sigma_rad, "rad", "unmodelled accelerometer misalignment (consider)");
+  non_negative("linear_accel_timeout_s", linear_accel_timeout_s, "s", "an a_W estimate further away in time is ignored");
+  non_negative("linear_accel_correlation_s", linear_accel_correlation_s, "s", "correlation time of the a_W estimate's error");
+  positive("mag_heading_noise_rad_sqrt_s", mag_heading_noise_rad_sqrt_s, "rad·√s", "heading measurement density");
+  positive("mag_norm_gate_rel", mag_norm_gate_rel, "", "relative field-strength gate of the disturbance test");
+  positive("mag_dip_gate_rad", mag_dip_gate_rad, "rad", "dip gate of the disturbance test");
+  positive("mag_innovation_gate", mag_innovation_gate, "σ", "chi gate on each heading innovation");
+  non_negative("mag_relock_s", mag_relock_s, "s", "without a heading update this long, the next is accepted");
+  non_negative("mag_relock_hold_s", mag_relock_hold_s, "s", "the field must pass the test this long before a relock");
+  f.add("mag_learn_reference", mag_learn_reference, {.doc = "learn the reference strength/dip from the data"});
+  positive("mag_learn_init_s", mag_learn_init_s, "s", "data that sets the learnt reference");
+  positive("mag_learn_tau_s", mag_learn_tau_s, "s", "time constant of the reference's adaptation");
+  positive("mag_new_reference_s", mag_new_reference_s, "s", "moving time after which a steady disturbance is the reference");
+  non_negative("mag_new_reference_min_rate_rad_s", mag_new_reference_min_rate_rad_s, "rad/s", "rate that counts as moving");
+  positive("rest_gyro_rad_s", rest_gyro_rad_s, "rad/s", "max |ω - mean ω| at rest");
+  positive("rest_accel_m_s2", rest_accel_m_s2, "m/s²", "max |f - mean f| at rest");
+  non_negative("rest_min_s", rest_min_s, "s", "how long the rest thresholds must hold");
+  positive("rest_filter_s", rest_filter_s, "s", "time constant of the rest detector's running means");
+  positive("rest_bias_noise_rad_s_sqrt_s", rest_bias_noise_rad_s_sqrt_s, "rad/s/√s", "density of the 'mean ω = b_g' update at rest");
+  f.add("stuck_max_repeats", stuck_max_repeats, {.min = 2, .doc = "more bit-identical samples in a row: sensor stuck"})
+      .add("reorder_window_ns", reorder_window_ns, {.unit = "ns", .min = 0, .doc = "out-of-order tolerance"})
+      .add("max_gap_ns", max_gap_ns, {.unit = "ns", .min = 0, .doc = "longer gaps are not integrated", .above_min = true})
+      .add("history_capacity", history_capacity, {.doc = "states kept for estimate_at()"})
+      .add("keep_smoother_history", keep_smoother_history, {.doc = "offline: keep what smooth() needs"})
+      .add("mag_hard_iron_calibration", mag_hard_iron_calibration, {.doc = "estimate the magnetometer's hard iron online"});
+  f.add("mag_hard_iron_min_spread_rad", mag_hard_iron_min_spread_rad,
+        {.unit = "rad", .min = 0, .max = std::numbers::pi, .doc = "rotation the samples must span", .above_min = true});
+  positive("mag_hard_iron_max_residual_rel", mag_hard_iron_max_residual_rel, "", "largest residual RMS / |B| of the fit");
+  positive("mag_hard_iron_max_sigma_uT", mag_hard_iron_max_sigma_uT, "µT", "largest σ of the offset");
+  non_negative("mag_hard_iron_min_offset_uT", mag_hard_iron_min_offset_uT, "µT", "|offset| deadband before the first application");
+  positive("mag_hard_iron_radius_gate_rel", mag_hard_iron_radius_gate_rel, "", "mean |m - b| within this of |B|");
+  positive("mag_hard_iron_tau_s", mag_hard_iron_tau_s, "s", "later estimates are blended in this slowly");
 }
 
+void OrientationFilterOptions::validate() const {
+  if (const std::string problem = base::options::range_problem(*this); !problem.empty())
+    throw std::invalid_argument("OrientationFilterOptions: " + problem);
+}
+
+std::string OrientationFilterOptions::to_string() const { return base::options::to_text(*this); }
+
 OrientationFilterOptions OrientationFilterOptions::parse(const std::string& text, const std::string& source) {
-  OrientationFilterOptions o;
-  std::istringstream in(text);
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
-    constexpr std::string_view blanks = " \t\r";
-    line = std::string(base::core::trim(line, blanks));
-    if (line.empty()) continue;
-    const auto eq = line.find('=');
-    if (eq == std::string::npos) throw base::core::InputError(source, "line " + std::to_string(line_no) + ": expected key=value");
-    const std::string key(base::core::trim(std::string_view(line).substr(0, eq), blanks));
-    const std::string value(base::core::trim(std::string_view(line).substr(eq + 1), blanks));
-    bool found = false;
-    if (key == "mode") {
-      found = true;
-      if (value == "imu_6d") o.mode = OrientationMode::imu_6d;
-      else if (value == "marg_9d") o.mode = OrientationMode::marg_9d;
-      else throw base::core::InputError(source, "line " + std::to_string(line_no) + ": mode must be imu_6d or marg_9d");
-    }
-    visit_options(o, [&](const char* name, auto& v) {
-      if (found || key != name) return;
-      found = true;
-      using T = std::decay_t<decltype(v)>;
-      std::istringstream vs(value);
-      if constexpr (std::is_same_v<T, bool>) {
-        if (value == "true" || value == "1") v = true;
-        else if (value == "false" || value == "0") v = false;
-        else throw base::core::InputError(source, "line " + std::to_string(line_no) + ": " + key + " must be true or false");
-      } else {
-        T parsed{};
-        vs >> parsed;
-        if (!vs || !vs.eof()) throw base::core::InputError(source, "line " + std::to_string(line_no) + ": bad value for " + key);
-        v = parsed;
-      }
-    });
-    if (!found) throw base::core::InputError(source, "line " + std::to_string(line_no) + ": unknown option " + key);
-  }
+  auto o = base::options::from_text<OrientationFilterOptions>(text, source);
   try {
-    validate(o);
+    o.validate();
   } catch (const std::invalid_argument& e) {
     throw base::core::InputError(source, e.what());
   }
@@ -269,7 +186,7 @@ Eigen::Vector3d OrientationFilter::mag_hard_iron_uT() const { return impl_->hard
 // Impl: construction and the magnetic reference
 
 OrientationFilter::Impl::Impl(OrientationFilterOptions options) : options_(std::move(options)) {
-  validate(options_);
+  options_.validate();
   history_.resize(options_.history_capacity);
 }
 

@@ -1,5 +1,8 @@
 #include "fusion/tracking/world_tracker.hpp"
 
+#include "ave/base/core/error.hpp"
+#include "ave/base/options/options_json.hpp"
+
 #include "fusion/assignment/assignment.hpp"
 
 #include <nlohmann/json.hpp>
@@ -81,44 +84,48 @@ const char* to_string(TrackStatus status) {
 
 // ---- options ----------------------------------------------------------------------------------
 
-#define AVE_TRACKER_OPTION_FIELDS(X)                                                                   \
-  X(person_accel_sigma_mps2) X(vehicle_accel_sigma_mps2) X(person_initial_speed_sigma_mps)           \
-  X(vehicle_initial_speed_sigma_mps) X(min_position_sigma_m) X(gate_mahalanobis2) X(gate_distance_m) \
-  X(appearance_weight) X(appearance_gate) X(appearance_gallery_size) X(confirm_hits)                 \
-  X(max_tentative_gap_s) X(max_coast_s) X(min_start_confidence) X(reid_max_gap_s)                   \
-  X(reid_appearance_gate) X(person_max_speed_mps) X(vehicle_max_speed_mps) X(forget_ended_after_s)
-
-nlohmann::json TrackerOptions::to_json() const {
-  nlohmann::json j;
-#define AVE_X(name) j[#name] = name;
-  AVE_TRACKER_OPTION_FIELDS(AVE_X)
-#undef AVE_X
-  return j;
+void TrackerOptions::visit(base::options::Fields& f) {
+  auto non_negative = [&](const char* key, double& v, std::string_view unit, std::string_view doc) {
+    f.add(key, v, {.unit = unit, .min = 0, .doc = doc});
+  };
+  non_negative("person_accel_sigma_mps2", person_accel_sigma_mps2, "m/s²", "white-noise acceleration of people");
+  non_negative("vehicle_accel_sigma_mps2", vehicle_accel_sigma_mps2, "m/s²", "white-noise acceleration of vehicles");
+  non_negative("person_initial_speed_sigma_mps", person_initial_speed_sigma_mps, "m/s", "initial velocity σ of a person");
+  non_negative("vehicle_initial_speed_sigma_mps", vehicle_initial_speed_sigma_mps, "m/s", "initial velocity σ of a vehicle");
+  non_negative("min_position_sigma_m", min_position_sigma_m, "m", "smallest σ of a sighting's horizontal position");
+  non_negative("gate_mahalanobis2", gate_mahalanobis2, "", "gate on the squared Mahalanobis distance (2 dof)");
+  non_negative("gate_distance_m", gate_distance_m, "m", "no sighting further than this from the prediction joins");
+  non_negative("appearance_weight", appearance_weight, "", "weight of the appearance distance in the cost");
+  non_negative("appearance_gate", appearance_gate, "", "appearance distance above which a sighting never joins");
+  f.add("appearance_gallery_size", appearance_gallery_size, {.doc = "descriptors kept per track"})
+      .add("confirm_hits", confirm_hits, {.min = 1, .doc = "sightings that confirm a track"})
+      .add("max_tentative_gap_s", max_tentative_gap_s,
+           {.unit = "s", .min = 0, .doc = "gap that drops a tentative track", .above_min = true})
+      .add("max_coast_s", max_coast_s, {.unit = "s", .min = 0, .doc = "a confirmed track ends after this without a sighting", .above_min = true});
+  f.add("min_start_confidence", min_start_confidence, {.min = 0, .max = 1, .doc = "detector confidence below which no track starts"});
+  non_negative("reid_max_gap_s", reid_max_gap_s, "s", "an ended track seen this recently may be revived");
+  non_negative("reid_appearance_gate", reid_appearance_gate, "", "appearance distance within which it may");
+  non_negative("person_max_speed_mps", person_max_speed_mps, "m/s", "fastest a person can have moved meanwhile");
+  non_negative("vehicle_max_speed_mps", vehicle_max_speed_mps, "m/s", "fastest a vehicle can have moved meanwhile");
+  f.add("forget_ended_after_s", forget_ended_after_s,
+        {.unit = "s", .doc = "ended tracks are forgotten this long after their last sighting; negative: never"});
 }
+
+nlohmann::json TrackerOptions::to_json() const { return base::options::to_json(*this); }
 
 TrackerOptions TrackerOptions::from_json(const nlohmann::json& j) { return from_json(j, TrackerOptions{}); }
 
 TrackerOptions TrackerOptions::from_json(const nlohmann::json& j, const TrackerOptions& base) {
-  if (!j.is_object()) throw std::invalid_argument("tracker options must be a JSON object");
   TrackerOptions o = base;
-  for (const auto& [key, value] : j.items()) {
-    bool known = false;
-#define AVE_X(name)                                                                                \
-  if (key == #name) {                                                                              \
-    known = true;                                                                                  \
-    o.name = value.get<decltype(o.name)>();                                                        \
+  base::options::Fields fields;
+  o.visit(fields);
+  try {
+    base::options::from_json(fields, j, "tracker options");
+  } catch (const base::core::InputError& e) {
+    throw std::invalid_argument(e.what());
   }
-    AVE_TRACKER_OPTION_FIELDS(AVE_X)
-#undef AVE_X
-    if (!known) throw std::invalid_argument("unknown tracker option \"" + key + "\"");
-  }
-  if (o.confirm_hits < 1) throw std::invalid_argument("tracker option confirm_hits must be >= 1");
-  if (o.max_coast_s <= 0 || o.max_tentative_gap_s <= 0)
-    throw std::invalid_argument("tracker options max_coast_s and max_tentative_gap_s must be > 0");
   return o;
 }
-
-#undef AVE_TRACKER_OPTION_FIELDS
 
 // ---- tracker ----------------------------------------------------------------------------------
 

@@ -1,5 +1,7 @@
 #include "ingest/config/config.hpp"
 
+#include "ave/base/options/options_json.hpp"
+
 #include "ave/base/core/error.hpp"
 #include "ave/base/core/json_text.hpp"
 
@@ -391,42 +393,19 @@ Intrinsics read_intrinsics(Obj& parent, const json& v) {
   return k;
 }
 
-std::vector<std::string> clock_keys() {
-  std::vector<std::string> keys;
-  std::istringstream in(fusion::clock::ClockModelOptions{}.to_string());
-  std::string line;
-  while (std::getline(in, line))
-    if (const auto eq = line.find('='); eq != std::string::npos) keys.push_back(line.substr(0, eq));
-  return keys;
-}
-
-// The clock keys go through ClockModelOptions::parse, so the fusion module stays the one place
+// The clock keys are ClockModelOptions' own list (visit), so the fusion module stays the one place
 // that knows their types and ranges.
 fusion::clock::ClockModelOptions read_clock(Obj& parent, const json& v) {
-  Obj o(parent.ctx(), v, parent.sub("clock"));
-  std::string text;
-  for (const std::string& key : clock_keys()) {
-    const json* x = o.get(key);
-    if (!x) continue;
-    if (!x->is_number()) o.ctx().fail(o.sub(key), fmt::format("expected a number, got {}", type_name(*x)));
-    const std::string line = fmt::format("{}={}\n", key, base::core::json_text(*x));
-    try {
-      (void)fusion::clock::ClockModelOptions::parse(line, o.sub(key));
-    } catch (const base::core::InputError& e) {
-      // "devices[0].clock.window_ns: line 1: window_ns = '1.5' is not an integer" -> drop the line.
-      std::string what = e.what();
-      const std::string prefix = o.sub(key) + ": line 1: ";
-      if (what.rfind(prefix, 0) == 0) what = o.sub(key) + ": " + what.substr(prefix.size());
-      throw base::core::InputError(o.ctx().source, what);
-    }
-    text += line;
-  }
-  o.finish();
+  fusion::clock::ClockModelOptions c;
+  base::options::Fields fields;
+  c.visit(fields);
+  base::options::from_json(fields, v, parent.ctx().source, parent.sub("clock"));
   try {
-    return fusion::clock::ClockModelOptions::parse(text, o.path());
-  } catch (const base::core::InputError& e) {
-    throw base::core::InputError(o.ctx().source, e.what());
+    c.validate();
+  } catch (const std::invalid_argument& e) {
+    parent.ctx().fail(parent.sub("clock"), e.what());
   }
+  return c;
 }
 
 bool kind_has_imu(DeviceKind k) { return k == DeviceKind::phone || k == DeviceKind::rig || k == DeviceKind::imu; }
@@ -645,15 +624,6 @@ json tcp_json(const TcpEndpoint& t) {
   return j;
 }
 
-json clock_json(const fusion::clock::ClockModelOptions& c) {
-  json j = json::object();
-  std::istringstream in(c.to_string());
-  std::string line;
-  while (std::getline(in, line))
-    if (const auto eq = line.find('='); eq != std::string::npos) j[line.substr(0, eq)] = json::parse(line.substr(eq + 1));
-  return j;
-}
-
 } // namespace
 
 std::string_view to_string(LogLevel v) { return kLogLevels.name(v); }
@@ -799,11 +769,9 @@ DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& 
     d.number("confidence", 0.0, 1.0, c.detection.confidence);
     if (const json* t = d.get("tracker")) {
       if (!t->is_object()) ctx.fail(d.sub("tracker"), fmt::format("expected an object, got {}", type_name(*t)));
-      try {
-        c.detection.tracker = fusion::tracking::TrackerOptions::from_json(*t);
-      } catch (const std::exception& e) {
-        ctx.fail(d.sub("tracker"), e.what());
-      }
+      base::options::Fields fields;
+      c.detection.tracker.visit(fields);
+      base::options::from_json(fields, *t, ctx.source, d.sub("tracker"));
     }
     d.finish();
   }
@@ -923,7 +891,7 @@ std::string DaemonConfig::to_json() const {
       dj["intrinsics"] = {{"width_px", k.width_px}, {"height_px", k.height_px}, {"fx_px", k.fx_px}, {"fy_px", k.fy_px},
                           {"cx_px", k.cx_px},       {"cy_px", k.cy_px},         {"k1", k.k1},       {"k2", k.k2}};
     }
-    dj["clock"] = clock_json(d.clock);
+    dj["clock"] = base::options::to_json(d.clock);
     devs.push_back(std::move(dj));
   }
   j["devices"] = devs;

@@ -27,6 +27,8 @@
 #include "ave/base/core/sensor_samples.hpp"
 
 #include <cstddef>
+#include "ave/base/options/options.hpp"
+
 #include <cstdint>
 #include <deque>
 #include <optional>
@@ -48,9 +50,11 @@ struct ClockModelOptions {
   // would be noise over a short baseline); the previous estimate (0 at start) is kept.
   std::int64_t min_drift_span_ns = 2'000'000'000;
 
-  // "key=value" lines (keys are the member names); parse() accepts what to_string() writes, '#'
-  // starts a comment. Unknown keys, bad values and values out of range throw ave::base::core::InputError
-  // naming `source`.
+  // The one list of the members (ave/base/options): keys, units, ranges. It drives to_string
+  // ("key=value" lines), parse (what to_string writes; '#' starts a comment; unknown keys, bad
+  // values and values out of range throw ave::base::core::InputError naming `source`), the JSON of
+  // the daemon's configuration and the table in docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   std::string to_string() const;
   static ClockModelOptions parse(const std::string& text, const std::string& source = "clock options");
   // Throws std::invalid_argument when a value is out of range.

@@ -33,6 +33,8 @@
 // smoother over them (about 1.5 KB per accelerometer sample).
 //
 // Thread safety: none inside. No global state; the same input sequence gives bit-identical output.
+#include "ave/base/options/options.hpp"
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -86,8 +88,10 @@ struct NavigationOptions {
   std::int64_t history_ns = 10'000'000'000;       // states and inputs kept for late fixes and poses
   bool keep_full_history = false;                 // offline: keep every state (for smooth())
 
-  // "key=value" lines; parse() accepts what to_string() writes. Unknown keys and bad or
-  // out-of-range values throw ave::base::core::InputError naming `source`.
+  // The one list of the members (ave/base/options): keys, units, ranges. It drives to_string
+  // ("key=value" lines), parse (what to_string writes; unknown keys and bad or out-of-range
+  // values throw ave::base::core::InputError naming `source`), JSON and docs/CONFIG.md's table.
+  void visit(base::options::Fields& f);
   std::string to_string() const;
   static NavigationOptions parse(const std::string& text, const std::string& source = "navigation options");
   // Throws std::invalid_argument when a value is out of range.

@@ -51,10 +51,15 @@ struct PoseEstimatorOptions {
   orientation::OrientationFilterOptions orientation;
   NavigationOptions navigation;
 
-  // "key=value" lines: the façade's own keys (imu_device, max_pending_frames, offline,
-  // extrinsics.R_B_C as 9 row-major numbers separated by spaces, extrinsics.t_B_C_m as 3), then
-  // every sub-option with a prefix: "clock.", "orientation.", "navigation.".
-  // Throws ave::base::core::InputError naming `source` for unknown keys or bad values.
+  // The one list of the members (ave/base/options): the façade's own keys (imu_device,
+  // max_pending_frames, offline, vehicle, extrinsics.R_B_C as 9 row-major numbers,
+  // extrinsics.t_B_C_m as 3), then every sub-option with a prefix: "clock.", "orientation.",
+  // "navigation.". It drives to_string ("key=value" lines), parse, JSON and docs/CONFIG.md.
+  // parse throws ave::base::core::InputError naming `source` for unknown keys or bad values.
+  void visit(base::options::Fields& f);
+  // Throws ave::base::core::InputError naming `source` for a value out of range, an R_B_C that is
+  // not a rotation (re-orthonormalised otherwise, as CameraExtrinsics::from_matrix does).
+  void validate(const std::string& source);
   std::string to_string() const;
   static PoseEstimatorOptions parse(const std::string& text, const std::string& source = "pose estimator options");
 };

@@ -24,6 +24,7 @@
 // Thread safety: none inside; one instance per thread. No global state; for the same input
 // sequence the output is bit-identical.
 #include "ave/base/core/sensor_samples.hpp"
+#include "ave/base/options/options.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -153,10 +154,15 @@ struct OrientationFilterOptions {
   // (σ/g)·sqrt(2τ) (a first-order Gauss-Markov error seen as white noise).
   double linear_accel_correlation_s = 1.0;
 
+  // The one list of the members (ave/base/options): keys, units, ranges; it drives to_string,
+  // parse, JSON and docs/CONFIG.md's table.
+  void visit(base::options::Fields& f);
   std::string to_string() const;
-  // Parses "key=value" lines (as to_string writes; '#' starts a comment). Unknown keys and bad
-  // values throw ave::base::core::InputError naming `source`.
+  // Parses "key=value" lines (as to_string writes; '#' starts a comment). Unknown keys, bad
+  // values and values out of range throw ave::base::core::InputError naming `source`.
   static OrientationFilterOptions parse(const std::string& text, const std::string& source = "options");
+  // Throws std::invalid_argument naming the first value out of its range.
+  void validate() const;
 };
 
 // The reference magnetic field: strength, dip (inclination, positive down) and declination

@@ -5,9 +5,11 @@
 // combines the motion likelihood with an appearance distance, and a track keeps a small gallery
 // of appearance descriptors so that a person seen again minutes later, from another viewpoint,
 // is recognised when motion alone can no longer tell.
+#include "ave/base/options/options.hpp"
 #include "fusion/tracking/motion_filter.hpp"
 
 #include <Eigen/Core>
+
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstdint>
@@ -67,8 +69,12 @@ struct TrackerOptions {
   // Negative: kept for ever (offline runs that read every track at the end).
   double forget_ended_after_s = -1.0;
 
+  // The one list of the members (ave/base/options): keys, units, ranges; it drives the JSON
+  // below and docs/CONFIG.md's table.
+  void visit(base::options::Fields& f);
   nlohmann::json to_json() const;
-  // Unknown keys are rejected (std::invalid_argument naming the key), missing keys keep `base`'s.
+  // Unknown keys, values of the wrong type and values out of range are rejected
+  // (std::invalid_argument naming the key); missing keys keep `base`'s.
   static TrackerOptions from_json(const nlohmann::json& j, const TrackerOptions& base);
   static TrackerOptions from_json(const nlohmann::json& j);
 };

@@ -1,0 +1,31 @@
+#pragma once
+// The JSON form of a visited options struct (options.hpp): one member per key, a nested struct's
+// keys ("clock.window_ns") as a nested object ({"clock": {"window_ns": ...}}), numbers as JSON
+// numbers, booleans, enums and text as strings. Include it only where JSON is written or read:
+// it brings nlohmann/json.
+#include "ave/base/options/options.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace ave::base::options {
+
+nlohmann::json to_json(const Fields& fields);
+
+// Sets the fields `j` names; keys it leaves out keep their value. Throws
+// ave::base::core::InputError naming `source` and the key's path ("<path>.<key>: ...", `path`
+// being where `j` sits in a larger document, "" for none) for a key the fields do not have (with
+// the closest one), a value of the wrong JSON type, an integer that is not whole or out of the
+// type's range, or a number outside the field's range.
+void from_json(Fields& fields, const nlohmann::json& j, const std::string& source, const std::string& path = "");
+
+template <class Options>
+nlohmann::json to_json(const Options& o) {
+  Options copy = o;
+  Fields f;
+  copy.visit(f);
+  return to_json(f);
+}
+
+} // namespace ave::base::options

@@ -1,0 +1,170 @@
+#include "ave/base/options/options.hpp"
+#include "ave/base/options/options_json.hpp"
+
+#include "ave/base/core/error.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+namespace ave::base::options {
+namespace {
+
+enum class Colour { red, green };
+
+struct Inner {
+  double gain = 0.5;
+  void visit(Fields& f) { f.add("gain", gain, {.min = 0, .max = 1, .doc = "a gain"}); }
+};
+
+// Every kind of member the idiom knows, once.
+struct Example {
+  double rate_hz = 100.0;
+  std::int64_t window_ns = 2'000'000'000;
+  int hits = 3;
+  std::uint32_t repeats = 32;
+  std::size_t capacity = 64;
+  bool enabled = true;
+  std::string name = "imu";
+  Colour colour = Colour::green;
+  std::array<double, 2> pair{1.0, 2.0};
+  Inner inner;
+
+  void visit(Fields& f) {
+    f.add("rate_hz", rate_hz, {.unit = "Hz", .min = 0, .doc = "sample rate", .above_min = true})
+        .add("window_ns", window_ns, {.unit = "ns", .min = 1, .doc = "window"})
+        .add("hits", hits, {.min = 1, .max = 10, .doc = "hits"})
+        .add("repeats", repeats, {.min = 2, .doc = "repeats"})
+        .add("capacity", capacity, {.doc = "capacity"})
+        .add("enabled", enabled, {.doc = "on or off"})
+        .add("name", name, {.doc = "a name"})
+        .add_enum("colour", colour, {{Colour::red, "red"}, {Colour::green, "green"}}, {.doc = "a colour"})
+        .add_numbers(
+            "pair", 2, [this] { return std::vector<double>(pair.begin(), pair.end()); },
+            [this](const std::vector<double>& v) { pair = {v[0], v[1]}; }, {.unit = "m", .doc = "two numbers"})
+        .nest("inner", inner);
+  }
+};
+
+std::string error_of(const std::string& text) {
+  try {
+    from_text<Example>(text, "example.txt");
+  } catch (const core::InputError& e) {
+    EXPECT_EQ(e.input(), "example.txt");
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Options, TextListsEveryMemberInVisitOrder) {
+  EXPECT_EQ(to_text(Example{}),
+            "rate_hz=100\nwindow_ns=2000000000\nhits=3\nrepeats=32\ncapacity=64\nenabled=true\nname=imu\n"
+            "colour=green\npair=1 2\ninner.gain=0.5\n");
+}
+
+TEST(Options, TextRoundTripsExactly) {
+  Example e;
+  e.rate_hz = 0.1 + 0.2;  // needs all 17 digits
+  e.window_ns = 7;
+  e.enabled = false;
+  e.name = "phone 7";
+  e.colour = Colour::red;
+  e.pair = {1.0 / 3.0, -2.5e-7};
+  e.inner.gain = 1.0;
+  const Example back = from_text<Example>(to_text(e), "t");
+  EXPECT_EQ(back.rate_hz, e.rate_hz);
+  EXPECT_EQ(back.window_ns, e.window_ns);
+  EXPECT_EQ(back.enabled, false);
+  EXPECT_EQ(back.name, "phone 7");
+  EXPECT_EQ(back.colour, Colour::red);
+  EXPECT_EQ(back.pair, e.pair);
+  EXPECT_EQ(to_text(back), to_text(e));
+}
+
+TEST(Options, ParsingSkipsCommentsAndBlanksAndKeepsWhatIsNotGiven) {
+  const Example e = from_text<Example>("# header\n  hits = 7  # trailing\n\ninner.gain=0.25\n", "t");
+  EXPECT_EQ(e.hits, 7);
+  EXPECT_EQ(e.inner.gain, 0.25);
+  EXPECT_EQ(e.rate_hz, 100.0);
+}
+
+TEST(Options, BadTextIsAnInputErrorNamingSourceLineAndKey) {
+  EXPECT_NE(error_of("hits=3\nnovalue\n").find("line 2: expected key=value"), std::string::npos);
+  EXPECT_NE(error_of("hitz=3\n").find("unknown option 'hitz' (did you mean 'hits'?)"), std::string::npos);
+  EXPECT_NE(error_of("hits=3\nhits=4\n").find("given twice"), std::string::npos);
+  EXPECT_NE(error_of("hits=1.5\n").find("bad value '1.5' for hits"), std::string::npos);
+  EXPECT_NE(error_of("rate_hz=nan\n").find("bad value"), std::string::npos);
+  EXPECT_NE(error_of("enabled=yes\n").find("bad value 'yes' for enabled"), std::string::npos);
+  EXPECT_NE(error_of("colour=blue\n").find("red, green"), std::string::npos);
+  EXPECT_NE(error_of("pair=1 2 3\n").find("2 numbers"), std::string::npos);
+  EXPECT_NE(error_of("repeats=-1\n").find("bad value"), std::string::npos);
+  EXPECT_NE(error_of("repeats=99999999999\n").find("bad value"), std::string::npos);
+}
+
+TEST(Options, RangesAreCheckedOnParseWithOpenAndClosedEnds) {
+  EXPECT_NE(error_of("hits=11\n").find("hits = 11 is outside [1, 10]"), std::string::npos);
+  EXPECT_NE(error_of("rate_hz=0\n").find("rate_hz = 0 is outside > 0"), std::string::npos);
+  EXPECT_NE(error_of("inner.gain=1.5\n").find("inner.gain = 1.5 is outside [0, 1]"), std::string::npos);
+  EXPECT_EQ(error_of("hits=10\nrate_hz=1e-300\n"), "");
+  Example e;
+  e.repeats = 1;
+  EXPECT_EQ(range_problem(e), "repeats = 1 is outside ≥ 2");
+  EXPECT_EQ(range_problem(Example{}), "");
+}
+
+TEST(Options, JsonNestsPrefixesAndRoundTrips) {
+  Example e;
+  e.colour = Colour::red;
+  e.inner.gain = 0.75;
+  const nlohmann::json j = to_json(e);
+  EXPECT_EQ(j["inner"]["gain"], 0.75);
+  EXPECT_EQ(j["colour"], "red");
+  EXPECT_EQ(j["pair"], nlohmann::json::array({1.0, 2.0}));
+  EXPECT_EQ(j["window_ns"], 2'000'000'000);
+  Example back;
+  back.colour = Colour::green;
+  Fields f;
+  back.visit(f);
+  from_json(f, j, "j");
+  EXPECT_EQ(to_text(back), to_text(e));
+}
+
+TEST(Options, BadJsonIsAnInputErrorNamingTheKey) {
+  auto fails = [](const char* text) -> std::string {
+    Example e;
+    Fields f;
+    e.visit(f);
+    try {
+      from_json(f, nlohmann::json::parse(text), "config.json");
+    } catch (const core::InputError& err) {
+      EXPECT_EQ(err.input(), "config.json");
+      return err.what();
+    }
+    return "";
+  };
+  EXPECT_NE(fails(R"({"hitz": 3})").find("did you mean 'hits'"), std::string::npos);
+  EXPECT_NE(fails(R"({"inner": {"gian": 1}})").find("inner.gian: unknown key (did you mean 'gain'?)"), std::string::npos);
+  EXPECT_NE(fails(R"({"hits": 2.5})").find("hits: expected an integer"), std::string::npos);
+  EXPECT_NE(fails(R"({"hits": "3"})").find("hits: expected an integer"), std::string::npos);
+  EXPECT_NE(fails(R"({"repeats": 5000000000})").find("out of range"), std::string::npos);
+  EXPECT_NE(fails(R"({"hits": 50})").find("hits: 50 is outside [1, 10]"), std::string::npos);
+  EXPECT_NE(fails(R"({"enabled": 1})").find("enabled: expected true or false"), std::string::npos);
+  EXPECT_NE(fails(R"({"pair": [1]})").find("pair: expected an array of 2 numbers"), std::string::npos);
+  EXPECT_NE(fails(R"({"inner": 3})").find("inner: expected an object"), std::string::npos);
+  EXPECT_NE(fails(R"([1])").find("expected an object"), std::string::npos);
+  EXPECT_EQ(fails(R"({"inner": {}})"), "");
+}
+
+TEST(Options, MarkdownTableHasARowPerKeyWithUnitRangeAndDefault) {
+  const std::string table = markdown_table(Example{});
+  EXPECT_EQ(table.rfind("| key | type | unit | range | default | meaning |\n|---|---|---|---|---|---|\n", 0), 0u);
+  EXPECT_NE(table.find("| `rate_hz` | number | Hz | > 0 | `100` | sample rate |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `hits` | integer |  | [1, 10] | `3` | hits |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `colour` | name |  | red, green | `green` | a colour |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `inner.gain` | number |  | [0, 1] | `0.5` | a gain |\n"), std::string::npos) << table;
+}
+
+} // namespace
+} // namespace ave::base::options
