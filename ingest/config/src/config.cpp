@@ -3,6 +3,7 @@
 #include "ave/base/options/options_json.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/edit_distance.hpp"
 #include "ave/base/core/json_text.hpp"
 
 #include <arpa/inet.h>
@@ -68,20 +69,6 @@ constexpr EnumNames<Facing, 2> kFacings{{{{Facing::back, "back"}, {Facing::front
 // ---------------------------------------------------------------------------------------------
 // Reading with key paths
 
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
 
 std::string type_name(const json& j) {
   if (j.is_null()) return "null";
@@ -208,7 +195,7 @@ public:
       std::string hint;
       std::size_t best = 3;  // only suggest near misses
       for (const auto& k : known_) {
-        const std::size_t d = edit_distance(key, k);
+        const std::size_t d = base::core::edit_distance(key, k);
         if (d < best) {
           best = d;
           hint = fmt::format(" (did you mean '{}'?)", k);
@@ -290,21 +277,21 @@ bool printable(const std::string& s) {
   return std::all_of(s.begin(), s.end(), [](char c) { return static_cast<unsigned char>(c) >= 0x20 && c != 0x7f; });
 }
 
+void check_tcp(const Ctx& ctx, const std::string& where, const TcpEndpoint& ep) {
+  if (!is_ip_literal(ep.bind)) ctx.fail(where + ".bind", fmt::format("'{}' is not an IPv4 or IPv6 address", ep.bind));
+  if (ep.enabled && !is_loopback(ep.bind) && !ep.token_file)
+    ctx.fail(where + ".bind", fmt::format("'{}' is not a loopback address, so token_file is required "
+                                          "(anyone on the network could connect otherwise)",
+                                          ep.bind));
+}
+
 void read_tcp(Obj& parent, std::string_view key, TcpEndpoint& ep) {
   const json* v = parent.get(key);
   if (!v) return;
-  Obj o(parent.ctx(), *v, parent.sub(key));
-  o.boolean("enabled", ep.enabled);
-  o.string("bind", ep.bind);
-  if (!is_ip_literal(ep.bind))
-    o.ctx().fail(o.sub("bind"), fmt::format("'{}' is not an IPv4 or IPv6 address", ep.bind));
-  o.integer_as("port", 1, 65535, ep.port);
-  o.path("token_file", ep.token_file);
-  o.finish();
-  if (ep.enabled && !is_loopback(ep.bind) && !ep.token_file)
-    o.ctx().fail(o.sub("bind"), fmt::format("'{}' is not a loopback address, so token_file is required "
-                                            "(anyone on the network could connect otherwise)",
-                                            ep.bind));
+  base::options::Fields fields;
+  ep.visit(fields);
+  base::options::from_json(fields, *v, parent.ctx().source, parent.sub(key), {parent.ctx().base_dir, {}});
+  check_tcp(parent.ctx(), parent.sub(key), ep);
 }
 
 void read_rotation(const Ctx& ctx, const std::string& where, const json& v, std::array<double, 9>& R) {
@@ -616,15 +603,83 @@ private:
 };
 
 json path_json(const fs::path& p) { return p.string(); }
-json opt_path_json(const std::optional<fs::path>& p) { return p ? json(p->string()) : json(nullptr); }
 
-json tcp_json(const TcpEndpoint& t) {
-  json j = {{"enabled", t.enabled}, {"bind", t.bind}, {"port", t.port}};
-  if (t.token_file) j["token_file"] = t.token_file->string();
-  return j;
+std::string octal_mode_problem(std::string_view s, std::uint32_t& mode) {
+  const bool octal = (s.size() == 3 || (s.size() == 4 && s[0] == '0')) &&
+                     std::all_of(s.begin(), s.end(), [](char ch) { return ch >= '0' && ch <= '7'; });
+  if (!octal) return fmt::format("'{}' is not an octal mode like \"0660\"", s);
+  const auto m = static_cast<std::uint32_t>(std::stoul(std::string(s), nullptr, 8));
+  if ((m & 0002u) != 0) return fmt::format("'{}' is world-writable: any local user could connect", s);
+  if ((m & 0600u) != 0600u) return fmt::format("'{}' must give the owner read and write (0600)", s);
+  mode = m;
+  return "";
 }
 
 } // namespace
+
+// ---------------------------------------------------------------------------------------------
+// The sections' keys (one list each: the reader, the writer and docs/CONFIG.md's table)
+
+void TcpEndpoint::visit(base::options::Fields& f) {
+  f.add("enabled", enabled, {.doc = "listen"})
+      .add("bind", bind, {.min = 1, .max = 64, .doc = "an IPv4 or IPv6 address literal"})
+      .add("port", port, {.min = 1, .max = 65535, .doc = "TCP port"})
+      .add("token_file", token_file,
+           {.doc = "clients authenticate with its content; required when enabled and bind is not loopback"});
+}
+
+void StoreConfig::visit(base::options::Fields& f) { f.add("path", path, {.doc = "the SQLite store"}); }
+
+void RecordingConfig::visit(base::options::Fields& f) {
+  f.add("enabled", enabled, {.doc = "record every device message to MCAP"})
+      .add("dir", dir, {.doc = "folder of the recordings"})
+      .add_enum_of("compression", compression, kCompressions.names, {.doc = "chunk compression"})
+      .add("chunk_bytes", chunk_bytes,
+           {.unit = "bytes", .min = static_cast<double>(kMinChunkBytes), .max = static_cast<double>(kMaxChunkBytes),
+            .doc = "uncompressed size of an MCAP chunk"})
+      .add("fsync_each_chunk", fsync_each_chunk, {.doc = "fsync after every chunk (durability vs. SD-card wear)"});
+}
+
+void PublishConfig::visit(base::options::Fields& f) {
+  f.add("socket", socket, {.doc = "the local (Unix) socket viewers connect to"})
+      .add_text(
+          "socket_mode", [this] { return fmt::format("{:04o}", socket_mode); },
+          [this](std::string_view s) { return octal_mode_problem(s, socket_mode); },
+          {.unit = "octal", .doc = "its permission bits; must include 0600, never world-writable"})
+      .nest("tcp", tcp);
+}
+
+void QueuesConfig::visit(base::options::Fields& f) {
+  f.add("samples_capacity", samples_capacity,
+        {.unit = "messages", .min = 16, .max = static_cast<double>(kMaxSamples), .doc = "sample messages waiting for fusion"})
+      .add("frame_bytes_capacity", frame_bytes_capacity,
+           {.unit = "bytes", .min = static_cast<double>(kMinFrameBytes), .max = static_cast<double>(kMaxFrameBytes),
+            .doc = "frame bytes waiting for fusion"})
+      .add("subscriber_capacity", subscriber_capacity,
+           {.unit = "messages", .min = 1, .max = static_cast<double>(kMaxSubscriber), .doc = "messages queued per subscriber"});
+}
+
+void DetectionConfig::visit(base::options::Fields& f) {
+  f.add("enabled", enabled, {.doc = "run the detection stage (default: true when models.detector is given)"})
+      .add("model", model, {.doc = "detector model (.weights with .cfg, .cfg or .onnx); default models.detector, else HOG"})
+      .add("workers", workers, {.unit = "threads", .min = 1, .max = kMaxWorkers, .doc = "detector threads"})
+      .add("queue_capacity", queue_capacity, {.unit = "frames", .min = 1, .max = kMaxQueue, .doc = "frames waiting for a worker"})
+      .add("classes", classes, {.doc = "labels to keep (1..256 printable characters each, no duplicates); empty: every class"})
+      .add("confidence", confidence, {.min = 0, .max = 1, .doc = "detector confidence threshold"})
+      .nest("tracker", tracker);
+}
+
+void DaemonConfig::visit(base::options::Fields& f) {
+  f.add("user", user, {.min = 1, .doc = "service account (a valid user name); never root"})
+      .add_enum_of("log_level", log_level, kLogLevels.names, {.doc = "least severe message logged"})
+      .nest("store", store)
+      .nest("recording", recording)
+      .nest("publish", publish)
+      .add("geoid.grid", geoid_grid, {.doc = "EGM96 undulation grid (NOAA GTX); default PROJ's egm96_15.gtx"})
+      .add("models.detector", detector_model, {.doc = "object detector model; giving it enables detection"})
+      .nest("detection", detection)
+      .nest("queues", queues);
+}
 
 std::string_view to_string(LogLevel v) { return kLogLevels.name(v); }
 std::string_view to_string(Compression v) { return kCompressions.name(v); }
@@ -696,94 +751,30 @@ DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& 
 
   DaemonConfig c;
   c.source = source;
-  Obj o(ctx, root, "");
-  o.string("user", c.user);
+  c.detection.enabled = false;
+  {
+    base::options::Fields fields;
+    c.visit(fields);
+    base::options::from_json(fields, root, source, "", {ctx.base_dir, {"world", "sources", "devices"}});
+  }
   if (!valid_user_name(c.user)) ctx.fail("user", fmt::format("'{}' is not a valid user name", c.user));
   if (c.user == "root") ctx.fail("user", "aved never runs as root; use a dedicated account such as 'aved'");
-  o.enumeration("log_level", kLogLevels, c.log_level);
-
-  if (const json* v = o.get("store")) {
-    Obj s(ctx, *v, "store");
-    s.path("path", c.store.path);
-    s.finish();
+  check_tcp(ctx, "publish.tcp", c.publish.tcp);
+  const json* detection = root.is_object() && root.contains("detection") ? &root["detection"] : nullptr;
+  if (!(detection && detection->is_object() && detection->contains("enabled"))) c.detection.enabled = c.detector_model.has_value();
+  if (c.detection.model && c.detector_model && *c.detection.model != *c.detector_model)
+    ctx.fail("detection.model", fmt::format("'{}' differs from models.detector '{}'; give the model in one place",
+                                            c.detection.model->string(), c.detector_model->string()));
+  for (std::size_t i = 0; i < c.detection.classes.size(); ++i) {
+    const std::string& label = c.detection.classes[i];
+    if (label.empty() || label.size() > 256 || !printable(label))
+      ctx.fail(index_path("detection.classes", i), "must be 1..256 printable characters");
+    for (std::size_t k = 0; k < i; ++k)
+      if (c.detection.classes[k] == label) ctx.fail(index_path("detection.classes", i), fmt::format("'{}' is listed twice", label));
   }
-  if (const json* v = o.get("recording")) {
-    Obj r(ctx, *v, "recording");
-    r.boolean("enabled", c.recording.enabled);
-    r.path("dir", c.recording.dir);
-    r.enumeration("compression", kCompressions, c.recording.compression);
-    r.integer_as("chunk_bytes", static_cast<std::int64_t>(RecordingConfig::kMinChunkBytes),
-                 static_cast<std::int64_t>(RecordingConfig::kMaxChunkBytes), c.recording.chunk_bytes, "bytes");
-    r.boolean("fsync_each_chunk", c.recording.fsync_each_chunk);
-    r.finish();
-  }
-  if (const json* v = o.get("publish")) {
-    Obj p(ctx, *v, "publish");
-    p.path("socket", c.publish.socket);
-    if (const json* m = p.get("socket_mode")) {
-      const std::string s = p.string_value("socket_mode", *m);
-      const bool octal = (s.size() == 3 || (s.size() == 4 && s[0] == '0')) &&
-                         std::all_of(s.begin(), s.end(), [](char ch) { return ch >= '0' && ch <= '7'; });
-      if (!octal) ctx.fail(p.sub("socket_mode"), fmt::format("'{}' is not an octal mode like \"0660\"", s));
-      c.publish.socket_mode = static_cast<std::uint32_t>(std::stoul(s, nullptr, 8));
-      if ((c.publish.socket_mode & 0002u) != 0)
-        ctx.fail(p.sub("socket_mode"), fmt::format("'{}' is world-writable: any local user could connect", s));
-      if ((c.publish.socket_mode & 0600u) != 0600u)
-        ctx.fail(p.sub("socket_mode"), fmt::format("'{}' must give the owner read and write (0600)", s));
-    }
-    read_tcp(p, "tcp", c.publish.tcp);
-    p.finish();
-  }
+  if (c.detection.classes.size() > 1000) ctx.fail("detection.classes", fmt::format("{} entries; at most 1000 are allowed", c.detection.classes.size()));
+  Obj o(ctx, root, "");
   read_world(o, c.world);
-  if (const json* v = o.get("geoid")) {
-    Obj g(ctx, *v, "geoid");
-    g.path("grid", c.geoid_grid);
-    g.finish();
-  }
-  if (const json* v = o.get("models")) {
-    Obj m(ctx, *v, "models");
-    m.path("detector", c.detector_model);
-    m.finish();
-  }
-  c.detection.enabled = c.detector_model.has_value();
-  if (const json* v = o.get("detection")) {
-    Obj d(ctx, *v, "detection");
-    d.boolean("enabled", c.detection.enabled);
-    d.path("model", c.detection.model);
-    if (c.detection.model && c.detector_model && *c.detection.model != *c.detector_model)
-      ctx.fail(d.sub("model"), fmt::format("'{}' differs from models.detector '{}'; give the model in one place",
-                                           c.detection.model->string(), c.detector_model->string()));
-    d.integer_as("workers", 1, DetectionConfig::kMaxWorkers, c.detection.workers, "threads");
-    d.integer_as("queue_capacity", 1, DetectionConfig::kMaxQueue, c.detection.queue_capacity, "frames");
-    if (const json* list = array_of(d, "classes", 1000)) {
-      for (std::size_t i = 0; i < list->size(); ++i) {
-        const std::string where = index_path(d.sub("classes"), i);
-        if (!(*list)[i].is_string()) ctx.fail(where, fmt::format("expected a string, got {}", type_name((*list)[i])));
-        const std::string label = (*list)[i].get<std::string>();
-        if (label.empty() || label.size() > 256 || !printable(label)) ctx.fail(where, "must be 1..256 printable characters");
-        if (std::find(c.detection.classes.begin(), c.detection.classes.end(), label) != c.detection.classes.end())
-          ctx.fail(where, fmt::format("'{}' is listed twice", label));
-        c.detection.classes.push_back(label);
-      }
-    }
-    d.number("confidence", 0.0, 1.0, c.detection.confidence);
-    if (const json* t = d.get("tracker")) {
-      if (!t->is_object()) ctx.fail(d.sub("tracker"), fmt::format("expected an object, got {}", type_name(*t)));
-      base::options::Fields fields;
-      c.detection.tracker.visit(fields);
-      base::options::from_json(fields, *t, ctx.source, d.sub("tracker"));
-    }
-    d.finish();
-  }
-  if (const json* v = o.get("queues")) {
-    Obj q(ctx, *v, "queues");
-    q.integer_as("samples_capacity", 16, static_cast<std::int64_t>(QueuesConfig::kMaxSamples), c.queues.samples_capacity, "messages");
-    q.integer_as("frame_bytes_capacity", static_cast<std::int64_t>(QueuesConfig::kMinFrameBytes),
-                 static_cast<std::int64_t>(QueuesConfig::kMaxFrameBytes), c.queues.frame_bytes_capacity, "bytes");
-    q.integer_as("subscriber_capacity", 1, static_cast<std::int64_t>(QueuesConfig::kMaxSubscriber),
-                 c.queues.subscriber_capacity, "messages");
-    q.finish();
-  }
   read_sources(o, c.sources);
   if (const json* list = array_of(o, "devices", DaemonConfig::kMaxListEntries)) {
     for (std::size_t i = 0; i < list->size(); ++i) {
@@ -800,8 +791,7 @@ DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& 
       c.devices.push_back(std::move(d));
     }
   }
-  o.finish();
-  return c;
+  return c;  // the keys of `root` were checked by from_json (the others) and the readers above
 }
 
 DaemonConfig load_daemon_config(const fs::path& path) {
@@ -824,36 +814,10 @@ DaemonConfig load_daemon_config(const fs::path& path) {
 }
 
 std::string DaemonConfig::to_json() const {
-  json j;
-  j["user"] = user;
-  j["log_level"] = std::string(to_string(log_level));
-  j["store"] = {{"path", path_json(store.path)}};
-  j["recording"] = {{"enabled", recording.enabled},
-                    {"dir", path_json(recording.dir)},
-                    {"compression", std::string(to_string(recording.compression))},
-                    {"chunk_bytes", recording.chunk_bytes},
-                    {"fsync_each_chunk", recording.fsync_each_chunk}};
-  j["publish"] = {{"socket", path_json(publish.socket)},
-                  {"socket_mode", fmt::format("{:04o}", publish.socket_mode)},
-                  {"tcp", tcp_json(publish.tcp)}};
+  json j = base::options::to_json(*this);
   if (const auto* w = std::get_if<WorldCache>(&world)) j["world"] = {{"cache", path_json(w->cache)}, {"name", w->name}};
   if (const auto* w = std::get_if<WorldAnchor>(&world))
     j["world"] = {{"anchor", {{"lat_deg", w->lat_deg}, {"lon_deg", w->lon_deg}, {"h_msl_m", w->h_msl_m}}}};
-  if (geoid_grid) j["geoid"] = {{"grid", opt_path_json(geoid_grid)}};
-  if (detector_model) j["models"] = {{"detector", opt_path_json(detector_model)}};
-  {
-    json dj = {{"enabled", detection.enabled},
-               {"workers", detection.workers},
-               {"queue_capacity", detection.queue_capacity},
-               {"classes", detection.classes},
-               {"confidence", detection.confidence},
-               {"tracker", detection.tracker.to_json()}};
-    if (detection.model) dj["model"] = path_json(*detection.model);
-    j["detection"] = std::move(dj);
-  }
-  j["queues"] = {{"samples_capacity", queues.samples_capacity},
-                 {"frame_bytes_capacity", queues.frame_bytes_capacity},
-                 {"subscriber_capacity", queues.subscriber_capacity}};
   json vendors = json::array();
   for (const std::uint16_t v : sources.aoa.vendor_ids) vendors.push_back(fmt::format("{:04x}", v));
   json v4l2 = json::array();
@@ -865,7 +829,7 @@ std::string DaemonConfig::to_json() const {
     libcamera.push_back({{"device_id", s.device_id}, {"camera", s.camera}, {"width_px", s.width_px}, {"height_px", s.height_px}});
   json gpsd = json::array();
   for (const auto& s : sources.gpsd) gpsd.push_back({{"device_id", s.device_id}, {"host", s.host}, {"port", s.port}});
-  j["sources"] = {{"tcp", tcp_json(sources.tcp)},
+  j["sources"] = {{"tcp", base::options::to_json(sources.tcp)},
                   {"aoa", {{"enabled", sources.aoa.enabled}, {"vendor_ids", vendors}}},
                   {"hid", {{"enabled", sources.hid_enabled}}},
                   {"v4l2", v4l2},

@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <filesystem>
+#include <optional>
+#include <vector>
 #include <cstdint>
 #include <string>
 
@@ -147,14 +150,79 @@ TEST(Options, BadJsonIsAnInputErrorNamingTheKey) {
   EXPECT_NE(fails(R"({"hitz": 3})").find("did you mean 'hits'"), std::string::npos);
   EXPECT_NE(fails(R"({"inner": {"gian": 1}})").find("inner.gian: unknown key (did you mean 'gain'?)"), std::string::npos);
   EXPECT_NE(fails(R"({"hits": 2.5})").find("hits: expected an integer"), std::string::npos);
+  EXPECT_NE(fails(R"({"hits": 3.0})").find("hits: expected an integer, got 3.0"), std::string::npos);
   EXPECT_NE(fails(R"({"hits": "3"})").find("hits: expected an integer"), std::string::npos);
   EXPECT_NE(fails(R"({"repeats": 5000000000})").find("out of range"), std::string::npos);
-  EXPECT_NE(fails(R"({"hits": 50})").find("hits: 50 is outside [1, 10]"), std::string::npos);
+  EXPECT_NE(fails(R"({"hits": 50})").find("hits: 50 is out of range [1, 10]"), std::string::npos);
   EXPECT_NE(fails(R"({"enabled": 1})").find("enabled: expected true or false"), std::string::npos);
   EXPECT_NE(fails(R"({"pair": [1]})").find("pair: expected an array of 2 numbers"), std::string::npos);
   EXPECT_NE(fails(R"({"inner": 3})").find("inner: expected an object"), std::string::npos);
   EXPECT_NE(fails(R"([1])").find("expected an object"), std::string::npos);
   EXPECT_EQ(fails(R"({"inner": {}})"), "");
+}
+
+struct Files {
+  std::filesystem::path store = "/var/lib/x.db";
+  std::optional<std::filesystem::path> model;
+  std::string mode = "0660";
+  std::vector<std::string> classes;
+  std::string label = "a";
+  void visit(Fields& f) {
+    f.add("store", store)
+        .add("model", model)
+        .add_text("mode", [this] { return mode; },
+                  [this](std::string_view s) -> std::string {
+                    if (s.size() != 4) return "not 4 digits";
+                    mode = std::string(s);
+                    return "";
+                  })
+        .add("classes", classes)
+        .add("label", label, {.min = 1, .max = 3});
+  }
+};
+
+TEST(Options, PathsResolveAgainstTheBaseFolderTextsAndListsRoundTrip) {
+  Files f;
+  Fields fields;
+  f.visit(fields);
+  from_json(fields, nlohmann::json::parse(R"({"store": "data/x.db", "model": "../m.onnx", "mode": "0640",
+                                              "classes": ["person", "car"]})"),
+            "c.json", "", {"/etc/aved", {}});
+  EXPECT_EQ(f.store, "/etc/aved/data/x.db");
+  EXPECT_EQ(f.model, std::filesystem::path("/etc/m.onnx"));
+  EXPECT_EQ(f.mode, "0640");
+  EXPECT_EQ(f.classes, (std::vector<std::string>{"person", "car"}));
+  const nlohmann::json j = to_json(f);
+  EXPECT_EQ(j["model"], "/etc/m.onnx");
+  Files back;
+  Fields back_fields;
+  back.visit(back_fields);
+  from_json(back_fields, j, "c.json");
+  EXPECT_EQ(to_text(back), to_text(f));
+  from_json(back_fields, nlohmann::json::parse(R"({"model": null})"), "c.json");
+  EXPECT_FALSE(back.model.has_value());
+  EXPECT_EQ(to_json(back)["model"], nullptr);
+}
+
+TEST(Options, BadPathsTextsAndListsNameTheKey) {
+  auto fails = [](const char* text) -> std::string {
+    Files f;
+    Fields fields;
+    f.visit(fields);
+    try {
+      from_json(fields, nlohmann::json::parse(text), "c.json", "section", {"/etc", {"skipped"}});
+    } catch (const core::InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_EQ(fails(R"({"store": ""})"), "c.json: section.store: must not be empty");
+  EXPECT_EQ(fails(R"({"store": 5})"), "c.json: section.store: expected a string, got a number");
+  EXPECT_EQ(fails(R"({"mode": "06600"})"), "c.json: section.mode: not 4 digits");
+  EXPECT_EQ(fails(R"({"classes": ["a", 3]})"), "c.json: section.classes[1]: expected a string, got a number");
+  EXPECT_EQ(fails(R"({"label": ""})"), "c.json: section.label: must not be empty");
+  EXPECT_EQ(fails(R"({"label": "abcd"})"), "c.json: section.label: must be 1..3 characters");
+  EXPECT_EQ(fails(R"({"skipped": {"anything": 1}})"), "");
 }
 
 TEST(Options, MarkdownTableHasARowPerKeyWithUnitRangeAndDefault) {

@@ -4,4 +4,4 @@ ave_add_gtest(test_daemon_config
 
 ave_add_gtest(test_config_docs
   SOURCES option_tables_test.cpp
-  LIBS ave_base_options ave_fusion_clock ave_fusion_navigation ave_fusion_tracking)
+  LIBS ave_base_options ave_fusion_clock ave_fusion_navigation ave_ingest_config)

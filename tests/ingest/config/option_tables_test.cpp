@@ -5,7 +5,7 @@
 #include "ave/base/options/options.hpp"
 #include "fusion/clock/clock_model.hpp"
 #include "fusion/navigation/pose_estimator.hpp"
-#include "fusion/tracking/world_tracker.hpp"
+#include "ingest/config/config.hpp"
 
 #include "test_support.hpp"
 
@@ -22,8 +22,8 @@ namespace {
 namespace options = ave::base::options;
 
 std::map<std::string, std::string> generated_tables() {
-  return {{"clock", options::markdown_table(ave::fusion::clock::ClockModelOptions{})},
-          {"tracker", options::markdown_table(ave::fusion::tracking::TrackerOptions{})},
+  return {{"daemon", options::markdown_table(ave::ingest::config::DaemonConfig{})},
+          {"clock", options::markdown_table(ave::fusion::clock::ClockModelOptions{})},
           {"pose_estimator", options::markdown_table(ave::fusion::navigation::PoseEstimatorOptions{})}};
 }
 

@@ -1,5 +1,6 @@
 #include "ave/base/options/options.hpp"
 
+#include "ave/base/core/edit_distance.hpp"
 #include "ave/base/core/error.hpp"
 #include "ave/base/core/text.hpp"
 
@@ -20,31 +21,25 @@ constexpr std::string_view kBlanks = " \t\r";
 
 std::string format_number(double v) { return fmt::format("{:.17g}", v); }
 
-const char* type_name(const ValueRef& v) {
-  switch (v.index()) {
-  case 0: return "number";
-  case 1: case 2: case 3: case 4: return "integer";
-  case 5: return "bool";
-  case 6: return "text";
-  case 7: return "name";
-  default: return "numbers";
-  }
-}
+template <class P>
+constexpr bool kIsNumber = std::is_same_v<P, double*> || std::is_same_v<P, std::int64_t*> || std::is_same_v<P, int*> ||
+                           std::is_same_v<P, std::uint32_t*> || std::is_same_v<P, std::uint16_t*> ||
+                           std::is_same_v<P, std::size_t*>;
 
-// Levenshtein distance, to name the closest known key of a misspelt one.
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
+const char* type_name(const ValueRef& v) {
+  return std::visit(
+      [](const auto& p) -> const char* {
+        using P = std::decay_t<decltype(p)>;
+        if constexpr (std::is_same_v<P, double*>) return "number";
+        else if constexpr (kIsNumber<P>) return "integer";
+        else if constexpr (std::is_same_v<P, bool*>) return "bool";
+        else if constexpr (std::is_same_v<P, std::string*> || std::is_same_v<P, TextRef>) return "text";
+        else if constexpr (std::is_same_v<P, EnumRef>) return "name";
+        else if constexpr (std::is_same_v<P, NumbersRef>) return "numbers";
+        else if constexpr (std::is_same_v<P, PathRef>) return "path";
+        else return "texts";
+      },
+      v);
 }
 
 template <class T>
@@ -64,16 +59,27 @@ double as_number(const ValueRef& v) {
   return std::visit(
       [](const auto& p) -> double {
         using P = std::decay_t<decltype(p)>;
-        if constexpr (std::is_same_v<P, EnumRef> || std::is_same_v<P, NumbersRef> || std::is_same_v<P, std::string*> ||
-                      std::is_same_v<P, bool*>)
-          return 0.0;
-        else
-          return static_cast<double>(*p);
+        if constexpr (kIsNumber<P>) return static_cast<double>(*p);
+        else return 0.0;
       },
       v);
 }
 
-bool is_number(const ValueRef& v) { return v.index() <= 4; }
+bool is_number(const ValueRef& v) {
+  return std::visit([](const auto& p) { return kIsNumber<std::decay_t<decltype(p)>>; }, v);
+}
+
+// The texts whose lengths the spec bounds: a text, or each text of a list.
+std::vector<std::string_view> bounded_texts(const ValueRef& v) {
+  if (const auto* p = std::get_if<std::string*>(&v)) return {**p};
+  if (const auto* l = std::get_if<StringsRef>(&v)) return std::vector<std::string_view>(l->list->begin(), l->list->end());
+  return {};
+}
+
+bool has_length_bounds(const Field& f) {
+  return (std::holds_alternative<std::string*>(f.value) || std::holds_alternative<StringsRef>(f.value)) &&
+         (std::isfinite(f.spec.min) || std::isfinite(f.spec.max));
+}
 
 std::string range_of(const Field& f) {
   const bool lo = std::isfinite(f.spec.min), hi = std::isfinite(f.spec.max);
@@ -82,7 +88,12 @@ std::string range_of(const Field& f) {
     for (const std::string& n : e->names) s += (s.empty() ? "" : ", ") + n;
     return s;
   }
-  if (f.value.index() == 5) return "true, false";
+  if (std::holds_alternative<bool*>(f.value)) return "true, false";
+  if (has_length_bounds(f)) {
+    const double lo_len = std::isfinite(f.spec.min) ? f.spec.min : 0.0;
+    if (std::isfinite(f.spec.max)) return fmt::format("{}..{} characters", lo_len, f.spec.max);
+    return lo_len == 1.0 ? std::string("non-empty") : fmt::format("≥ {} characters", lo_len);
+  }
   if (const auto* n = std::get_if<NumbersRef>(&f.value)) return fmt::format("{} numbers", n->count);
   if (!is_number(f.value) || (!lo && !hi)) return "";
   if (lo && hi)
@@ -92,6 +103,11 @@ std::string range_of(const Field& f) {
 }
 
 bool within(const Field& f) {
+  if (has_length_bounds(f)) {
+    for (const std::string_view t : bounded_texts(f.value))
+      if (static_cast<double>(t.size()) < f.spec.min || static_cast<double>(t.size()) > f.spec.max) return false;
+    return true;
+  }
   if (!is_number(f.value)) return true;
   const double v = as_number(f.value);
   if (!std::isfinite(v)) return false;
@@ -126,6 +142,27 @@ bool set_value(const Field& f, std::string_view text) {
         } else if constexpr (std::is_same_v<P, std::string*>) {
           *p = std::string(text);
           return true;
+        } else if constexpr (std::is_same_v<P, TextRef>) {
+          return p.set(text).empty();
+        } else if constexpr (std::is_same_v<P, PathRef>) {
+          if (text.empty()) {
+            if (!p.optional) return false;
+            p.optional->reset();
+          } else if (p.path) {
+            *p.path = std::filesystem::path(text);
+          } else {
+            *p.optional = std::filesystem::path(text);
+          }
+          return true;
+        } else if constexpr (std::is_same_v<P, StringsRef>) {
+          p.list->clear();
+          std::size_t begin = 0;
+          while (begin <= text.size() && !text.empty()) {
+            const std::size_t comma = std::min(text.find(',', begin), text.size());
+            p.list->emplace_back(core::trim(text.substr(begin, comma - begin), kBlanks));
+            begin = comma + 1;
+          }
+          return true;
         } else if constexpr (std::is_same_v<P, bool*>) {
           if (text == "true" || text == "1") *p = true;
           else if (text == "false" || text == "0") *p = false;
@@ -152,7 +189,7 @@ std::string closest_key(const Fields& fields, std::string_view key) {
   const Field* best = nullptr;
   std::size_t best_distance = 0;
   for (const Field& f : fields.list()) {
-    const std::size_t d = edit_distance(key, f.key);
+    const std::size_t d = core::edit_distance(key, f.key);
     if (!best || d < best_distance) {
       best = &f;
       best_distance = d;
@@ -183,15 +220,28 @@ std::string value_text(const Field& field) {
   return std::visit(
       [](const auto& p) -> std::string {
         using P = std::decay_t<decltype(p)>;
-        if constexpr (std::is_same_v<P, EnumRef>) return p.get();
-        else if constexpr (std::is_same_v<P, NumbersRef>) {
+        if constexpr (std::is_same_v<P, EnumRef> || std::is_same_v<P, TextRef>) {
+          return p.get();
+        } else if constexpr (std::is_same_v<P, NumbersRef>) {
           std::string out;
           for (const double v : p.get()) out += (out.empty() ? "" : " ") + format_number(v);
           return out;
-        } else if constexpr (std::is_same_v<P, std::string*>) return *p;
-        else if constexpr (std::is_same_v<P, bool*>) return *p ? "true" : "false";
-        else if constexpr (std::is_same_v<P, double*>) return format_number(*p);
-        else return std::to_string(*p);
+        } else if constexpr (std::is_same_v<P, PathRef>) {
+          if (p.path) return p.path->string();
+          return *p.optional ? (*p.optional)->string() : std::string();
+        } else if constexpr (std::is_same_v<P, StringsRef>) {
+          std::string out;
+          for (const std::string& t : *p.list) out += (out.empty() ? "" : ",") + t;
+          return out;
+        } else if constexpr (std::is_same_v<P, std::string*>) {
+          return *p;
+        } else if constexpr (std::is_same_v<P, bool*>) {
+          return *p ? "true" : "false";
+        } else if constexpr (std::is_same_v<P, double*>) {
+          return format_number(*p);
+        } else {
+          return std::to_string(*p);
+        }
       },
       field.value);
 }
@@ -233,8 +283,10 @@ std::string markdown_table(const Fields& fields) {
   std::string out = "| key | type | unit | range | default | meaning |\n|---|---|---|---|---|---|\n";
   for (const Field& f : fields.list()) {
     std::string value = value_text(f);
-    if (f.value.index() == 0) value = fmt::format("{}", as_number(f.value));  // shortest exact form
-    out += fmt::format("| `{}` | {} | {} | {} | `{}` | {} |\n", f.key, type_name(f.value), f.spec.unit, range_of(f), value,
+    if (std::holds_alternative<double*>(f.value)) value = fmt::format("{}", as_number(f.value));  // shortest exact form
+    const auto* path = std::get_if<PathRef>(&f.value);
+    const std::string shown = path && path->optional && !*path->optional ? "absent" : value.empty() ? "" : "`" + value + "`";
+    out += fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", f.key, type_name(f.value), f.spec.unit, range_of(f), shown,
                        f.spec.doc);
   }
   return out;

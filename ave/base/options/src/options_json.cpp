@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <type_traits>
@@ -14,17 +15,35 @@ namespace {
 
 using nlohmann::json;
 
+// "a string", "an object": what a value is, as the messages say it.
+std::string json_type(const json& j) {
+  if (j.is_null()) return "null";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_array()) return "an array";
+  return "an object";
+}
+
 json value_json(const Field& f) {
   return std::visit(
       [](const auto& p) -> json {
         using P = std::decay_t<decltype(p)>;
-        if constexpr (std::is_same_v<P, EnumRef> || std::is_same_v<P, NumbersRef>) return p.get();
-        else return *p;
+        if constexpr (std::is_same_v<P, EnumRef> || std::is_same_v<P, NumbersRef> || std::is_same_v<P, TextRef>) {
+          return p.get();
+        } else if constexpr (std::is_same_v<P, PathRef>) {
+          if (p.path) return p.path->string();
+          return *p.optional ? json((*p.optional)->string()) : json(nullptr);
+        } else if constexpr (std::is_same_v<P, StringsRef>) {
+          return *p.list;
+        } else {
+          return *p;
+        }
       },
       f.value);
 }
 
-// Where a key sits in the object tree: "a.b.c" -> {"a", "b"} and "c".
+// Where a key sits in the object tree: "a.b.c" -> {"a", "b", "c"}.
 std::vector<std::string> split_key(const std::string& key) {
   std::vector<std::string> parts;
   std::size_t begin = 0;
@@ -34,84 +53,125 @@ std::vector<std::string> split_key(const std::string& key) {
   return parts;
 }
 
+struct Reading {
+  const std::string& source;
+  const std::filesystem::path& base_dir;
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw core::InputError(source, where.empty() ? what : where + ": " + what);
+  }
+};
+
+// False when `v` is a whole number outside T's range.
 template <class T>
-void set_integer(T& out, const json& v, const std::string& where, const std::string& source) {
-  auto fail = [&](const std::string& what) { throw core::InputError(source, where + ": " + what); };
-  if (!v.is_number()) fail(fmt::format("expected an integer, got {}", v.type_name()));
-  if (v.is_number_float()) {
-    const double d = v.get<double>();
-    if (!std::isfinite(d) || std::floor(d) != d) fail(fmt::format("expected an integer, got {}", v.dump()));
-    if (d < static_cast<double>(std::numeric_limits<T>::min()) || d > static_cast<double>(std::numeric_limits<T>::max()))
-      fail(fmt::format("{} is out of range", v.dump()));
-    out = static_cast<T>(d);
-  } else if (v.is_number_unsigned()) {
+bool set_integer(T& out, const json& v, const std::string& where, const Reading& r) {
+  if (!v.is_number()) r.fail(where, fmt::format("expected an integer, got {}", json_type(v)));
+  // Strict types: a JSON number written with a fraction or exponent is not an integer, even 1.0e6.
+  if (v.is_number_float()) r.fail(where, fmt::format("expected an integer, got {}", v.dump()));
+  if (v.is_number_unsigned()) {
     const auto u = v.get<std::uint64_t>();
-    if (u > static_cast<std::uint64_t>(std::numeric_limits<T>::max())) fail(fmt::format("{} is out of range", v.dump()));
+    if (u > static_cast<std::uint64_t>(std::numeric_limits<T>::max())) return false;
     out = static_cast<T>(u);
   } else {
     const auto i = v.get<std::int64_t>();
     if (i < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
         (i > 0 && static_cast<std::uint64_t>(i) > static_cast<std::uint64_t>(std::numeric_limits<T>::max())))
-      fail(fmt::format("{} is out of range", v.dump()));
+      return false;
     out = static_cast<T>(i);
   }
+  return true;
 }
 
-void set_from_json(const Field& f, const json& v, const std::string& where, const std::string& source) {
-  auto fail = [&](const std::string& what) { throw core::InputError(source, where + ": " + what); };
+std::string text_of(const json& v, const std::string& where, const Reading& r) {
+  if (!v.is_string()) r.fail(where, fmt::format("expected a string, got {}", json_type(v)));
+  const auto& s = v.get_ref<const std::string&>();
+  if (s.find('\0') != std::string::npos) r.fail(where, "contains a NUL character");
+  return s;
+}
+
+std::filesystem::path path_of(const json& v, const std::string& where, const Reading& r) {
+  const std::string s = text_of(v, where, r);
+  if (s.empty()) r.fail(where, "must not be empty");
+  std::filesystem::path p(s);
+  if (p.is_relative() && !r.base_dir.empty()) p = r.base_dir / p;
+  return p.lexically_normal();
+}
+
+void set_from_json(const Field& f, const json& v, const std::string& where, const Reading& r) {
+  bool representable = true;
   std::visit(
       [&](const auto& p) {
         using P = std::decay_t<decltype(p)>;
         if constexpr (std::is_same_v<P, EnumRef>) {
-          if (!v.is_string() || !p.set(v.get<std::string>())) fail(fmt::format("expected one of {}, got {}", range_text(f), v.dump()));
+          const std::string s = text_of(v, where, r);
+          if (!p.set(s)) {
+            std::string names;
+            for (const std::string& n : p.names) names += (names.empty() ? "" : "|") + n;
+            r.fail(where, fmt::format("'{}' is not one of {}", s, names));
+          }
+        } else if constexpr (std::is_same_v<P, TextRef>) {
+          if (const std::string why = p.set(text_of(v, where, r)); !why.empty()) r.fail(where, why);
+        } else if constexpr (std::is_same_v<P, PathRef>) {
+          if (v.is_null() && p.optional) p.optional->reset();
+          else if (p.path) *p.path = path_of(v, where, r);
+          else *p.optional = path_of(v, where, r);
+        } else if constexpr (std::is_same_v<P, StringsRef>) {
+          if (!v.is_array()) r.fail(where, fmt::format("expected an array, got {}", json_type(v)));
+          p.list->clear();
+          for (std::size_t i = 0; i < v.size(); ++i) p.list->push_back(text_of(v[i], fmt::format("{}[{}]", where, i), r));
         } else if constexpr (std::is_same_v<P, NumbersRef>) {
           std::vector<double> numbers;
           if (v.is_array())
             for (const json& x : v)
               if (x.is_number() && std::isfinite(x.get<double>())) numbers.push_back(x.get<double>());
           if (!v.is_array() || numbers.size() != v.size() || numbers.size() != p.count)
-            fail(fmt::format("expected an array of {} numbers, got {}", p.count, v.dump()));
+            r.fail(where, fmt::format("expected an array of {} numbers, got {}", p.count, v.dump()));
           p.set(numbers);
         } else if constexpr (std::is_same_v<P, std::string*>) {
-          if (!v.is_string()) fail(fmt::format("expected a string, got {}", v.type_name()));
-          *p = v.get<std::string>();
+          *p = text_of(v, where, r);
         } else if constexpr (std::is_same_v<P, bool*>) {
-          if (!v.is_boolean()) fail(fmt::format("expected true or false, got {}", v.dump()));
+          if (!v.is_boolean()) r.fail(where, fmt::format("expected true or false, got {}", json_type(v)));
           *p = v.get<bool>();
         } else if constexpr (std::is_same_v<P, double*>) {
-          if (!v.is_number()) fail(fmt::format("expected a number, got {}", v.type_name()));
+          if (!v.is_number()) r.fail(where, fmt::format("expected a number, got {}", json_type(v)));
           *p = v.get<double>();
         } else {
-          set_integer(*p, v, where, source);
+          representable = set_integer(*p, v, where, r);
         }
       },
       f.value);
-  if (!in_range(f)) fail(fmt::format("{} is outside {}", v.dump(), range_text(f)));
+  if (representable && in_range(f)) return;
+  const bool text = std::holds_alternative<std::string*>(f.value) || std::holds_alternative<StringsRef>(f.value);
+  if (text && f.spec.min >= 1 && std::holds_alternative<std::string*>(f.value) && std::get<std::string*>(f.value)->empty())
+    r.fail(where, "must not be empty");
+  if (text) r.fail(where, fmt::format("must be {}", range_text(f)));
+  const std::string range = range_text(f);
+  r.fail(where, fmt::format("{} is out of range{}{}", v.dump(), range.empty() ? "" : " " + range,
+                            f.spec.unit.empty() ? "" : " " + std::string(f.spec.unit)));
 }
 
 std::string joined(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
 
 void read_object(Fields& fields, const json& j, const std::string& prefix, const std::string& path,
-                 const std::string& source) {
-  if (!j.is_object())
-    throw core::InputError(source, fmt::format("{}: expected an object, got {}", path.empty() ? "options" : path, j.type_name()));
+                 const std::vector<std::string>& elsewhere, const Reading& r) {
+  if (!j.is_object()) r.fail(path, fmt::format("expected an object, got {}", json_type(j)));
   for (const auto& [name, value] : j.items()) {
     const std::string key = prefix.empty() ? name : prefix + "." + name;
+    if (prefix.empty() && std::find(elsewhere.begin(), elsewhere.end(), name) != elsewhere.end()) continue;
     if (const Field* f = fields.find(key)) {
-      set_from_json(*f, value, joined(path, name), source);
+      set_from_json(*f, value, joined(path, name), r);
       continue;
     }
     bool is_prefix = false;
     for (const Field& f : fields.list())
       if (f.key.rfind(key + ".", 0) == 0) is_prefix = true;
     if (is_prefix) {
-      read_object(fields, value, key, joined(path, name), source);
+      read_object(fields, value, key, joined(path, name), elsewhere, r);
       continue;
     }
     std::string closest = closest_key(fields, key);
     if (!prefix.empty() && closest.rfind(prefix + ".", 0) == 0) closest = closest.substr(prefix.size() + 1);
-    throw core::InputError(source, fmt::format("{}: unknown key{}", joined(path, name),
-                                               closest.empty() ? "" : fmt::format(" (did you mean '{}'?)", closest)));
+    if (closest.find('.') != std::string::npos) closest.clear();  // not a key of this object
+    r.fail(joined(path, name), fmt::format("unknown key{}", closest.empty() ? "" : fmt::format(" (did you mean '{}'?)", closest)));
   }
 }
 
@@ -128,8 +188,9 @@ json to_json(const Fields& fields) {
   return out;
 }
 
-void from_json(Fields& fields, const json& j, const std::string& source, const std::string& path) {
-  read_object(fields, j, "", path, source);
+void from_json(Fields& fields, const json& j, const std::string& source, const std::string& path,
+               const JsonReading& reading) {
+  read_object(fields, j, "", path, reading.elsewhere, Reading{source, reading.base_dir});
 }
 
 } // namespace ave::base::options

@@ -8,6 +8,7 @@
 // Relative paths in the file resolve against the directory of the file; defaults are absolute
 // (the directories the systemd unit creates: /var/lib/aved, /var/log/aved, /run/aved).
 // Parsing only reads the one file: whether paths exist is checked by the parts that open them.
+#include "ave/base/options/options.hpp"
 #include "fusion/clock/clock_model.hpp"
 #include "fusion/tracking/world_tracker.hpp"
 
@@ -42,11 +43,15 @@ struct TcpEndpoint {
   std::string bind = "127.0.0.1";
   std::uint16_t port = 0;                           // 1..65535 (defaults differ per endpoint)
   std::optional<std::filesystem::path> token_file;  // absolute after parsing
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const TcpEndpoint&) const = default;
 };
 
 struct StoreConfig {
   std::filesystem::path path = "/var/lib/aved/ave.sqlite";
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const StoreConfig&) const = default;
 };
 
@@ -58,6 +63,8 @@ struct RecordingConfig {
   Compression compression = Compression::zstd;
   std::uint64_t chunk_bytes = 4ull * 1024 * 1024;  // [kMinChunkBytes, kMaxChunkBytes]
   bool fsync_each_chunk = false;                   // durability vs. SD-card wear/latency
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const RecordingConfig&) const = default;
 };
 
@@ -65,6 +72,8 @@ struct PublishConfig {
   std::filesystem::path socket = "/run/aved/aved.sock";
   std::uint32_t socket_mode = 0660;  // permission bits, <= 0777, never world-writable
   TcpEndpoint tcp{false, "127.0.0.1", 7460, std::nullopt};
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const PublishConfig&) const = default;
 };
 
@@ -92,6 +101,8 @@ struct QueuesConfig {
   std::uint64_t samples_capacity = 65536;             // messages, [16, kMaxSamples]
   std::uint64_t frame_bytes_capacity = 256ull << 20;  // bytes, [kMinFrameBytes, kMaxFrameBytes]
   std::uint64_t subscriber_capacity = 256;            // messages per subscriber, [1, kMaxSubscriber]
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const QueuesConfig&) const = default;
 };
 
@@ -107,6 +118,8 @@ struct DetectionConfig {
   std::vector<std::string> classes;            // labels to keep; empty: every class of the model
   double confidence = 0.25;                    // detector confidence threshold, [0, 1]
   fusion::tracking::TrackerOptions tracker;            // the keys of TrackerOptions::to_json; missing keys keep defaults
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const DetectionConfig& o) const;
 };
 
@@ -213,6 +226,10 @@ struct DaemonConfig {
   QueuesConfig queues;
   SourcesConfig sources;
   std::vector<DeviceConfig> devices;
+
+  // The keys of every section but world, sources and devices (ave/base/options), as JSON paths:
+  // "store.path", "detection.tracker.max_coast_s", ...; docs/CONFIG.md's table is made from it.
+  void visit(base::options::Fields& f);
 
   // The device with this id, or nullptr.
   const DeviceConfig* find_device(std::string_view id) const;

@@ -15,9 +15,11 @@
 // that struct lives. Nothing here has state of its own.
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <initializer_list>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -29,7 +31,8 @@ namespace ave::base::options {
 // What a visit says of one option besides its key and member.
 struct Spec {
   std::string_view unit;                                      // "" for a dimensionless value
-  double min = -std::numeric_limits<double>::infinity();      // range of a number: [min, max]
+  // Range of a number: [min, max]; of a text or each text of a list: its length in characters.
+  double min = -std::numeric_limits<double>::infinity();
   double max = std::numeric_limits<double>::infinity();
   std::string_view doc;                                       // one line: what it does
   bool above_min = false;                                     // true: min itself is excluded
@@ -51,8 +54,27 @@ struct NumbersRef {
   std::size_t count = 0;
 };
 
-using ValueRef =
-    std::variant<double*, std::int64_t*, int*, std::uint32_t*, std::size_t*, bool*, std::string*, EnumRef, NumbersRef>;
+// A path. In JSON, a relative path is resolved against the reading's base folder (the
+// configuration file's); an optional one may be null (absent). Never empty.
+struct PathRef {
+  std::filesystem::path* path = nullptr;                   // exactly one of the two is set
+  std::optional<std::filesystem::path>* optional = nullptr;
+};
+
+// A value with a text form of its own (an octal mode, say), reached through a getter and a setter
+// that says why a text is not a value ("" when it is). JSON: a string.
+struct TextRef {
+  std::function<std::string()> get;
+  std::function<std::string(std::string_view)> set;
+};
+
+// A list of texts. Text form: the texts separated by commas; JSON: an array of strings.
+struct StringsRef {
+  std::vector<std::string>* list = nullptr;
+};
+
+using ValueRef = std::variant<double*, std::int64_t*, int*, std::uint32_t*, std::uint16_t*, std::size_t*, bool*,
+                              std::string*, EnumRef, NumbersRef, PathRef, TextRef, StringsRef>;
 
 struct Field {
   std::string key;  // "name", or "prefix.name" for a nested struct's member
@@ -67,13 +89,28 @@ public:
   Fields& add(std::string_view key, std::int64_t& v, Spec spec = {}) { return push(key, &v, spec); }
   Fields& add(std::string_view key, int& v, Spec spec = {}) { return push(key, &v, spec); }
   Fields& add(std::string_view key, std::uint32_t& v, Spec spec = {}) { return push(key, &v, spec); }
+  Fields& add(std::string_view key, std::uint16_t& v, Spec spec = {}) { return push(key, &v, spec); }
   Fields& add(std::string_view key, std::size_t& v, Spec spec = {}) { return push(key, &v, spec); }
+  Fields& add(std::string_view key, std::filesystem::path& v, Spec spec = {}) { return push(key, PathRef{&v, nullptr}, spec); }
+  Fields& add(std::string_view key, std::optional<std::filesystem::path>& v, Spec spec = {}) {
+    return push(key, PathRef{nullptr, &v}, spec);
+  }
+  Fields& add(std::string_view key, std::vector<std::string>& v, Spec spec = {}) { return push(key, StringsRef{&v}, spec); }
+  Fields& add_text(std::string_view key, std::function<std::string()> get, std::function<std::string(std::string_view)> set,
+                   Spec spec = {}) {
+    return push(key, TextRef{std::move(get), std::move(set)}, spec);
+  }
   Fields& add(std::string_view key, bool& v, Spec spec = {}) { return push(key, &v, spec); }
   Fields& add(std::string_view key, std::string& v, Spec spec = {}) { return push(key, &v, spec); }
 
   template <class E>
   Fields& add_enum(std::string_view key, E& v, std::initializer_list<std::pair<E, std::string_view>> names,
                    Spec spec = {}) {
+    return add_enum_of(key, v, names, spec);
+  }
+  // The same with the names in any range of (E, name) pairs (a table the module keeps anyway).
+  template <class E, class Names>
+  Fields& add_enum_of(std::string_view key, E& v, const Names& names, Spec spec = {}) {
     std::vector<std::pair<E, std::string>> table;
     EnumRef ref;
     for (const auto& [value, name] : names) {
@@ -163,13 +200,19 @@ std::string value_text(const Field& field);
 // now) and meaning. docs/ embeds these tables; a test keeps them equal to this output.
 std::string markdown_table(const Fields& fields);
 
-// The same for a struct: its values printed, parsed, range-checked, tabulated.
-template <class Options>
-std::string to_text(const Options& o) {
+// `use(fields)` on the fields of a copy of `o` (a visit needs a mutable struct).
+template <class Options, class Use>
+auto with_fields(const Options& o, Use&& use) {
   Options copy = o;
   Fields f;
   copy.visit(f);
-  return to_text(f);
+  return use(f);
+}
+
+// The same for a struct: its values printed, parsed, range-checked, tabulated.
+template <class Options>
+std::string to_text(const Options& o) {
+  return with_fields(o, [](const Fields& f) { return to_text(f); });
 }
 
 template <class Options>
@@ -183,18 +226,12 @@ Options from_text(const std::string& text, const std::string& source) {
 
 template <class Options>
 std::string range_problem(const Options& o) {
-  Options copy = o;
-  Fields f;
-  copy.visit(f);
-  return range_problem(f);
+  return with_fields(o, [](const Fields& f) { return range_problem(f); });
 }
 
 template <class Options>
 std::string markdown_table(const Options& o) {
-  Options copy = o;
-  Fields f;
-  copy.visit(f);
-  return markdown_table(f);
+  return with_fields(o, [](const Fields& f) { return markdown_table(f); });
 }
 
 } // namespace ave::base::options

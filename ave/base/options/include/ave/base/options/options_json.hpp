@@ -7,7 +7,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <string>
+#include <vector>
 
 namespace ave::base::options {
 
@@ -18,14 +20,19 @@ nlohmann::json to_json(const Fields& fields);
 // being where `j` sits in a larger document, "" for none) for a key the fields do not have (with
 // the closest one), a value of the wrong JSON type, an integer that is not whole or out of the
 // type's range, or a number outside the field's range.
-void from_json(Fields& fields, const nlohmann::json& j, const std::string& source, const std::string& path = "");
+//
+// `reading.base_dir`: what relative paths are resolved against (none when empty);
+// `reading.elsewhere`: keys of `j` itself that another reader takes (skipped here).
+struct JsonReading {
+  std::filesystem::path base_dir;
+  std::vector<std::string> elsewhere;
+};
+void from_json(Fields& fields, const nlohmann::json& j, const std::string& source, const std::string& path = "",
+               const JsonReading& reading = {});
 
 template <class Options>
 nlohmann::json to_json(const Options& o) {
-  Options copy = o;
-  Fields f;
-  copy.visit(f);
-  return to_json(f);
+  return with_fields(o, [](const Fields& f) { return to_json(f); });
 }
 
 } // namespace ave::base::options
