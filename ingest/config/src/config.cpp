@@ -69,15 +69,7 @@ constexpr EnumNames<Facing, 2> kFacings{{{{Facing::back, "back"}, {Facing::front
 // ---------------------------------------------------------------------------------------------
 // Reading with key paths
 
-
-std::string type_name(const json& j) {
-  if (j.is_null()) return "null";
-  if (j.is_boolean()) return "a boolean";
-  if (j.is_number()) return "a number";
-  if (j.is_string()) return "a string";
-  if (j.is_array()) return "an array";
-  return "an object";
-}
+std::string type_name(const json& j) { return base::options::json_type(j); }
 
 struct Ctx {
   std::string source;

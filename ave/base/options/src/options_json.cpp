@@ -15,16 +15,6 @@ namespace {
 
 using nlohmann::json;
 
-// "a string", "an object": what a value is, as the messages say it.
-std::string json_type(const json& j) {
-  if (j.is_null()) return "null";
-  if (j.is_boolean()) return "a boolean";
-  if (j.is_number()) return "a number";
-  if (j.is_string()) return "a string";
-  if (j.is_array()) return "an array";
-  return "an object";
-}
-
 json value_json(const Field& f) {
   return std::visit(
       [](const auto& p) -> json {
@@ -176,6 +166,15 @@ void read_object(Fields& fields, const json& j, const std::string& prefix, const
 }
 
 } // namespace
+
+std::string json_type(const json& j) {
+  if (j.is_null()) return "null";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_array()) return "an array";
+  return "an object";
+}
 
 json to_json(const Fields& fields) {
   json out = json::object();

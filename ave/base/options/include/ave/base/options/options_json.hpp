@@ -15,6 +15,10 @@ namespace ave::base::options {
 
 nlohmann::json to_json(const Fields& fields);
 
+// What a JSON value is, as error messages say it: "null", "a boolean", "a number", "a string",
+// "an array", "an object".
+std::string json_type(const nlohmann::json& j);
+
 // Sets the fields `j` names; keys it leaves out keep their value. Throws
 // ave::base::core::InputError naming `source` and the key's path ("<path>.<key>: ...", `path`
 // being where `j` sits in a larger document, "" for none) for a key the fields do not have (with
