@@ -743,7 +743,6 @@ DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& 
 
   DaemonConfig c;
   c.source = source;
-  c.detection.enabled = false;
   {
     base::options::Fields fields;
     c.visit(fields);
