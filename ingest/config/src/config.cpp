@@ -67,9 +67,7 @@ constexpr EnumNames<Platform, 3> kPlatforms{
 constexpr EnumNames<Facing, 2> kFacings{{{{Facing::back, "back"}, {Facing::front, "front"}}}};
 
 // ---------------------------------------------------------------------------------------------
-// Reading with key paths
-
-std::string type_name(const json& j) { return base::options::json_type(j); }
+// Reporting with key paths
 
 struct Ctx {
   std::string source;
@@ -78,150 +76,6 @@ struct Ctx {
     throw base::core::InputError(source, path.empty() ? what : fmt::format("{}: {}", path, what));
   }
 };
-
-// An object being read: every key must be taken by one of the readers, finish() reports the rest.
-class Obj {
-public:
-  Obj(const Ctx& ctx, const json& j, std::string path) : ctx_(ctx), j_(j), path_(std::move(path)) {
-    if (!j.is_object()) ctx_.fail(path_, fmt::format("expected an object, got {}", type_name(j)));
-  }
-
-  const std::string& path() const { return path_; }
-  const Ctx& ctx() const { return ctx_; }
-  std::string sub(std::string_view key) const {
-    return path_.empty() ? std::string(key) : fmt::format("{}.{}", path_, key);
-  }
-  bool has(std::string_view key) const { return j_.contains(std::string(key)); }
-
-  // The value of `key`, or nullptr when absent. Marks the key as known.
-  const json* get(std::string_view key) {
-    known_.emplace_back(key);
-    const auto it = j_.find(std::string(key));
-    return it == j_.end() ? nullptr : &*it;
-  }
-
-  void boolean(std::string_view key, bool& out) {
-    if (const json* v = get(key)) {
-      if (!v->is_boolean()) ctx_.fail(sub(key), fmt::format("expected true or false, got {}", type_name(*v)));
-      out = v->get<bool>();
-    }
-  }
-
-  std::string string_value(std::string_view key, const json& v, std::size_t max_len = 4096) const {
-    if (!v.is_string()) ctx_.fail(sub(key), fmt::format("expected a string, got {}", type_name(v)));
-    const auto& s = v.get_ref<const std::string&>();
-    if (s.size() > max_len) ctx_.fail(sub(key), fmt::format("longer than {} characters", max_len));
-    if (s.find('\0') != std::string::npos) ctx_.fail(sub(key), "contains a NUL character");
-    return s;
-  }
-
-  void string(std::string_view key, std::string& out, bool allow_empty = false) {
-    if (const json* v = get(key)) {
-      out = string_value(key, *v);
-      if (!allow_empty && out.empty()) ctx_.fail(sub(key), "must not be empty");
-    }
-  }
-
-  std::string required_string(std::string_view key) {
-    if (!has(key)) ctx_.fail(sub(key), "is required");
-    std::string s;
-    string(key, s);
-    return s;
-  }
-
-  template <typename E, std::size_t N>
-  void enumeration(std::string_view key, const EnumNames<E, N>& names, E& out) {
-    if (const json* v = get(key)) {
-      const std::string s = string_value(key, *v);
-      const auto e = names.find(s);
-      if (!e) ctx_.fail(sub(key), fmt::format("'{}' is not one of {}", s, names.list()));
-      out = *e;
-    }
-  }
-
-  // A path; relative ones resolve against the configuration file's directory.
-  void path(std::string_view key, fs::path& out) {
-    if (const json* v = get(key)) out = resolve(key, *v);
-  }
-  void path(std::string_view key, std::optional<fs::path>& out) {
-    if (const json* v = get(key)) out = resolve(key, *v);
-  }
-
-  void integer(std::string_view key, std::int64_t lo, std::int64_t hi, std::int64_t& out, std::string_view unit = "") {
-    if (const json* v = get(key)) {
-      const std::string u = unit.empty() ? "" : fmt::format(" {}", unit);
-      bool ok = v->is_number_integer() || v->is_number_unsigned();
-      std::int64_t x = 0;
-      if (ok && v->is_number_unsigned() &&
-          v->get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
-        ctx_.fail(sub(key), fmt::format("{} is out of range [{}, {}]{}", v->get<std::uint64_t>(), lo, hi, u));
-      if (ok) x = v->get<std::int64_t>();
-      if (!ok) ctx_.fail(sub(key), fmt::format("expected an integer, got {}", v->is_number() ? base::core::json_text(*v) : type_name(*v)));
-      if (x < lo || x > hi) ctx_.fail(sub(key), fmt::format("{} is out of range [{}, {}]{}", x, lo, hi, u));
-      out = x;
-    }
-  }
-  template <typename T>
-  void integer_as(std::string_view key, std::int64_t lo, std::int64_t hi, T& out, std::string_view unit = "") {
-    std::int64_t x = static_cast<std::int64_t>(out);
-    integer(key, lo, hi, x, unit);
-    out = static_cast<T>(x);
-  }
-
-  void number(std::string_view key, double lo, double hi, double& out, std::string_view unit = "") {
-    if (const json* v = get(key)) out = number_value(sub(key), *v, lo, hi, unit);
-  }
-  double number_value(const std::string& where, const json& v, double lo, double hi, std::string_view unit = "") const {
-    if (!v.is_number()) ctx_.fail(where, fmt::format("expected a number, got {}", type_name(v)));
-    const double x = v.get<double>();
-    if (!std::isfinite(x) || x < lo || x > hi)
-      ctx_.fail(where, fmt::format("{} is out of range [{}, {}]{}", base::core::json_text(v), lo, hi,
-                                   unit.empty() ? "" : fmt::format(" {}", unit)));
-    return x;
-  }
-
-  // Reports the first key no reader asked for, with the nearest known key as a hint.
-  void finish() const {
-    for (const auto& [key, value] : j_.items()) {
-      if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
-      std::string hint;
-      std::size_t best = 3;  // only suggest near misses
-      for (const auto& k : known_) {
-        const std::size_t d = base::core::edit_distance(key, k);
-        if (d < best) {
-          best = d;
-          hint = fmt::format(" (did you mean '{}'?)", k);
-        }
-      }
-      std::string known_list;
-      for (const auto& k : known_) known_list += (known_list.empty() ? "" : ", ") + k;
-      ctx_.fail(sub(key), fmt::format("unknown key{}; known keys here: {}", hint, known_list));
-    }
-  }
-
-private:
-  fs::path resolve(std::string_view key, const json& v) const {
-    const std::string s = string_value(key, v);
-    if (s.empty()) ctx_.fail(sub(key), "must not be empty");
-    fs::path p(s);
-    if (p.is_relative()) p = ctx_.base_dir / p;
-    return p.lexically_normal();
-  }
-
-  const Ctx& ctx_;
-  const json& j_;
-  std::string path_;
-  std::vector<std::string> known_;
-};
-
-// The elements of an array under `key` (absent: empty), at most `max` of them.
-const json* array_of(Obj& o, std::string_view key, std::size_t max) {
-  const json* v = o.get(key);
-  if (!v) return nullptr;
-  if (!v->is_array()) o.ctx().fail(o.sub(key), fmt::format("expected an array, got {}", type_name(*v)));
-  if (v->size() > max) o.ctx().fail(o.sub(key), fmt::format("{} entries; at most {} are allowed", v->size(), max));
-  return v;
-}
 
 std::string index_path(const std::string& base, std::size_t i) { return fmt::format("{}[{}]", base, i); }
 
@@ -277,278 +131,6 @@ void check_tcp(const Ctx& ctx, const std::string& where, const TcpEndpoint& ep) 
                                           ep.bind));
 }
 
-void read_tcp(Obj& parent, std::string_view key, TcpEndpoint& ep) {
-  const json* v = parent.get(key);
-  if (!v) return;
-  base::options::Fields fields;
-  ep.visit(fields);
-  base::options::from_json(fields, *v, parent.ctx().source, parent.sub(key), {parent.ctx().base_dir, {}});
-  check_tcp(parent.ctx(), parent.sub(key), ep);
-}
-
-void read_rotation(const Ctx& ctx, const std::string& where, const json& v, std::array<double, 9>& R) {
-  if (!v.is_array()) ctx.fail(where, fmt::format("expected 9 numbers, got {}", type_name(v)));
-  if (v.size() != 9) ctx.fail(where, fmt::format("expected 9 numbers, got {}", v.size()));
-  for (std::size_t i = 0; i < 9; ++i) {
-    if (!v[i].is_number()) ctx.fail(index_path(where, i), fmt::format("expected a number, got {}", type_name(v[i])));
-    R[i] = v[i].get<double>();
-    if (!std::isfinite(R[i])) ctx.fail(index_path(where, i), "not a finite number");
-  }
-  // Orthonormal rows (R R^T = I) and det +1: a reflection would mirror every projected image.
-  double worst = 0.0;
-  for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) {
-      double dot = 0.0;
-      for (int k = 0; k < 3; ++k) dot += R[static_cast<std::size_t>(3 * a + k)] * R[static_cast<std::size_t>(3 * b + k)];
-      worst = std::max(worst, std::abs(dot - (a == b ? 1.0 : 0.0)));
-    }
-  if (worst > 1e-6)
-    ctx.fail(where, fmt::format("not a rotation: |R R^T - I| reaches {:.3g} (> 1e-6)", worst));
-  const double det = R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6]) +
-                     R[2] * (R[3] * R[7] - R[4] * R[6]);
-  if (det < 0.0) ctx.fail(where, fmt::format("a reflection, not a rotation (det = {:.6g}, must be +1)", det));
-}
-
-Extrinsics read_extrinsics(Obj& parent, const json& v, std::optional<Platform> platform) {
-  Obj o(parent.ctx(), v, parent.sub("extrinsics"));
-  Extrinsics e;
-  const bool matrix = o.has("R_B_C") || o.has("t_B_C_m");
-  const bool android = o.has("android");
-  const bool ios = o.has("ios");
-  if (static_cast<int>(matrix) + static_cast<int>(android) + static_cast<int>(ios) != 1) {
-    // Let a misspelt key be reported as such rather than as a missing form.
-    for (const char* k : {"R_B_C", "t_B_C_m", "android", "ios"}) (void)o.get(k);
-    o.finish();
-    o.ctx().fail(o.path(), "give exactly one of {\"R_B_C\", \"t_B_C_m\"}, {\"android\": ...} or {\"ios\": ...}");
-  }
-  if (matrix) {
-    const json* r = o.get("R_B_C");
-    if (!r) o.ctx().fail(o.sub("R_B_C"), "is required with t_B_C_m");
-    read_rotation(o.ctx(), o.sub("R_B_C"), *r, e.R_B_C);
-    if (const json* t = o.get("t_B_C_m")) {
-      if (!t->is_array() || t->size() != 3)
-        o.ctx().fail(o.sub("t_B_C_m"), t->is_array() ? fmt::format("expected 3 numbers, got {}", t->size())
-                                                      : fmt::format("expected 3 numbers, got {}", type_name(*t)));
-      for (std::size_t i = 0; i < 3; ++i)
-        e.t_B_C_m[i] = o.number_value(index_path(o.sub("t_B_C_m"), i), (*t)[i], -100.0, 100.0, "m");
-    }
-  } else {
-    const std::string_view key = android ? "android" : "ios";
-    const Platform p = android ? Platform::android : Platform::ios;
-    if (platform && *platform != p)
-      o.ctx().fail(o.sub(key), fmt::format("the device's platform is {}", to_string(*platform)));
-    Obj m(o.ctx(), *o.get(key), o.sub(key));
-    PhoneMount mount;
-    mount.platform = p;
-    m.enumeration("facing", kFacings, mount.facing);
-    if (const json* r = m.get("screen_rotation")) {
-      if (!r->is_number_integer() || (r->get<std::int64_t>() % 90) != 0 || r->get<std::int64_t>() < 0 ||
-          r->get<std::int64_t>() > 270)
-        m.ctx().fail(m.sub("screen_rotation"), fmt::format("{} is not one of 0, 90, 180, 270", base::core::json_text(*r)));
-      mount.screen_rotation_deg = r->get<int>();
-    }
-    m.finish();
-    e.mount = mount;
-    e.R_B_C = phone_R_B_C(mount.facing, mount.screen_rotation_deg);
-  }
-  o.finish();
-  return e;
-}
-
-Intrinsics read_intrinsics(Obj& parent, const json& v) {
-  Obj o(parent.ctx(), v, parent.sub("intrinsics"));
-  Intrinsics k;
-  for (const char* key : {"width_px", "height_px", "fx_px", "fy_px", "cx_px", "cy_px"})
-    if (!o.has(key)) o.ctx().fail(o.sub(key), "is required");
-  o.integer_as("width_px", 1, 65535, k.width_px, "px");
-  o.integer_as("height_px", 1, 65535, k.height_px, "px");
-  o.number("fx_px", 1e-3, 1e6, k.fx_px, "px");
-  o.number("fy_px", 1e-3, 1e6, k.fy_px, "px");
-  o.number("cx_px", 0.0, k.width_px, k.cx_px, "px");
-  o.number("cy_px", 0.0, k.height_px, k.cy_px, "px");
-  o.number("k1", -10.0, 10.0, k.k1);
-  o.number("k2", -10.0, 10.0, k.k2);
-  o.finish();
-  return k;
-}
-
-// The clock keys are ClockModelOptions' own list (visit), so the fusion module stays the one place
-// that knows their types and ranges.
-fusion::clock::ClockModelOptions read_clock(Obj& parent, const json& v) {
-  fusion::clock::ClockModelOptions c;
-  base::options::Fields fields;
-  c.visit(fields);
-  base::options::from_json(fields, v, parent.ctx().source, parent.sub("clock"));
-  try {
-    c.validate();
-  } catch (const std::invalid_argument& e) {
-    parent.ctx().fail(parent.sub("clock"), e.what());
-  }
-  return c;
-}
-
-bool kind_has_imu(DeviceKind k) { return k == DeviceKind::phone || k == DeviceKind::rig || k == DeviceKind::imu; }
-
-DeviceConfig read_device(const Ctx& ctx, const json& v, const std::string& where) {
-  Obj o(ctx, v, where);
-  DeviceConfig d;
-  d.id = o.required_string("id");
-  if (d.id.size() > 256 || !printable(d.id)) ctx.fail(o.sub("id"), "must be 1..256 printable characters");
-  if (!o.has("kind")) ctx.fail(o.sub("kind"), fmt::format("is required ({})", kKinds.list()));
-  o.enumeration("kind", kKinds, d.kind);
-  Platform p = Platform::android;
-  if (o.has("platform")) {
-    o.enumeration("platform", kPlatforms, p);
-    d.platform = p;
-  } else {
-    o.get("platform");
-    if (d.kind == DeviceKind::phone) ctx.fail(o.sub("platform"), "is required for a phone (android|ios)");
-    if (d.kind == DeviceKind::rig) d.platform = Platform::rig;
-  }
-  if (d.kind == DeviceKind::phone && d.platform == Platform::rig)
-    ctx.fail(o.sub("platform"), "a phone's platform is android or ios");
-  d.fusion_group = d.id;
-  o.string("fusion_group", d.fusion_group);
-  if (d.fusion_group.size() > 256 || !printable(d.fusion_group))
-    ctx.fail(o.sub("fusion_group"), "must be 1..256 printable characters");
-  d.imu = kind_has_imu(d.kind);
-  o.boolean("imu", d.imu);
-  if (const json* e = o.get("extrinsics")) d.extrinsics = read_extrinsics(o, *e, d.platform);
-  if (const json* k = o.get("intrinsics")) d.intrinsics = read_intrinsics(o, *k);
-  if (const json* c = o.get("clock")) d.clock = read_clock(o, *c);
-  o.finish();
-  return d;
-}
-
-std::string read_device_id(Obj& o) {
-  std::string id = o.required_string("device_id");
-  if (id.size() > 256 || !printable(id)) o.ctx().fail(o.sub("device_id"), "must be 1..256 printable characters");
-  return id;
-}
-
-void read_sources(Obj& root, SourcesConfig& s) {
-  const json* v = root.get("sources");
-  if (!v) return;
-  Obj o(root.ctx(), *v, "sources");
-  read_tcp(o, "tcp", s.tcp);
-  if (const json* a = o.get("aoa")) {
-    Obj ao(o.ctx(), *a, o.sub("aoa"));
-    ao.boolean("enabled", s.aoa.enabled);
-    if (const json* ids = array_of(ao, "vendor_ids", 64)) {
-      s.aoa.vendor_ids.clear();
-      for (std::size_t i = 0; i < ids->size(); ++i) {
-        const std::string where = index_path(ao.sub("vendor_ids"), i);
-        const json& x = (*ids)[i];
-        const bool hex4 = x.is_string() && x.get_ref<const std::string&>().size() == 4 &&
-                          std::all_of(x.get_ref<const std::string&>().begin(), x.get_ref<const std::string&>().end(),
-                                      [](char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; });
-        if (!hex4) ao.ctx().fail(where, fmt::format("expected a 4-digit hex USB vendor id like \"18d1\", got {}", base::core::json_text(x)));
-        const auto id = static_cast<std::uint16_t>(std::stoul(x.get<std::string>(), nullptr, 16));
-        if (std::find(s.aoa.vendor_ids.begin(), s.aoa.vendor_ids.end(), id) != s.aoa.vendor_ids.end())
-          ao.ctx().fail(where, fmt::format("vendor id {:04x} is listed twice", id));
-        s.aoa.vendor_ids.push_back(id);
-      }
-    }
-    ao.finish();
-  }
-  if (const json* h = o.get("hid")) {
-    Obj ho(o.ctx(), *h, o.sub("hid"));
-    ho.boolean("enabled", s.hid_enabled);
-    ho.finish();
-  }
-  if (const json* list = array_of(o, "v4l2", DaemonConfig::kMaxListEntries)) {
-    for (std::size_t i = 0; i < list->size(); ++i) {
-      Obj e(o.ctx(), (*list)[i], index_path(o.sub("v4l2"), i));
-      V4l2Source src;
-      src.device_id = read_device_id(e);
-      if (!e.has("path")) e.ctx().fail(e.sub("path"), "is required (e.g. /dev/video0)");
-      const json* pv = e.get("path");
-      src.path = e.string_value("path", *pv);
-      if (!src.path.is_absolute()) e.ctx().fail(e.sub("path"), "must be an absolute device path");
-      e.integer_as("width_px", 1, 16384, src.width_px, "px");
-      e.integer_as("height_px", 1, 16384, src.height_px, "px");
-      e.number("fps", 1e-3, 1000.0, src.fps, "Hz");
-      e.string("format", src.format);
-      if (src.format.size() != 4 || !printable(src.format))
-        e.ctx().fail(e.sub("format"), fmt::format("'{}' is not a fourcc (4 printable characters, e.g. MJPG, YUYV)", src.format));
-      e.finish();
-      s.v4l2.push_back(std::move(src));
-    }
-  }
-  if (const json* list = array_of(o, "libcamera", DaemonConfig::kMaxListEntries)) {
-    for (std::size_t i = 0; i < list->size(); ++i) {
-      Obj e(o.ctx(), (*list)[i], index_path(o.sub("libcamera"), i));
-      LibcameraSource src;
-      src.device_id = read_device_id(e);
-      src.camera = e.required_string("camera");
-      e.integer_as("width_px", 1, 16384, src.width_px, "px");
-      e.integer_as("height_px", 1, 16384, src.height_px, "px");
-      e.finish();
-      s.libcamera.push_back(std::move(src));
-    }
-  }
-  if (const json* list = array_of(o, "gpsd", DaemonConfig::kMaxListEntries)) {
-    for (std::size_t i = 0; i < list->size(); ++i) {
-      Obj e(o.ctx(), (*list)[i], index_path(o.sub("gpsd"), i));
-      GpsdSource src;
-      src.device_id = read_device_id(e);
-      e.string("host", src.host);
-      if (!valid_host_name(src.host)) e.ctx().fail(e.sub("host"), fmt::format("'{}' is not a host name or address", src.host));
-      e.integer_as("port", 1, 65535, src.port);
-      e.finish();
-      s.gpsd.push_back(std::move(src));
-    }
-  }
-  o.finish();
-
-  // One id, one stream: two sources claiming the same device id would interleave in one estimator.
-  std::vector<std::pair<std::string, std::string>> seen;
-  auto claim = [&](const std::string& id, const std::string& where) {
-    for (const auto& [other, other_where] : seen)
-      if (other == id) root.ctx().fail(where, fmt::format("device_id '{}' is already used by {}", id, other_where));
-    seen.emplace_back(id, where);
-  };
-  for (std::size_t i = 0; i < s.v4l2.size(); ++i) claim(s.v4l2[i].device_id, index_path("sources.v4l2", i) + ".device_id");
-  for (std::size_t i = 0; i < s.libcamera.size(); ++i)
-    claim(s.libcamera[i].device_id, index_path("sources.libcamera", i) + ".device_id");
-  for (std::size_t i = 0; i < s.gpsd.size(); ++i) claim(s.gpsd[i].device_id, index_path("sources.gpsd", i) + ".device_id");
-}
-
-void read_world(Obj& root, WorldConfig& world) {
-  const json* v = root.get("world");
-  if (!v) return;
-  Obj o(root.ctx(), *v, "world");
-  const bool cache = o.has("cache") || o.has("name");
-  const bool anchor = o.has("anchor");
-  if (cache == anchor) {
-    for (const char* k : {"cache", "name", "anchor"}) (void)o.get(k);
-    o.finish();
-    o.ctx().fail("world", "give either {\"cache\": ..., \"name\": ...} or {\"anchor\": ...}");
-  }
-  if (cache) {
-    WorldCache w;
-    if (!o.has("cache")) o.ctx().fail(o.sub("cache"), "is required with name");
-    o.path("cache", w.cache);
-    if (w.cache.extension() != ".aveworld")
-      o.ctx().fail(o.sub("cache"), fmt::format("'{}' is not an .aveworld file", w.cache.string()));
-    w.name = w.cache.stem().string();
-    o.string("name", w.name);
-    if (w.name.size() > 256 || !printable(w.name)) o.ctx().fail(o.sub("name"), "must be 1..256 printable characters");
-    world = w;
-  } else {
-    Obj a(o.ctx(), *o.get("anchor"), o.sub("anchor"));
-    WorldAnchor w;
-    for (const char* key : {"lat_deg", "lon_deg"})
-      if (!a.has(key)) a.ctx().fail(a.sub(key), "is required");
-    a.number("lat_deg", -90.0, 90.0, w.lat_deg, "deg");
-    a.number("lon_deg", -180.0, 180.0, w.lon_deg, "deg");
-    a.number("h_msl_m", -500.0, 9000.0, w.h_msl_m, "m");
-    a.finish();
-    world = w;
-  }
-  o.finish();
-}
-
 // Duplicate keys are typos too; nlohmann::json keeps the last silently, so the parser callback
 // tracks each open object's keys and the path to it.
 class DuplicateKeyCheck {
@@ -594,7 +176,6 @@ private:
   std::vector<Frame> frames_;
 };
 
-json path_json(const fs::path& p) { return p.string(); }
 
 std::string octal_mode_problem(std::string_view s, std::uint32_t& mode) {
   const bool octal = (s.size() == 3 || (s.size() == 4 && s[0] == '0')) &&
@@ -606,6 +187,53 @@ std::string octal_mode_problem(std::string_view s, std::uint32_t& mode) {
   mode = m;
   return "";
 }
+
+// Identifiers (device ids, fusion groups, world names): what logs, topics and the store key on.
+std::string id_problem(std::string_view s) {
+  if (s.empty()) return "must not be empty";
+  if (s.size() > 256 || !printable(std::string(s))) return "must be 1..256 printable characters";
+  return "";
+}
+
+base::options::Fields& add_id(base::options::Fields& f, std::string_view key, std::string& id, base::options::Spec spec) {
+  return f.add_text(
+      key, [&id] { return id; },
+      [&id](std::string_view s) {
+        std::string why = id_problem(s);
+        if (why.empty()) id = std::string(s);
+        return why;
+      },
+      spec);
+}
+
+// Orthonormal rows (R R^T = I) and det +1: a reflection would mirror every projected image.
+std::string rotation_problem(const std::array<double, 9>& R) {
+  double worst = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      double dot = 0.0;
+      for (int k = 0; k < 3; ++k) dot += R[static_cast<std::size_t>(3 * a + k)] * R[static_cast<std::size_t>(3 * b + k)];
+      worst = std::max(worst, std::abs(dot - (a == b ? 1.0 : 0.0)));
+    }
+  if (worst > 1e-6) return fmt::format("not a rotation: |R R^T - I| reaches {:.3g} (> 1e-6)", worst);
+  const double det = R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6]) +
+                     R[2] * (R[3] * R[7] - R[4] * R[6]);
+  if (det < 0.0) return fmt::format("a reflection, not a rotation (det = {:.6g}, must be +1)", det);
+  return "";
+}
+
+bool kind_has_imu(DeviceKind k) { return k == DeviceKind::phone || k == DeviceKind::rig || k == DeviceKind::imu; }
+
+template <std::size_t N>
+base::options::Fields& add_array(base::options::Fields& f, std::string_view key, std::array<double, N>& a,
+                                 base::options::Spec spec) {
+  return f.add_numbers(
+      key, N, [&a] { return std::vector<double>(a.begin(), a.end()); },
+      [&a](const std::vector<double>& v) { std::copy(v.begin(), v.end(), a.begin()); }, spec);
+}
+
+constexpr std::size_t kMaxVendorIds = 64;
+constexpr std::size_t kMaxClasses = 1000;
 
 } // namespace
 
@@ -656,9 +284,159 @@ void DetectionConfig::visit(base::options::Fields& f) {
       .add("model", model, {.doc = "detector model (.weights with .cfg, .cfg or .onnx); default models.detector, else HOG"})
       .add("workers", workers, {.unit = "threads", .min = 1, .max = kMaxWorkers, .doc = "detector threads"})
       .add("queue_capacity", queue_capacity, {.unit = "frames", .min = 1, .max = kMaxQueue, .doc = "frames waiting for a worker"})
-      .add("classes", classes, {.doc = "labels to keep (1..256 printable characters each, no duplicates); empty: every class"})
+      .add_texts(
+          "classes", [this] { return classes; }, [this] { classes.clear(); },
+          [this](std::string_view label) -> std::string {
+            if (label.empty() || label.size() > 256 || !printable(std::string(label))) return "must be 1..256 printable characters";
+            if (std::find(classes.begin(), classes.end(), label) != classes.end()) return fmt::format("'{}' is listed twice", label);
+            if (classes.size() >= kMaxClasses) return fmt::format("at most {} classes are allowed", kMaxClasses);
+            classes.emplace_back(label);
+            return "";
+          },
+          {.doc = "labels to keep (≤ 1000, each 1..256 printable characters, no duplicates); empty: every class"})
       .add("confidence", confidence, {.min = 0, .max = 1, .doc = "detector confidence threshold"})
       .nest("tracker", tracker);
+}
+
+void WorldCache::visit(base::options::Fields& f) {
+  f.add("cache", cache, {.doc = "a prebuilt world: an .aveworld file (ave world build)", .required = true});
+  add_id(f, "name", name, {.doc = "the world's name (1..256 printable characters); default: the file name without extension"});
+}
+
+void WorldAnchor::visit(base::options::Fields& f) {
+  f.add("lat_deg", lat_deg, {.unit = "deg", .min = -90, .max = 90, .doc = "latitude of W's origin, WGS84", .required = true})
+      .add("lon_deg", lon_deg, {.unit = "deg", .min = -180, .max = 180, .doc = "longitude of W's origin", .required = true})
+      .add("h_msl_m", h_msl_m, {.unit = "m", .min = -500, .max = 9000, .doc = "orthometric (EGM96) height of W's origin"});
+}
+
+void V4l2Source::visit(base::options::Fields& f) {
+  add_id(f, "device_id", device_id, {.doc = "the id its messages carry; unique among all sources", .required = true});
+  f.add_text(
+       "path", [this] { return path.string(); },
+       [this](std::string_view s) -> std::string {
+         if (s.empty() || s.front() != '/') return "must be an absolute device path";
+         path = fs::path(s).lexically_normal();
+         return "";
+       },
+       {.doc = "absolute device node (/dev/video0, better /dev/v4l/by-id/...)", .required = true})
+      .add("width_px", width_px, {.unit = "px", .min = 1, .max = 16384, .doc = "image width"})
+      .add("height_px", height_px, {.unit = "px", .min = 1, .max = 16384, .doc = "image height"})
+      .add("fps", fps, {.unit = "Hz", .min = 0, .max = 1000, .doc = "frame rate", .above_min = true})
+      .add_text(
+          "format", [this] { return format; },
+          [this](std::string_view s) -> std::string {
+            if (s.size() != 4 || !printable(std::string(s)))
+              return fmt::format("'{}' is not a fourcc (4 printable characters, e.g. MJPG, YUYV)", s);
+            format = std::string(s);
+            return "";
+          },
+          {.doc = "a V4L2 fourcc: 4 printable characters (MJPG, YUYV, NV12)"});
+}
+
+void LibcameraSource::visit(base::options::Fields& f) {
+  add_id(f, "device_id", device_id, {.doc = "unique among all sources", .required = true});
+  f.add("camera", camera, {.min = 1, .max = 4096, .doc = "the libcamera camera id (cam --list)", .required = true})
+      .add("width_px", width_px, {.unit = "px", .min = 1, .max = 16384, .doc = "image width"})
+      .add("height_px", height_px, {.unit = "px", .min = 1, .max = 16384, .doc = "image height"});
+}
+
+void GpsdSource::visit(base::options::Fields& f) {
+  add_id(f, "device_id", device_id, {.doc = "unique among all sources", .required = true});
+  f.add_text(
+       "host", [this] { return host; },
+       [this](std::string_view s) -> std::string {
+         if (!valid_host_name(std::string(s))) return fmt::format("'{}' is not a host name or address", s);
+         host = std::string(s);
+         return "";
+       },
+       {.doc = "host name or address of gpsd"})
+      .add("port", port, {.min = 1, .max = 65535, .doc = "gpsd's TCP port"});
+}
+
+void AoaSource::visit(base::options::Fields& f) {
+  f.add("enabled", enabled, {.doc = "Android phones over USB (Android Open Accessory)"})
+      .add_texts(
+          "vendor_ids",
+          [this] {
+            std::vector<std::string> hex;
+            for (const std::uint16_t v : vendor_ids) hex.push_back(fmt::format("{:04x}", v));
+            return hex;
+          },
+          [this] { vendor_ids.clear(); },
+          [this](std::string_view s) -> std::string {
+            const bool hex4 = s.size() == 4 && std::all_of(s.begin(), s.end(), [](char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; });
+            if (!hex4) return fmt::format("expected a 4-digit hex USB vendor id like \"18d1\", got \"{}\"", s);
+            if (vendor_ids.size() >= kMaxVendorIds) return fmt::format("at most {} vendor ids are allowed", kMaxVendorIds);
+            const auto id = static_cast<std::uint16_t>(std::stoul(std::string(s), nullptr, 16));
+            if (std::find(vendor_ids.begin(), vendor_ids.end(), id) != vendor_ids.end())
+              return fmt::format("vendor id {:04x} is listed twice", id);
+            vendor_ids.push_back(id);
+            return "";
+          },
+          {.doc = "USB vendors (≤ 64 four-digit hex ids, no repeats) switched into accessory mode; keep in step with "
+                  "systemd/70-aved.rules"});
+}
+
+void SourcesConfig::visit(base::options::Fields& f) {
+  f.nest("tcp", tcp)
+      .nest("aoa", aoa)
+      .add("hid.enabled", hid_enabled, {.doc = "HID sensor hubs (hidraw)"})
+      .add_list("v4l2", v4l2, {.max = DaemonConfig::kMaxListEntries, .doc = "V4L2 cameras"})
+      .add_list("libcamera", libcamera, {.max = DaemonConfig::kMaxListEntries, .doc = "libcamera cameras"})
+      .add_list("gpsd", gpsd, {.max = DaemonConfig::kMaxListEntries, .doc = "GNSS receivers through gpsd"});
+}
+
+void PhoneMount::visit(base::options::Fields& f) {
+  f.add_enum_of("facing", facing, kFacings.names, {.doc = "which camera"})
+      .add("screen_rotation", screen_rotation_deg,
+           {.unit = "deg", .min = 0, .max = 270,
+            .doc = "0, 90, 180 or 270: how far the UI is rotated clockwise from the natural orientation"});
+}
+
+std::vector<base::options::Form<std::optional<Extrinsics>>> Extrinsics::forms() {
+  using Target = std::optional<Extrinsics>;
+  auto mount_form = [](Platform p) {
+    return base::options::Form<Target>{
+        std::string(to_string(p)), [p](const Target& e) { return e && e->mount && e->mount->platform == p; },
+        [p](Target& e) {
+          e = Extrinsics{};
+          e->mount = PhoneMount{.platform = p};
+        },
+        [p](Target& e, base::options::Fields& f) { f.nest(to_string(p), *e->mount); }};
+  };
+  return {{"matrix", [](const Target& e) { return e && !e->mount; }, [](Target& e) { e = Extrinsics{}; },
+           [](Target& e, base::options::Fields& f) {
+             add_array(f, "R_B_C", e->R_B_C,
+                       {.doc = "p_B = R_B_C p_C + t_B_C_m, row-major; a proper rotation (rows orthonormal to 1e-6, det +1)",
+                        .required = true});
+             add_array(f, "t_B_C_m", e->t_B_C_m, {.unit = "m", .min = -100, .max = 100, .doc = "camera centre in the body frame"});
+           }},
+          mount_form(Platform::android),
+          mount_form(Platform::ios)};
+}
+
+void Intrinsics::visit(base::options::Fields& f) {
+  f.add("width_px", width_px, {.unit = "px", .min = 1, .max = 65535, .doc = "image width as stored", .required = true})
+      .add("height_px", height_px, {.unit = "px", .min = 1, .max = 65535, .doc = "image height as stored", .required = true})
+      .add("fx_px", fx_px, {.unit = "px", .min = 1e-3, .max = 1e6, .doc = "focal length along x", .required = true})
+      .add("fy_px", fy_px, {.unit = "px", .min = 1e-3, .max = 1e6, .doc = "focal length along y", .required = true})
+      .add("cx_px", cx_px, {.unit = "px", .min = 0, .max = 65535, .doc = "principal point x, ≤ width_px", .required = true})
+      .add("cy_px", cy_px, {.unit = "px", .min = 0, .max = 65535, .doc = "principal point y, ≤ height_px", .required = true})
+      .add("k1", k1, {.min = -10, .max = 10, .doc = "radial distortion, r² term"})
+      .add("k2", k2, {.min = -10, .max = 10, .doc = "radial distortion, r⁴ term"});
+}
+
+void DeviceConfig::visit(base::options::Fields& f) {
+  add_id(f, "id", id, {.doc = "the device's serial or bus path (1..256 printable characters); unique", .required = true});
+  f.add_enum_of("kind", kind, kKinds.names, {.doc = "what it is", .required = true})
+      .add_optional_enum_of("platform", platform, kPlatforms.names,
+                            {.doc = "body-frame convention (docs/SENSOR_AXES.md); required for a phone (android or ios), "
+                                    "a rig's defaults to rig"});
+  add_id(f, "fusion_group", fusion_group, {.doc = "devices in one group feed one pose estimator; default: the device's id"});
+  f.add("imu", imu, {.doc = "this device's IMU drives its group (at most one per group); default: true for phone, rig, imu"})
+      .add_choice("extrinsics", extrinsics, Extrinsics::forms(), true, {.doc = "camera to body: a matrix or a phone mount"})
+      .add_optional("intrinsics", intrinsics, {.doc = "pinhole and two radial terms, for the image as stored"})
+      .nest("clock", clock);
 }
 
 void DaemonConfig::visit(base::options::Fields& f) {
@@ -670,7 +448,13 @@ void DaemonConfig::visit(base::options::Fields& f) {
       .add("geoid.grid", geoid_grid, {.doc = "EGM96 undulation grid (NOAA GTX); default PROJ's egm96_15.gtx"})
       .add("models.detector", detector_model, {.doc = "object detector model; giving it enables detection"})
       .nest("detection", detection)
-      .nest("queues", queues);
+      .nest("queues", queues)
+      .add_choice("world", world,
+                  {base::options::variant_form<WorldCache, WorldConfig>("cache"),
+                   base::options::variant_form<WorldAnchor, WorldConfig>("anchor", "anchor")},
+                  true, {.doc = "the world frame W: a prebuilt world, or an anchor"})
+      .nest("sources", sources)
+      .add_list("devices", devices, {.max = kMaxListEntries, .doc = "what aved knows of each device ahead of time"});
 }
 
 std::string_view to_string(LogLevel v) { return kLogLevels.name(v); }
@@ -726,6 +510,63 @@ std::array<double, 9> phone_R_B_C(Facing facing, int screen_rotation_deg) {
           0.0, 0.0, sz};
 }
 
+namespace {
+
+void check_world(const Ctx& ctx, WorldConfig& world) {
+  auto* w = std::get_if<WorldCache>(&world);
+  if (!w) return;
+  if (w->cache.extension() != ".aveworld")
+    ctx.fail("world.cache", fmt::format("'{}' is not an .aveworld file", w->cache.string()));
+  if (w->name.empty()) w->name = w->cache.stem().string();
+  if (!id_problem(w->name).empty()) ctx.fail("world.name", "must be 1..256 printable characters (give one: the file name is not)");
+}
+
+// One id, one stream: two sources claiming the same device id would interleave in one estimator.
+void check_source_ids(const Ctx& ctx, const SourcesConfig& s) {
+  std::vector<std::pair<std::string, std::string>> seen;
+  auto claim = [&](const std::string& id, const std::string& where) {
+    for (const auto& [other, other_where] : seen)
+      if (other == id) ctx.fail(where, fmt::format("device_id '{}' is already used by {}", id, other_where));
+    seen.emplace_back(id, where);
+  };
+  for (std::size_t i = 0; i < s.v4l2.size(); ++i) claim(s.v4l2[i].device_id, index_path("sources.v4l2", i) + ".device_id");
+  for (std::size_t i = 0; i < s.libcamera.size(); ++i)
+    claim(s.libcamera[i].device_id, index_path("sources.libcamera", i) + ".device_id");
+  for (std::size_t i = 0; i < s.gpsd.size(); ++i) claim(s.gpsd[i].device_id, index_path("sources.gpsd", i) + ".device_id");
+}
+
+// A device's defaults that depend on its other keys, and the rules that join them.
+void complete_device(const Ctx& ctx, const std::string& where, bool imu_given, DeviceConfig& d) {
+  if (!d.platform && d.kind == DeviceKind::phone) ctx.fail(where + ".platform", "is required for a phone (android|ios)");
+  if (!d.platform && d.kind == DeviceKind::rig) d.platform = Platform::rig;
+  if (d.kind == DeviceKind::phone && d.platform == Platform::rig) ctx.fail(where + ".platform", "a phone's platform is android or ios");
+  if (d.fusion_group.empty()) d.fusion_group = d.id;
+  if (!imu_given) d.imu = kind_has_imu(d.kind);
+  if (d.extrinsics && d.extrinsics->mount) {
+    const PhoneMount& m = *d.extrinsics->mount;
+    const std::string at = fmt::format("{}.extrinsics.{}", where, to_string(m.platform));
+    if (d.platform && *d.platform != m.platform) ctx.fail(at, fmt::format("the device's platform is {}", to_string(*d.platform)));
+    if (m.screen_rotation_deg % 90 != 0)
+      ctx.fail(at + ".screen_rotation", fmt::format("{} is not one of 0, 90, 180, 270", m.screen_rotation_deg));
+    d.extrinsics->R_B_C = phone_R_B_C(m.facing, m.screen_rotation_deg);
+  } else if (d.extrinsics) {
+    if (const std::string why = rotation_problem(d.extrinsics->R_B_C); !why.empty()) ctx.fail(where + ".extrinsics.R_B_C", why);
+  }
+  if (const auto& k = d.intrinsics) {
+    if (k->cx_px > k->width_px)
+      ctx.fail(where + ".intrinsics.cx_px", fmt::format("{} is out of range [0, {}] px", k->cx_px, k->width_px));
+    if (k->cy_px > k->height_px)
+      ctx.fail(where + ".intrinsics.cy_px", fmt::format("{} is out of range [0, {}] px", k->cy_px, k->height_px));
+  }
+  try {
+    d.clock.validate();
+  } catch (const std::invalid_argument& e) {
+    ctx.fail(where + ".clock", e.what());
+  }
+}
+
+} // namespace
+
 DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& source, const fs::path& base_dir) {
   Ctx ctx{source, fs::absolute(base_dir).lexically_normal()};
   if (text.size() > DaemonConfig::kMaxFileBytes)
@@ -746,43 +587,36 @@ DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& 
   {
     base::options::Fields fields;
     c.visit(fields);
-    base::options::from_json(fields, root, source, "", {ctx.base_dir, {"world", "sources", "devices"}});
+    base::options::from_json(fields, root, source, "", {ctx.base_dir, {}});
   }
+  // Every key had its type and range checked by the one list; what follows are the rules that
+  // join keys, and the defaults that depend on other keys.
   if (!valid_user_name(c.user)) ctx.fail("user", fmt::format("'{}' is not a valid user name", c.user));
   if (c.user == "root") ctx.fail("user", "aved never runs as root; use a dedicated account such as 'aved'");
   check_tcp(ctx, "publish.tcp", c.publish.tcp);
-  const json* detection = root.is_object() && root.contains("detection") ? &root["detection"] : nullptr;
-  if (!(detection && detection->is_object() && detection->contains("enabled"))) c.detection.enabled = c.detector_model.has_value();
+  check_tcp(ctx, "sources.tcp", c.sources.tcp);
+  const auto given = [&](const json* j, const char* key) { return j && j->is_object() && j->contains(key); };
+  const json* detection = given(&root, "detection") ? &root["detection"] : nullptr;
+  if (!given(detection, "enabled")) c.detection.enabled = c.detector_model.has_value();
   if (c.detection.model && c.detector_model && *c.detection.model != *c.detector_model)
     ctx.fail("detection.model", fmt::format("'{}' differs from models.detector '{}'; give the model in one place",
                                             c.detection.model->string(), c.detector_model->string()));
-  for (std::size_t i = 0; i < c.detection.classes.size(); ++i) {
-    const std::string& label = c.detection.classes[i];
-    if (label.empty() || label.size() > 256 || !printable(label))
-      ctx.fail(index_path("detection.classes", i), "must be 1..256 printable characters");
-    for (std::size_t k = 0; k < i; ++k)
-      if (c.detection.classes[k] == label) ctx.fail(index_path("detection.classes", i), fmt::format("'{}' is listed twice", label));
-  }
-  if (c.detection.classes.size() > 1000) ctx.fail("detection.classes", fmt::format("{} entries; at most 1000 are allowed", c.detection.classes.size()));
-  Obj o(ctx, root, "");
-  read_world(o, c.world);
-  read_sources(o, c.sources);
-  if (const json* list = array_of(o, "devices", DaemonConfig::kMaxListEntries)) {
-    for (std::size_t i = 0; i < list->size(); ++i) {
-      const std::string where = index_path("devices", i);
-      DeviceConfig d = read_device(ctx, (*list)[i], where);
-      for (std::size_t k = 0; k < c.devices.size(); ++k) {
-        if (c.devices[k].id == d.id)
-          ctx.fail(where + ".id", fmt::format("'{}' is already the id of devices[{}]", d.id, k));
-        if (d.imu && c.devices[k].imu && c.devices[k].fusion_group == d.fusion_group)
-          ctx.fail(where + ".imu", fmt::format("fusion group '{}' already takes its IMU from devices[{}] ('{}'); "
-                                               "set \"imu\": false on one of them",
-                                               d.fusion_group, k, c.devices[k].id));
-      }
-      c.devices.push_back(std::move(d));
+  check_world(ctx, c.world);
+  check_source_ids(ctx, c.sources);
+  for (std::size_t i = 0; i < c.devices.size(); ++i) {
+    const json& entry = root["devices"][i];
+    DeviceConfig& d = c.devices[i];
+    complete_device(ctx, index_path("devices", i), given(&entry, "imu"), d);
+    for (std::size_t k = 0; k < i; ++k) {
+      if (c.devices[k].id == d.id)
+        ctx.fail(index_path("devices", i) + ".id", fmt::format("'{}' is already the id of devices[{}]", d.id, k));
+      if (d.imu && c.devices[k].imu && c.devices[k].fusion_group == d.fusion_group)
+        ctx.fail(index_path("devices", i) + ".imu", fmt::format("fusion group '{}' already takes its IMU from devices[{}] ('{}'); "
+                                                                "set \"imu\": false on one of them",
+                                                                d.fusion_group, k, c.devices[k].id));
     }
   }
-  return c;  // the keys of `root` were checked by from_json (the others) and the readers above
+  return c;
 }
 
 DaemonConfig load_daemon_config(const fs::path& path) {
@@ -804,53 +638,6 @@ DaemonConfig load_daemon_config(const fs::path& path) {
   return parse_daemon_config_text(text, source, dir);
 }
 
-std::string DaemonConfig::to_json() const {
-  json j = base::options::to_json(*this);
-  if (const auto* w = std::get_if<WorldCache>(&world)) j["world"] = {{"cache", path_json(w->cache)}, {"name", w->name}};
-  if (const auto* w = std::get_if<WorldAnchor>(&world))
-    j["world"] = {{"anchor", {{"lat_deg", w->lat_deg}, {"lon_deg", w->lon_deg}, {"h_msl_m", w->h_msl_m}}}};
-  json vendors = json::array();
-  for (const std::uint16_t v : sources.aoa.vendor_ids) vendors.push_back(fmt::format("{:04x}", v));
-  json v4l2 = json::array();
-  for (const auto& s : sources.v4l2)
-    v4l2.push_back({{"device_id", s.device_id}, {"path", s.path.string()}, {"width_px", s.width_px},
-                    {"height_px", s.height_px}, {"fps", s.fps}, {"format", s.format}});
-  json libcamera = json::array();
-  for (const auto& s : sources.libcamera)
-    libcamera.push_back({{"device_id", s.device_id}, {"camera", s.camera}, {"width_px", s.width_px}, {"height_px", s.height_px}});
-  json gpsd = json::array();
-  for (const auto& s : sources.gpsd) gpsd.push_back({{"device_id", s.device_id}, {"host", s.host}, {"port", s.port}});
-  j["sources"] = {{"tcp", base::options::to_json(sources.tcp)},
-                  {"aoa", {{"enabled", sources.aoa.enabled}, {"vendor_ids", vendors}}},
-                  {"hid", {{"enabled", sources.hid_enabled}}},
-                  {"v4l2", v4l2},
-                  {"libcamera", libcamera},
-                  {"gpsd", gpsd}};
-  json devs = json::array();
-  for (const DeviceConfig& d : devices) {
-    json dj = {{"id", d.id}, {"kind", std::string(to_string(d.kind))}};
-    if (d.platform) dj["platform"] = std::string(to_string(*d.platform));
-    dj["fusion_group"] = d.fusion_group;
-    dj["imu"] = d.imu;
-    if (d.extrinsics) {
-      const Extrinsics& e = *d.extrinsics;
-      if (e.mount)
-        dj["extrinsics"] = {{std::string(to_string(e.mount->platform)),
-                             {{"facing", std::string(to_string(e.mount->facing))},
-                              {"screen_rotation", e.mount->screen_rotation_deg}}}};
-      else
-        dj["extrinsics"] = {{"R_B_C", e.R_B_C}, {"t_B_C_m", e.t_B_C_m}};
-    }
-    if (d.intrinsics) {
-      const Intrinsics& k = *d.intrinsics;
-      dj["intrinsics"] = {{"width_px", k.width_px}, {"height_px", k.height_px}, {"fx_px", k.fx_px}, {"fy_px", k.fy_px},
-                          {"cx_px", k.cx_px},       {"cy_px", k.cy_px},         {"k1", k.k1},       {"k2", k.k2}};
-    }
-    dj["clock"] = base::options::to_json(d.clock);
-    devs.push_back(std::move(dj));
-  }
-  j["devices"] = devs;
-  return base::core::json_text(j, 2) + "\n";
-}
+std::string DaemonConfig::to_json() const { return base::core::json_text(base::options::to_json(*this), 2) + "\n"; }
 
 } // namespace ave::ingest::config

@@ -8,6 +8,8 @@
 #include <array>
 #include <filesystem>
 #include <optional>
+#include <variant>
+#include <algorithm>
 #include <vector>
 #include <cstdint>
 #include <string>
@@ -155,7 +157,7 @@ TEST(Options, BadJsonIsAnInputErrorNamingTheKey) {
   EXPECT_NE(fails(R"({"repeats": 5000000000})").find("out of range"), std::string::npos);
   EXPECT_NE(fails(R"({"hits": 50})").find("hits: 50 is out of range [1, 10]"), std::string::npos);
   EXPECT_NE(fails(R"({"enabled": 1})").find("enabled: expected true or false"), std::string::npos);
-  EXPECT_NE(fails(R"({"pair": [1]})").find("pair: expected an array of 2 numbers"), std::string::npos);
+  EXPECT_NE(fails(R"({"pair": [1]})").find("pair: expected 2 numbers, got 1"), std::string::npos);
   EXPECT_NE(fails(R"({"inner": 3})").find("inner: expected an object"), std::string::npos);
   EXPECT_NE(fails(R"([1])").find("expected an object"), std::string::npos);
   EXPECT_EQ(fails(R"({"inner": {}})"), "");
@@ -232,6 +234,153 @@ TEST(Options, MarkdownTableHasARowPerKeyWithUnitRangeAndDefault) {
   EXPECT_NE(table.find("| `hits` | integer |  | [1, 10] | `3` | hits |\n"), std::string::npos) << table;
   EXPECT_NE(table.find("| `colour` | name |  | red, green | `green` | a colour |\n"), std::string::npos) << table;
   EXPECT_NE(table.find("| `inner.gain` | number |  | [0, 1] | `0.5` | a gain |\n"), std::string::npos) << table;
+}
+
+// Lists, choices, optional structs and enums, required keys, checked lists of texts.
+struct Anchor {
+  double lat_deg = 0.0;
+  double h_m = 0.0;
+  void visit(Fields& f) {
+    f.add("lat_deg", lat_deg, {.unit = "deg", .min = -90, .max = 90, .doc = "latitude", .required = true})
+        .add("h_m", h_m, {.unit = "m", .doc = "height"});
+  }
+};
+struct Cache {
+  std::string file;
+  std::string name = "x";
+  void visit(Fields& f) { f.add("file", file, {.min = 1, .required = true}).add("name", name); }
+};
+struct Entry {
+  std::string id;
+  std::optional<Colour> colour;
+  std::optional<Inner> inner;
+  std::array<double, 3> t{0, 0, 0};
+  void visit(Fields& f) {
+    f.add("id", id, {.min = 1, .required = true})
+        .add_optional_enum_of("colour", colour, std::array<std::pair<Colour, const char*>, 2>{{{Colour::red, "red"}, {Colour::green, "green"}}})
+        .add_optional("inner", inner)
+        .add_numbers(
+            "t", 3, [this] { return std::vector<double>(t.begin(), t.end()); }, [this](const std::vector<double>& v) { t = {v[0], v[1], v[2]}; },
+            {.unit = "m", .min = -1, .max = 1});
+  }
+};
+struct Composite {
+  std::variant<std::monostate, Cache, Anchor> world;
+  std::vector<Entry> entries;
+  std::vector<std::uint16_t> ids{0x18d1};
+  void visit(Fields& f) {
+    f.add_choice("world", world,
+                 {variant_form<Cache, decltype(world)>("cache"), variant_form<Anchor, decltype(world)>("anchor", "anchor")},
+                 true, {.doc = "where"})
+        .add_list("entries", entries, {.max = 2, .doc = "the entries"})
+        .add_texts(
+            "ids", [this] {
+              std::vector<std::string> out;
+              for (auto id : ids) out.push_back(std::to_string(id));
+              return out;
+            },
+            [this] { ids.clear(); },
+            [this](std::string_view t) -> std::string {
+              if (t.size() != 4) return "not 4 digits";
+              const auto id = static_cast<std::uint16_t>(std::stoul(std::string(t)));
+              if (std::find(ids.begin(), ids.end(), id) != ids.end()) return "listed twice";
+              ids.push_back(id);
+              return "";
+            });
+  }
+};
+
+std::string composite_error(const char* text) {
+  Composite c;
+  Fields fields;
+  c.visit(fields);
+  try {
+    from_json(fields, nlohmann::json::parse(text), "c.json");
+  } catch (const core::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Options, ListsAndChoicesReadWriteAndRoundTrip) {
+  Composite c;
+  Fields fields;
+  c.visit(fields);
+  from_json(fields, nlohmann::json::parse(R"({"world": {"anchor": {"lat_deg": 48.1}},
+      "entries": [{"id": "a", "colour": "red", "inner": {"gain": 0.25}}, {"id": "b", "t": [0.5, 0, -1]}],
+      "ids": ["1000", "2000"]})"), "c.json");
+  ASSERT_TRUE(std::holds_alternative<Anchor>(c.world));
+  EXPECT_EQ(std::get<Anchor>(c.world).lat_deg, 48.1);
+  ASSERT_EQ(c.entries.size(), 2u);
+  EXPECT_EQ(c.entries[0].colour, Colour::red);
+  ASSERT_TRUE(c.entries[0].inner);
+  EXPECT_EQ(c.entries[0].inner->gain, 0.25);
+  EXPECT_FALSE(c.entries[1].colour);
+  EXPECT_FALSE(c.entries[1].inner);
+  EXPECT_EQ(c.entries[1].t[0], 0.5);
+  EXPECT_EQ(c.ids, (std::vector<std::uint16_t>{1000, 2000}));
+
+  const nlohmann::json j = to_json(c);
+  EXPECT_EQ(j["entries"][1]["colour"], nullptr);
+  EXPECT_EQ(j["entries"][1]["inner"], nullptr);
+  EXPECT_EQ(j["world"]["anchor"]["lat_deg"], 48.1);
+  Composite back;
+  Fields back_fields;
+  back.visit(back_fields);
+  from_json(back_fields, j, "c.json");
+  EXPECT_EQ(to_json(back), j);
+
+  // The text form reaches the same members.
+  const std::string text = to_text(c);
+  EXPECT_NE(text.find("world.anchor.lat_deg=48.100000000000001\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("entries[1].t=0.5 0 -1\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("entries[0].inner.gain=0.25\n"), std::string::npos) << text;
+  const Composite from = from_text<Composite>(text, "c.txt");
+  EXPECT_EQ(to_json(from), j);
+  const Composite switched = from_text<Composite>("world.file=a.bin\nentries[0].id=z\n", "c.txt");
+  ASSERT_TRUE(std::holds_alternative<Cache>(switched.world));
+  EXPECT_EQ(std::get<Cache>(switched.world).file, "a.bin");
+  ASSERT_EQ(switched.entries.size(), 1u);
+  EXPECT_THROW(from_text<Composite>("entries[1].id=z\n", "c.txt"), core::InputError);  // [0] comes first
+
+  // Null clears an optional choice.
+  from_json(back_fields, nlohmann::json::parse(R"({"world": null})"), "c.json");
+  EXPECT_TRUE(std::holds_alternative<std::monostate>(back.world));
+}
+
+TEST(Options, BadListsAndChoicesNameThePath) {
+  EXPECT_EQ(composite_error(R"({"world": {}})"), "c.json: world: give exactly one of {file, name} or {anchor}");
+  EXPECT_EQ(composite_error(R"({"world": {"file": "a", "anchor": {"lat_deg": 1}}})"),
+            "c.json: world: give exactly one of {file, name} or {anchor}");
+  EXPECT_EQ(composite_error(R"({"world": {"anchr": {}}})"), "c.json: world.anchr: unknown key (did you mean 'anchor'?)");
+  EXPECT_EQ(composite_error(R"({"world": {"name": "w"}})"), "c.json: world.file: is required");
+  EXPECT_EQ(composite_error(R"({"world": {"anchor": {"h_m": 1}}})"), "c.json: world.anchor.lat_deg: is required");
+  EXPECT_EQ(composite_error(R"({"world": {"anchor": {"lat_deg": 91}}})"),
+            "c.json: world.anchor.lat_deg: 91 is out of range [-90, 90] deg");
+  EXPECT_EQ(composite_error(R"({"entries": {}})"), "c.json: entries: expected an array, got an object");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a"}, {"id": "b"}, {"id": "c"}]})"),
+            "c.json: entries: 3 entries; at most 2 are allowed");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a"}, {}]})"), "c.json: entries[1].id: is required");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a", "colour": "blue"}]})"),
+            "c.json: entries[0].colour: 'blue' is not one of red|green");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a", "inner": {"gain": 2}}]})"),
+            "c.json: entries[0].inner.gain: 2 is out of range [0, 1]");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a", "t": [0, 0, 5]}]})"), "c.json: entries[0].t[2]: 5 is out of range [-1, 1] m");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a", "t": [0, "0", 0]}]})"), "c.json: entries[0].t[1]: expected a number, got a string");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a", "t": "0"}]})"), "c.json: entries[0].t: expected 3 numbers, got a string");
+  EXPECT_EQ(composite_error(R"({"entries": [{"id": "a", "idd": 1}]})"), "c.json: entries[0].idd: unknown key (did you mean 'id'?)");
+  EXPECT_EQ(composite_error(R"({"ids": ["1000", "1000"]})"), "c.json: ids[1]: listed twice");
+  EXPECT_EQ(composite_error(R"({"ids": ["100"]})"), "c.json: ids[0]: not 4 digits");
+}
+
+TEST(Options, MarkdownTableListsTheMembersOfListsAndForms) {
+  const std::string table = markdown_table(Composite{});
+  EXPECT_NE(table.find("| `world` | one of |  | {file, name} or {anchor} | absent | where |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `world.anchor.lat_deg` | number | deg | [-90, 90] | required | latitude |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `entries` | list |  | ≤ 2 entries | `[]` | the entries |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `entries[i].colour` | name |  | red, green | absent |  |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `entries[i].inner.gain` | number |  | [0, 1] | `0.5` | a gain |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `entries[i].t` | numbers | m | 3 numbers in [-1, 1] | `0 0 0` |  |\n"), std::string::npos) << table;
 }
 
 } // namespace

@@ -3,7 +3,6 @@
 // options struct's defaults. After a deliberate change, run this test with AVE_UPDATE_DOCS=1 to
 // rewrite the blocks, and read the diff before committing.
 #include "ave/base/options/options.hpp"
-#include "fusion/clock/clock_model.hpp"
 #include "fusion/navigation/pose_estimator.hpp"
 #include "ingest/config/config.hpp"
 
@@ -21,9 +20,29 @@ namespace {
 
 namespace options = ave::base::options;
 
+// The table of the daemon's keys for which `pick(key)` holds (docs/CONFIG.md gives a section to
+// world, sources and devices).
+template <class Pick>
+std::string daemon_table(Pick&& pick) {
+  ave::ingest::config::DaemonConfig config;
+  options::Fields all;
+  config.visit(all);
+  options::Fields picked;
+  for (const options::Field& f : all.list())
+    if (pick(f.key)) picked.list().push_back(f);
+  return options::markdown_table(picked);
+}
+
+bool starts_with(const std::string& key, const char* prefix) { return key.rfind(prefix, 0) == 0; }
+
 std::map<std::string, std::string> generated_tables() {
-  return {{"daemon", options::markdown_table(ave::ingest::config::DaemonConfig{})},
-          {"clock", options::markdown_table(ave::fusion::clock::ClockModelOptions{})},
+  const auto section = [](const std::string& key) {
+    return key == "world" || key == "devices" || starts_with(key, "sources.");
+  };
+  return {{"daemon", daemon_table([&](const std::string& key) { return !section(key); })},
+          {"world", daemon_table([](const std::string& key) { return key == "world"; })},
+          {"sources", daemon_table([](const std::string& key) { return starts_with(key, "sources."); })},
+          {"devices", daemon_table([](const std::string& key) { return key == "devices"; })},
           {"pose_estimator", options::markdown_table(ave::fusion::navigation::PoseEstimatorOptions{})}};
 }
 

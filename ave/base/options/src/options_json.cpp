@@ -1,5 +1,6 @@
 #include "ave/base/options/options_json.hpp"
 
+#include "ave/base/core/edit_distance.hpp"
 #include "ave/base/core/error.hpp"
 
 #include <fmt/format.h>
@@ -19,13 +20,30 @@ json value_json(const Field& f) {
   return std::visit(
       [](const auto& p) -> json {
         using P = std::decay_t<decltype(p)>;
-        if constexpr (std::is_same_v<P, EnumRef> || std::is_same_v<P, NumbersRef> || std::is_same_v<P, TextRef>) {
+        if constexpr (std::is_same_v<P, EnumRef>) {
+          const std::string name = p.get();
+          return p.reset && name.empty() ? json(nullptr) : json(name);
+        } else if constexpr (std::is_same_v<P, NumbersRef> || std::is_same_v<P, TextRef> || std::is_same_v<P, TextsRef>) {
           return p.get();
         } else if constexpr (std::is_same_v<P, PathRef>) {
           if (p.path) return p.path->string();
           return *p.optional ? json((*p.optional)->string()) : json(nullptr);
-        } else if constexpr (std::is_same_v<P, StringsRef>) {
-          return *p.list;
+        } else if constexpr (std::is_same_v<P, ListRef>) {
+          json list = json::array();
+          for (std::size_t i = 0; i < p.size(); ++i) {
+            Fields element;
+            p.element(i, element);
+            list.push_back(to_json(element));
+          }
+          return list;
+        } else if constexpr (std::is_same_v<P, ChoiceRef>) {
+          for (const Alternative& a : p.alternatives)
+            if (a.held()) {
+              Fields form;
+              a.visit(form);
+              return to_json(form);
+            }
+          return nullptr;
         } else {
           return *p;
         }
@@ -86,12 +104,88 @@ std::filesystem::path path_of(const json& v, const std::string& where, const Rea
   return p.lexically_normal();
 }
 
+void read_object(Fields& fields, const json& j, const std::string& prefix, const std::string& path,
+                 const std::vector<std::string>& elsewhere, const Reading& r);
+
+void read_numbers(const NumbersRef& p, const Spec& spec, const json& v, const std::string& where, const Reading& r) {
+  if (!v.is_array()) r.fail(where, fmt::format("expected {} numbers, got {}", p.count, json_type(v)));
+  if (v.size() != p.count) r.fail(where, fmt::format("expected {} numbers, got {}", p.count, v.size()));
+  std::vector<double> numbers;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string at = fmt::format("{}[{}]", where, i);
+    if (!v[i].is_number()) r.fail(at, fmt::format("expected a number, got {}", json_type(v[i])));
+    const double x = v[i].get<double>();
+    Spec each = spec;
+    double scratch = x;
+    const Field one{"", &scratch, each};
+    if (!in_range(one)) {
+      const std::string range = interval_text(spec);
+      r.fail(at, fmt::format("{} is out of range{}{}", v[i].dump(), range.empty() ? "" : " " + range,
+                             spec.unit.empty() ? "" : " " + std::string(spec.unit)));
+    }
+    numbers.push_back(x);
+  }
+  p.set(numbers);
+}
+
+void read_list(const ListRef& p, const Spec& spec, const json& v, const std::string& where, const Reading& r) {
+  if (!v.is_array()) r.fail(where, fmt::format("expected an array, got {}", json_type(v)));
+  if (static_cast<double>(v.size()) > spec.max)
+    r.fail(where, fmt::format("{} entries; at most {} are allowed", v.size(), spec.max));
+  p.clear();
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    Fields element;
+    p.append(element);
+    read_object(element, v[i], "", fmt::format("{}[{}]", where, i), {}, r);
+  }
+}
+
+// A choice's form is the one whose top-level keys `v` uses; a lone form is always the one.
+void read_choice(const ChoiceRef& p, const json& v, const std::string& where, const Reading& r) {
+  if (v.is_null() && p.clear) {
+    p.clear();
+    return;
+  }
+  if (!v.is_object()) r.fail(where, fmt::format("expected an object, got {}", json_type(v)));
+  std::vector<const Alternative*> meant;
+  std::vector<std::string> all_keys;
+  for (const Alternative& a : p.alternatives) {
+    const std::vector<std::string> keys = form_keys(a);
+    all_keys.insert(all_keys.end(), keys.begin(), keys.end());
+    const bool uses = std::any_of(keys.begin(), keys.end(), [&](const std::string& k) { return v.contains(k); });
+    if (uses || p.alternatives.size() == 1) meant.push_back(&a);
+  }
+  if (meant.size() != 1) {
+    // A misspelt key is reported as such rather than as a missing form.
+    for (const auto& [name, value] : v.items()) {
+      if (std::find(all_keys.begin(), all_keys.end(), name) != all_keys.end()) continue;
+      std::string closest;
+      std::size_t best = 3;
+      for (const std::string& k : all_keys)
+        if (const std::size_t d = core::edit_distance(name, k); d < best) {
+          best = d;
+          closest = k;
+        }
+      r.fail(where + "." + name, fmt::format("unknown key{}", closest.empty() ? "" : fmt::format(" (did you mean '{}'?)", closest)));
+    }
+    r.fail(where, fmt::format("give exactly one of {}", forms_text(p)));
+  }
+  Fields form;
+  if (meant.front()->held()) meant.front()->visit(form);
+  else meant.front()->choose(form);
+  read_object(form, v, "", where, {}, r);
+}
+
 void set_from_json(const Field& f, const json& v, const std::string& where, const Reading& r) {
   bool representable = true;
   std::visit(
       [&](const auto& p) {
         using P = std::decay_t<decltype(p)>;
         if constexpr (std::is_same_v<P, EnumRef>) {
+          if (v.is_null() && p.reset) {
+            p.reset();
+            return;
+          }
           const std::string s = text_of(v, where, r);
           if (!p.set(s)) {
             std::string names;
@@ -104,18 +198,19 @@ void set_from_json(const Field& f, const json& v, const std::string& where, cons
           if (v.is_null() && p.optional) p.optional->reset();
           else if (p.path) *p.path = path_of(v, where, r);
           else *p.optional = path_of(v, where, r);
-        } else if constexpr (std::is_same_v<P, StringsRef>) {
+        } else if constexpr (std::is_same_v<P, TextsRef>) {
           if (!v.is_array()) r.fail(where, fmt::format("expected an array, got {}", json_type(v)));
-          p.list->clear();
-          for (std::size_t i = 0; i < v.size(); ++i) p.list->push_back(text_of(v[i], fmt::format("{}[{}]", where, i), r));
+          p.clear();
+          for (std::size_t i = 0; i < v.size(); ++i) {
+            const std::string at = fmt::format("{}[{}]", where, i);
+            if (const std::string why = p.add(text_of(v[i], at, r)); !why.empty()) r.fail(at, why);
+          }
         } else if constexpr (std::is_same_v<P, NumbersRef>) {
-          std::vector<double> numbers;
-          if (v.is_array())
-            for (const json& x : v)
-              if (x.is_number() && std::isfinite(x.get<double>())) numbers.push_back(x.get<double>());
-          if (!v.is_array() || numbers.size() != v.size() || numbers.size() != p.count)
-            r.fail(where, fmt::format("expected an array of {} numbers, got {}", p.count, v.dump()));
-          p.set(numbers);
+          read_numbers(p, f.spec, v, where, r);
+        } else if constexpr (std::is_same_v<P, ListRef>) {
+          read_list(p, f.spec, v, where, r);
+        } else if constexpr (std::is_same_v<P, ChoiceRef>) {
+          read_choice(p, v, where, r);
         } else if constexpr (std::is_same_v<P, std::string*>) {
           *p = text_of(v, where, r);
         } else if constexpr (std::is_same_v<P, bool*>) {
@@ -130,7 +225,7 @@ void set_from_json(const Field& f, const json& v, const std::string& where, cons
       },
       f.value);
   if (representable && in_range(f)) return;
-  const bool text = std::holds_alternative<std::string*>(f.value) || std::holds_alternative<StringsRef>(f.value);
+  const bool text = std::holds_alternative<std::string*>(f.value) || std::holds_alternative<TextsRef>(f.value);
   if (text && f.spec.min >= 1 && std::holds_alternative<std::string*>(f.value) && std::get<std::string*>(f.value)->empty())
     r.fail(where, "must not be empty");
   if (text) r.fail(where, fmt::format("must be {}", range_text(f)));
@@ -162,6 +257,17 @@ void read_object(Fields& fields, const json& j, const std::string& prefix, const
     if (!prefix.empty() && closest.rfind(prefix + ".", 0) == 0) closest = closest.substr(prefix.size() + 1);
     if (closest.find('.') != std::string::npos) closest.clear();  // not a key of this object
     r.fail(joined(path, name), fmt::format("unknown key{}", closest.empty() ? "" : fmt::format(" (did you mean '{}'?)", closest)));
+  }
+  // The required members of this object (not of objects nested in it: those are checked there).
+  for (const Field& f : fields.list()) {
+    if (!f.spec.required) continue;
+    const std::string name = prefix.empty() ? f.key : f.key.rfind(prefix + ".", 0) == 0 ? f.key.substr(prefix.size() + 1) : "";
+    if (name.empty() || name.find('.') != std::string::npos || j.contains(name)) continue;
+    const auto* e = std::get_if<EnumRef>(&f.value);
+    std::string names;
+    if (e)
+      for (const std::string& n : e->names) names += (names.empty() ? "" : "|") + n;
+    r.fail(joined(path, name), names.empty() ? "is required" : fmt::format("is required ({})", names));
   }
 }
 

@@ -80,7 +80,9 @@ struct PublishConfig {
 // A world loaded from a cache file built by `ave world build`.
 struct WorldCache {
   std::filesystem::path cache;  // an .aveworld file
-  std::string name;             // the world's name; default: the file name without extension
+  std::string name;             // the world's name; default (when the file gives none): the file name without extension
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const WorldCache&) const = default;
 };
 // A world frame W (ENU) anchored at a geodetic point, without a prebuilt world.
@@ -88,6 +90,8 @@ struct WorldAnchor {
   double lat_deg = 0.0;  // [-90, 90]
   double lon_deg = 0.0;  // [-180, 180]
   double h_msl_m = 0.0;  // orthometric (EGM96) height, [-500, 9000] m
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const WorldAnchor&) const = default;
 };
 // Absent "world": std::monostate, no world from configuration (the pipeline decides the anchor).
@@ -130,6 +134,8 @@ struct V4l2Source {
   std::uint32_t height_px = 1080; // [1, 16384]
   double fps = 30.0;              // (0, 1000]
   std::string format = "MJPG";    // a V4L2 fourcc, 4 printable ASCII characters
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const V4l2Source&) const = default;
 };
 
@@ -138,6 +144,8 @@ struct LibcameraSource {
   std::string camera;             // libcamera camera id (as `cam --list` prints it)
   std::uint32_t width_px = 1920;  // [1, 16384]
   std::uint32_t height_px = 1080; // [1, 16384]
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const LibcameraSource&) const = default;
 };
 
@@ -145,6 +153,8 @@ struct GpsdSource {
   std::string device_id;
   std::string host = "127.0.0.1";  // host name or address of gpsd
   std::uint16_t port = 2947;       // 1..65535
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const GpsdSource&) const = default;
 };
 
@@ -154,6 +164,8 @@ struct AoaSource {
   // systemd/70-aved.rules, which gives the daemon access to these vendors' devices.
   std::vector<std::uint16_t> vendor_ids = default_vendor_ids();
   static std::vector<std::uint16_t> default_vendor_ids();
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const AoaSource&) const = default;
 };
 
@@ -164,6 +176,8 @@ struct SourcesConfig {
   std::vector<V4l2Source> v4l2;          // at most kMaxListEntries
   std::vector<LibcameraSource> libcamera;
   std::vector<GpsdSource> gpsd;
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const SourcesConfig&) const = default;
 };
 
@@ -172,6 +186,8 @@ struct PhoneMount {
   Platform platform = Platform::android;  // android or ios
   Facing facing = Facing::back;
   int screen_rotation_deg = 0;            // 0, 90, 180, 270 (UI rotation, see CONFIG.md)
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const PhoneMount&) const = default;
 };
 
@@ -182,6 +198,9 @@ struct Extrinsics {
   // Set when the file declared a PhoneMount; R_B_C was then computed from it (phone_R_B_C).
   std::optional<PhoneMount> mount;
   bool operator==(const Extrinsics&) const = default;
+  // The file's three forms of std::optional<Extrinsics> (a matrix, {"android": mount},
+  // {"ios": mount}), as options forms (ave/base/options).
+  static std::vector<base::options::Form<std::optional<Extrinsics>>> forms();
 };
 
 // Pinhole + 2-term radial distortion for the image as stored (EXIF orientation applied).
@@ -194,6 +213,8 @@ struct Intrinsics {
   double cy_px = 0.0;           // [0, height_px]
   double k1 = 0.0;              // [-10, 10]
   double k2 = 0.0;              // [-10, 10]
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   bool operator==(const Intrinsics&) const = default;
 };
 
@@ -201,11 +222,13 @@ struct DeviceConfig {
   std::string id;                     // serial or bus path; unique; 1..256 printable characters
   DeviceKind kind = DeviceKind::phone;
   std::optional<Platform> platform;   // required for phones; rigs default to Platform::rig
-  std::string fusion_group;           // default: id. Devices in one group feed one estimator.
-  bool imu = false;                   // default: true for phone, rig, imu; at most one per group
+  std::string fusion_group;           // default (none in the file): id. Devices in one group feed one estimator.
+  bool imu = false;                   // default (none in the file): true for phone, rig, imu; at most one per group
   std::optional<Extrinsics> extrinsics;
   std::optional<Intrinsics> intrinsics;
   fusion::clock::ClockModelOptions clock;    // the fusion defaults for keys the file leaves out
+  // Its keys, units and ranges (ave/base/options): the JSON reader and writer and docs/CONFIG.md.
+  void visit(base::options::Fields& f);
   friend bool operator==(const DeviceConfig& a, const DeviceConfig& b);
 };
 
@@ -227,8 +250,9 @@ struct DaemonConfig {
   SourcesConfig sources;
   std::vector<DeviceConfig> devices;
 
-  // The keys of every section but world, sources and devices (ave/base/options), as JSON paths:
-  // "store.path", "detection.tracker.max_coast_s", ...; docs/CONFIG.md's table is made from it.
+  // Every key of the file (ave/base/options), as JSON paths: "store.path",
+  // "detection.tracker.max_coast_s", "devices[i].clock.window_ns", ...: the reader, to_json and
+  // docs/CONFIG.md's tables are made from it. The rules across keys are parse_daemon_config_text's.
   void visit(base::options::Fields& f);
 
   // The device with this id, or nullptr.
