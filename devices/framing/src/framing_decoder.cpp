@@ -215,6 +215,21 @@ Reject decode(Reader& r, StreamRequest& q) {
   return (r1 != 0 || r2 != 0) ? Reject::bad_flags : Reject::none;
 }
 
+const char* reject_name(Reject e) {
+  switch (e) {
+  case Reject::none: return "none";
+  case Reject::truncated: return "truncated payload";
+  case Reject::trailing: return "trailing bytes";
+  case Reject::bad_flags: return "flag bits not defined";
+  case Reject::bad_text: return "a text over its length limit";
+  case Reject::bad_dimensions: return "a size out of range";
+  case Reject::bad_image: return "a bad image";
+  case Reject::non_finite: return "a non-finite value";
+  case Reject::out_of_range: return "a value out of range";
+  }
+  return "rejected";
+}
+
 void count(Reject e, DecoderCounters& c) {
   switch (e) {
   case Reject::none: break;
@@ -305,6 +320,7 @@ void StreamDecoder::parse() {
       continue;
     }
     if (h[4] != protocol_version) {
+      if (h[5] == static_cast<std::uint8_t>(MessageType::hello)) reject_hello(HelloStatus::unsupported_version, "protocol version " + std::to_string(h[4]));
       skip(counters_.bad_version);
       continue;
     }
@@ -369,11 +385,21 @@ void StreamDecoder::accept(std::size_t at, std::uint8_t type, std::uint16_t flag
     ++counters_.packets_accepted;  // well-formed; each of its samples was rejected and counted
     return;
   }
+  std::string why;
   if (e == Reject::none) {
-    if (const auto f = detail::check_packet(packet)) e = from_problem(f.problem);
+    if (const auto f = detail::check_packet(packet)) {
+      e = from_problem(f.problem);
+      why = f.what;
+    }
   }
   if (e != Reject::none) {
     count(e, counters_);
+    if (type == static_cast<std::uint8_t>(MessageType::hello)) {
+      const bool version = why == "hello.protocol_version";
+      reject_hello(version ? HelloStatus::unsupported_version : HelloStatus::malformed_hello,
+                   version ? "protocol version " + std::to_string(std::get<Hello>(packet).protocol_version)
+                           : (why.empty() ? std::string(reject_name(e)) : why));
+    }
     return;
   }
   ++counters_.packets_accepted;
@@ -382,6 +408,17 @@ void StreamDecoder::accept(std::size_t at, std::uint8_t type, std::uint16_t flag
     last_hello_ = *hello;
   }
   packets_.push_back(DecodedPacket{std::move(packet), seq, host_ns_, device_id_});
+}
+
+void StreamDecoder::reject_hello(HelloStatus status, std::string reason) {
+  if (rejected_hellos_.size() < 16) rejected_hellos_.push_back(RejectedHello{status, std::move(reason)});
+}
+
+std::optional<RejectedHello> StreamDecoder::pop_rejected_hello() {
+  if (rejected_hellos_.empty()) return std::nullopt;
+  RejectedHello r = std::move(rejected_hellos_.front());
+  rejected_hellos_.pop_front();
+  return r;
 }
 
 std::optional<DecodedPacket> StreamDecoder::pop_packet() {

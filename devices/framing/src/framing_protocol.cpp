@@ -1,5 +1,7 @@
 #include "devices/framing/framing_protocol.hpp"
 
+#include "ave/base/core/image_header.hpp"
+
 #include "framing_checks.hpp"
 #include "framing_wire.hpp"
 
@@ -131,12 +133,35 @@ bool one_of(const std::string& s, std::initializer_list<const char*> options) {
   return std::any_of(options.begin(), options.end(), [&](const char* o) { return s == o; });
 }
 
+// The deepest nesting of objects and arrays in JSON text (strings skipped); counting stops past
+// `limit`, so any text costs one pass and no recursion.
+std::size_t json_depth(const std::string& s, std::size_t limit) {
+  std::size_t depth = 0, deepest = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : s) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '{' || c == '[') {
+      deepest = std::max(deepest, ++depth);
+      if (deepest > limit) return deepest;
+    } else if ((c == '}' || c == ']') && depth > 0) {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
 bool json_object(const std::string& s) {
   if (s.empty()) return true;
   const auto first = s.find_first_not_of(" \t\r\n");
   if (first == std::string::npos || s[first] != '{') return false;
-  // accept() parses without building a document, so deep nesting costs no recursion.
-  return nlohmann::json::accept(s);
+  // The depth first: a deep document is refused here, at the boundary, before any reader (the
+  // store's json_valid among them) recurses into it. accept() parses without building a document.
+  return json_depth(s, base::core::max_device_config_depth) <= base::core::max_device_config_depth && nlohmann::json::accept(s);
 }
 
 bool has_signature(const std::vector<std::uint8_t>& image, ImageEncoding e) {
@@ -202,7 +227,8 @@ Finding check(const CameraFrameRecord& f) {
     return fail(Problem::bad_dimensions, "camera_frame.width_px/height_px");
   }
   if (f.image.empty() || f.image.size() > base::core::max_frame_bytes) return fail(Problem::bad_dimensions, "camera_frame.image");
-  if (f.exposure_start_device_ns < 0) return fail(Problem::out_of_range, "camera_frame.exposure_start_device_ns");
+  if (f.exposure_start_device_ns < 0 || f.exposure_start_device_ns > base::core::max_device_time_ns)
+    return fail(Problem::out_of_range, "camera_frame.exposure_start_device_ns");
   if (f.exposure_ns < 0 || f.exposure_ns > 60'000'000'000LL) return fail(Problem::out_of_range, "camera_frame.exposure_ns");
   if (f.has_intrinsics) {
     if (!(std::isfinite(f.fx_px) && std::isfinite(f.fy_px) && std::isfinite(f.cx_px) && std::isfinite(f.cy_px))) {
@@ -215,6 +241,12 @@ Finding check(const CameraFrameRecord& f) {
     }
   }
   if (!has_signature(f.image, f.encoding)) return fail(Problem::bad_image, "camera_frame.image signature");
+  // Read far enough to know it is a whole image of the size it claims, before anyone stores it.
+  const auto header = base::core::read_image_header(
+      f.image, f.encoding == ImageEncoding::png ? base::core::ImageFormat::png : base::core::ImageFormat::jpeg);
+  if (!header) return fail(Problem::bad_image, "camera_frame.image: " + header.problem);
+  if (header.width_px != f.width_px || header.height_px != f.height_px)
+    return fail(Problem::bad_image, "camera_frame.image size differs from width_px/height_px");
   return {};
 }
 

@@ -32,7 +32,11 @@ const char* to_string(DisconnectReason reason) {
   case DisconnectReason::read_error: return "read error";
   case DisconnectReason::bad_token: return "bad token";
   case DisconnectReason::hello_timeout: return "no HELLO in time";
-  case DisconnectReason::not_authenticated: return "data before an authenticated HELLO";
+  case DisconnectReason::not_authenticated: return "data before an accepted HELLO";
+  case DisconnectReason::malformed_hello: return "malformed HELLO";
+  case DisconnectReason::unsupported_version: return "HELLO of an unsupported protocol version";
+  case DisconnectReason::refused_device: return "no room for another device";
+  case DisconnectReason::no_data: return "nothing but heartbeats in time";
   case DisconnectReason::idle_timeout: return "no complete packet in time";
   case DisconnectReason::garbage: return "too many invalid bytes";
   case DisconnectReason::replaced: return "replaced by a new connection of the same device";
@@ -69,6 +73,7 @@ struct Connection {
   framing::StreamDecoder decoder;
   Clock::time_point connected_at;
   Clock::time_point last_valid;
+  Clock::time_point last_data;  // the last packet other than a heartbeat
   std::uint64_t accepted_seen = 0;
   std::uint64_t skipped_at_last_valid = 0;
   std::vector<std::uint8_t> outbox;
@@ -77,7 +82,7 @@ struct Connection {
   DisconnectReason close_reason = DisconnectReason::peer_closed;
 
   Connection(detail::Fd f, std::string peer, std::size_t chunk)
-      : fd(std::move(f)), decoder("tcp:" + peer, chunk), connected_at(Clock::now()), last_valid(connected_at) {
+      : fd(std::move(f)), decoder("tcp:" + peer, chunk), connected_at(Clock::now()), last_valid(connected_at), last_data(connected_at) {
     stats.peer = std::move(peer);
     stats.device = decoder.device_id();
   }
@@ -89,6 +94,7 @@ struct TcpDeviceServer::Impl {
   TcpDeviceServerOptions opt;
   MessageCallback on_message;
   EventCallback on_event;
+  AdmitCallback admit;
   detail::Fd listen_fd;
   detail::Fd wake_fd;
   std::atomic<bool> stopping{false};
@@ -106,6 +112,7 @@ struct TcpDeviceServer::Impl {
   void read_from(Connection& c);
   void handle(Connection& c, DecodedPacket&& p);
   void queue(Connection& c, const framing::Packet& p);
+  void refuse_hello(Connection& c, HelloStatus status, const std::string& message, DisconnectReason reason);
   void flush(Connection& c);
   void close(Connection& c, DisconnectReason reason);
   void emit(ConnectionEvent::Kind kind, const Connection& c, DisconnectReason reason = DisconnectReason::peer_closed);
@@ -115,12 +122,14 @@ struct TcpDeviceServer::Impl {
   void take_outgoing();
 };
 
-TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback on_message, EventCallback on_event)
+TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback on_message, EventCallback on_event,
+                                 AdmitCallback admit)
     : impl_(std::make_unique<Impl>()) {
   auto& m = *impl_;
   m.opt = std::move(options);
   m.on_message = std::move(on_message);
   m.on_event = std::move(on_event);
+  m.admit = std::move(admit);
   if (!m.on_message) throw std::invalid_argument("TcpDeviceServer: a message callback is required");
   in_addr addr{};
   if (inet_pton(AF_INET, m.opt.bind_address.c_str(), &addr) != 1) {
@@ -261,6 +270,13 @@ void TcpDeviceServer::Impl::accept_new() {
         std::lock_guard lock(mu);
         ++counters.connections_refused;
       }
+      // Told at once, before its HELLO: a refused phone should not wait for a slot that never comes.
+      HelloAck ack;
+      ack.status = HelloStatus::server_full;
+      ack.host_time_ns = host_now_ns();
+      ack.message = "server full: " + std::to_string(open) + " connections";
+      c->encoder.encode(ack, c->outbox);
+      flush(*c);
       emit(ConnectionEvent::Kind::disconnected, *c, DisconnectReason::server_full);
       continue;  // the Fd closes it
     }
@@ -276,8 +292,21 @@ void TcpDeviceServer::Impl::accept_new() {
   }
 }
 
+void TcpDeviceServer::Impl::refuse_hello(Connection& c, HelloStatus status, const std::string& message, DisconnectReason reason) {
+  spdlog::warn("devices: {} ({}): {}; closing", c.stats.peer, c.stats.device, message);
+  HelloAck ack;
+  ack.status = status;
+  ack.host_time_ns = host_now_ns();
+  ack.message = message.substr(0, framing::max_message_text_bytes);
+  queue(c, ack);
+  close(c, reason);
+  std::lock_guard lock(mu);
+  ++counters.hellos_rejected;
+}
+
 void TcpDeviceServer::Impl::handle(Connection& c, DecodedPacket&& p) {
   const bool token_required = !opt.required_token.empty();
+  if (!std::holds_alternative<framing::Heartbeat>(p.packet)) c.last_data = Clock::now();
   if (auto* hello = std::get_if<framing::Hello>(&p.packet)) {
     HelloAck ack;
     ack.host_time_ns = host_now_ns();
@@ -287,6 +316,10 @@ void TcpDeviceServer::Impl::handle(Connection& c, DecodedPacket&& p) {
       ack.message = "wrong or missing token";
       queue(c, ack);
       close(c, DisconnectReason::bad_token);
+      return;
+    }
+    if (admit && !admit(p.device)) {
+      refuse_hello(c, HelloStatus::server_full, "no room for device " + p.device.substr(0, 128), DisconnectReason::refused_device);
       return;
     }
     c.stats.authenticated = true;
@@ -304,7 +337,9 @@ void TcpDeviceServer::Impl::handle(Connection& c, DecodedPacket&& p) {
     queue(c, ack);
     spdlog::info("devices: {} is {} {} {} ({})", c.stats.peer, hello->make, hello->model, p.device, hello->platform);
     emit(ConnectionEvent::Kind::hello, c);
-  } else if (token_required && !c.stats.authenticated) {
+  } else if (!c.stats.authenticated) {
+    // The HELLO is the first packet of every connection (PROTOCOL.md §3.1): a slot and an id are
+    // for a device that said who it is.
     close(c, DisconnectReason::not_authenticated);
     return;
   }
@@ -349,9 +384,18 @@ void TcpDeviceServer::Impl::read_from(Connection& c) {
     std::lock_guard lock(mu);
     counters.packets_rejected += dc.rejected_packets() - rejected_before;
   }
-  while (auto p = c.decoder.pop_packet()) {
+  // A refused HELLO before the accepted one is answered (status 2 or 4) and ends the connection;
+  // one after it is only counted (the decoder did), the stream goes on.
+  while (auto rejected = c.decoder.pop_rejected_hello()) {
+    if (c.stats.authenticated || c.closing) continue;
+    const bool version = rejected->status == HelloStatus::unsupported_version;
+    refuse_hello(c, rejected->status, (version ? "unsupported HELLO: " : "malformed HELLO: ") + rejected->reason,
+                 version ? DisconnectReason::unsupported_version : DisconnectReason::malformed_hello);
+  }
+  while (!c.closing) {
+    auto p = c.decoder.pop_packet();
+    if (!p) break;
     handle(c, std::move(*p));
-    if (c.closing) break;
   }
   if (!c.closing) c.stats.device = c.stats.authenticated ? c.stats.device : c.decoder.device_id();
   deliver(c);
@@ -366,10 +410,12 @@ void TcpDeviceServer::Impl::check_timeouts() {
   const auto now = Clock::now();
   for (auto& c : conns) {
     if (c->closing) continue;
-    if (!opt.required_token.empty() && !c->stats.authenticated && now - c->connected_at > opt.hello_timeout) {
+    if (!c->stats.authenticated && now - c->connected_at > opt.hello_timeout) {
       close(*c, DisconnectReason::hello_timeout);
     } else if (now - c->last_valid > opt.idle_timeout) {
       close(*c, DisconnectReason::idle_timeout);
+    } else if (now - c->last_data > opt.data_timeout) {
+      close(*c, DisconnectReason::no_data);
     }
   }
 }

@@ -29,17 +29,21 @@ class TcpPhoneSource final : public ave::ingest::pipeline::DeviceSource {
 public:
   explicit TcpPhoneSource(ave::devices::framing::TcpDeviceServerOptions options) : options_(std::move(options)) {}
   std::string name() const override { return fmt::format("tcp {}:{}", options_.bind_address, options_.port); }
-  void start(ave::ingest::pipeline::DeliverFn deliver) override {
+  void start(ave::ingest::pipeline::DeviceSink sink) override {
     server_ = std::make_unique<ave::devices::framing::TcpDeviceServer>(
-        options_, [deliver](ave::base::core::DeviceMessage&& m) { deliver(std::move(m)); },
-        [](const ave::devices::framing::ConnectionEvent& e) {
+        options_, [deliver = sink.deliver](ave::base::core::DeviceMessage&& m) { deliver(std::move(m)); },
+        [release = sink.release](const ave::devices::framing::ConnectionEvent& e) {
           using K = ave::devices::framing::ConnectionEvent::Kind;
           if (e.kind == K::connected) spdlog::info("tcp: {} connected", e.stats.peer);
           if (e.kind == K::hello) spdlog::info("tcp: {} is device {}", e.stats.peer, e.stats.device);
-          if (e.kind == K::disconnected)
+          if (e.kind == K::disconnected) {
             spdlog::info("tcp: device {} ({}) disconnected: {}; {} messages delivered", e.stats.device, e.stats.peer,
                          ave::devices::framing::to_string(e.reason), e.stats.messages_delivered);
-        });
+            // Its slot goes back once its messages are processed; a reconnect before that keeps it.
+            if (e.stats.authenticated && e.reason != ave::devices::framing::DisconnectReason::replaced) release(e.stats.device);
+          }
+        },
+        sink.admit);
     spdlog::info("tcp: listening for phones on {}:{}", options_.bind_address, server_->port());
   }
   void stop() override {
@@ -57,14 +61,14 @@ class AoaPhoneSource final : public ave::ingest::pipeline::DeviceSource {
 public:
   explicit AoaPhoneSource(ave::devices::aoa::AoaManagerOptions options) : options_(std::move(options)) {}
   std::string name() const override { return "aoa (USB phones)"; }
-  void start(ave::ingest::pipeline::DeliverFn deliver) override {
+  void start(ave::ingest::pipeline::DeviceSink sink) override {
     ave::devices::aoa::AoaCallbacks cb;
     cb.on_attach = [this](const ave::devices::aoa::AoaDeviceIdentity& id) {
       std::lock_guard lock(mutex_);
       decoders_.insert_or_assign(id.id, std::make_unique<ave::devices::framing::StreamDecoder>(id.id));
       spdlog::info("aoa: phone {} attached at {}", id.id, id.bus_path);
     };
-    cb.on_data = [this, deliver](const ave::devices::aoa::AoaDeviceIdentity& id, std::span<const std::uint8_t> bytes, std::int64_t host_ns) {
+    cb.on_data = [this, sink](const ave::devices::aoa::AoaDeviceIdentity& id, std::span<const std::uint8_t> bytes, std::int64_t host_ns) {
       std::vector<ave::base::core::DeviceMessage> out;
       bool hello = false;
       {
@@ -77,16 +81,23 @@ public:
           out.push_back(std::move(*m));
         }
       }
+      const bool admitted = !hello || sink.admit(id.id);
       if (hello && manager_) {
         ave::devices::framing::HelloAck ack;
         ack.host_time_ns = host_ns;
         ack.device_id = id.id;
+        if (!admitted) {
+          ack.status = ave::devices::framing::HelloStatus::server_full;
+          ack.message = "no room for another device";
+        }
         const auto bytes_out = ave::devices::framing::encode_packet(ack, 0);
         manager_->write(id.id, bytes_out, std::chrono::milliseconds(200));
       }
-      for (auto& m : out) deliver(std::move(m));
+      if (!admitted) return;  // refused and told; its messages go nowhere
+      for (auto& m : out) sink.deliver(std::move(m));
     };
-    cb.on_detach = [this](const ave::devices::aoa::AoaDeviceIdentity& id, ave::devices::aoa::AoaDetachReason) {
+    cb.on_detach = [this, release = sink.release](const ave::devices::aoa::AoaDeviceIdentity& id, ave::devices::aoa::AoaDetachReason) {
+      release(id.id);
       std::lock_guard lock(mutex_);
       if (const auto it = decoders_.find(id.id); it != decoders_.end()) {
         const auto& c = it->second->counters();
@@ -116,20 +127,22 @@ private:
 class HidSensorSource final : public ave::ingest::pipeline::DeviceSource {
 public:
   std::string name() const override { return "hid (sensor hubs)"; }
-  void start(ave::ingest::pipeline::DeliverFn deliver) override {
-    scanner_ = std::jthread([this, deliver](std::stop_token stop) {
+  void start(ave::ingest::pipeline::DeviceSink sink) override {
+    const ave::ingest::pipeline::DeliverFn deliver = sink.deliver;
+    scanner_ = std::jthread([this, deliver, release = sink.release](std::stop_token stop) {
       while (!stop.stop_requested()) {
         for (const auto& entry : ave::devices::hid::enumerate_sensor_hubs()) {
           std::lock_guard lock(mutex_);
           if (running_.count(entry.info.path)) continue;
           running_.insert(entry.info.path);
-          readers_.emplace_back([this, deliver, path = entry.info.path](std::stop_token reader_stop) {
+          readers_.emplace_back([this, deliver, release, path = entry.info.path](std::stop_token reader_stop) {
             try {
               auto device = ave::devices::hid::HidSensorDevice::open(path);
               spdlog::info("hid: sensor hub {} ({} {})", device.info().identity(), device.info().manufacturer, device.info().product);
               deliver(ave::base::core::DeviceMessage{device.info().identity(), device.hello(ave::devices::hid::monotonic_now_ns())});
               const auto stats = device.run([&](ave::base::core::DeviceMessage m) { deliver(std::move(m)); }, reader_stop);
               spdlog::info("hid: sensor hub {} ended after {} reports", device.info().identity(), stats.reports);
+              release(device.info().identity());
             } catch (const std::exception& e) {
               spdlog::warn("hid: {}: {}", path, e.what());
             }
@@ -172,10 +185,10 @@ class V4l2Source final : public ave::ingest::pipeline::DeviceSource {
 public:
   V4l2Source(ave::devices::rig::V4l2CameraConfig config, std::string device_id) : config_(std::move(config)), id_(std::move(device_id)) {}
   std::string name() const override { return "v4l2 " + config_.path; }
-  void start(ave::ingest::pipeline::DeliverFn deliver) override {
+  void start(ave::ingest::pipeline::DeviceSink sink) override {
     try {
       camera_ = std::make_unique<ave::devices::rig::V4l2Camera>(config_);
-      camera_->start(renamed(std::move(deliver), id_));
+      camera_->start(renamed(std::move(sink.deliver), id_));
     } catch (const std::exception& e) {
       spdlog::error("v4l2 {}: {}; the daemon goes on without it", config_.path, e.what());
     }
@@ -195,7 +208,8 @@ public:
   explicit LibcameraSource(std::vector<std::pair<ave::devices::rig::LibcameraCameraConfig, std::string>> cameras)
       : configs_(std::move(cameras)) {}
   std::string name() const override { return "libcamera"; }
-  void start(ave::ingest::pipeline::DeliverFn deliver) override {
+  void start(ave::ingest::pipeline::DeviceSink sink) override {
+    const ave::ingest::pipeline::DeliverFn deliver = sink.deliver;
     try {
       manager_ = std::make_unique<ave::devices::rig::LibcameraManager>();
       for (const auto& [config, id] : configs_) {
@@ -227,9 +241,9 @@ class GpsdSource final : public ave::ingest::pipeline::DeviceSource {
 public:
   GpsdSource(ave::devices::rig::GpsdClientConfig config, std::string device_id) : config_(std::move(config)), id_(std::move(device_id)) {}
   std::string name() const override { return fmt::format("gpsd {}:{}", config_.host, config_.port); }
-  void start(ave::ingest::pipeline::DeliverFn deliver) override {
+  void start(ave::ingest::pipeline::DeviceSink sink) override {
     client_ = std::make_unique<ave::devices::rig::GpsdClient>(config_);
-    client_->start(renamed(std::move(deliver), id_));
+    client_->start(renamed(std::move(sink.deliver), id_));
   }
   void stop() override {
     if (client_) client_->stop();

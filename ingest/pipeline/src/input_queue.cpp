@@ -1,5 +1,7 @@
 #include "ingest/pipeline/input_queue.hpp"
 
+#include <algorithm>
+
 #include <limits>
 #include <stdexcept>
 #include <variant>
@@ -99,6 +101,12 @@ std::shared_ptr<InputQueue> InputHub::add_queue(std::string name, QueueLimits li
   std::lock_guard lock(mutex_);
   queues_.push_back(q);
   return q;
+}
+
+void InputHub::remove_queue(const std::shared_ptr<InputQueue>& queue) {
+  queue->close();
+  std::lock_guard lock(mutex_);
+  queues_.erase(std::remove(queues_.begin(), queues_.end(), queue), queues_.end());
 }
 
 void InputHub::notify() {

@@ -25,35 +25,71 @@ void LivePipeline::on_stats(std::function<void(const PipelineCounters&, const Li
   stats_callback_ = std::move(callback);
 }
 
+std::shared_ptr<InputQueue> LivePipeline::queue_for(const std::string& device) {
+  if (const auto it = device_queues_.find(device); it != device_queues_.end()) {
+    released_.erase(device);  // it is back (a reconnect) before its slot was reclaimed
+    return it->second;
+  }
+  if (device.empty() || device.size() > base::core::max_device_id_bytes) return nullptr;
+  if (device_queues_.size() >= options_.max_devices) reclaim_slots();
+  if (device_queues_.size() >= options_.max_devices) {
+    if (refused_devices_++ % 1000 == 0)
+      spdlog::warn("pipeline: refusing device '{}' ({} devices already, limit {})", device.substr(0, 64), device_queues_.size(),
+                   options_.max_devices);
+    return nullptr;
+  }
+  auto q = hub_->add_queue(device, options_.queue, hub_);
+  device_queues_.emplace(device, q);
+  return q;
+}
+
+void LivePipeline::reclaim_slots() {
+  for (auto it = released_.begin(); it != released_.end();) {
+    const auto q = device_queues_.find(*it);
+    if (q != device_queues_.end() && !q->second->empty()) {
+      ++it;
+      continue;
+    }
+    if (q != device_queues_.end()) {
+      hub_->remove_queue(q->second);
+      device_queues_.erase(q);
+      ++released_devices_;
+    }
+    it = released_.erase(it);
+  }
+}
+
 bool LivePipeline::deliver(base::core::DeviceMessage&& message) {
   std::shared_ptr<InputQueue> q;
   {
     std::lock_guard lock(devices_mutex_);
     if (draining_) return false;
-    const auto it = device_queues_.find(message.device);
-    if (it != device_queues_.end()) {
-      q = it->second;
-    } else {
-      if (device_queues_.size() >= options_.max_devices || message.device.empty() || message.device.size() > base::core::max_device_id_bytes) {
-        if (refused_devices_++ % 1000 == 0)
-          spdlog::warn("pipeline: refusing messages of device '{}' ({} devices already, limit {})", message.device.substr(0, 64),
-                       device_queues_.size(), options_.max_devices);
-        return false;
-      }
-      q = hub_->add_queue(message.device, options_.queue, hub_);
-      device_queues_.emplace(message.device, q);
-    }
+    q = queue_for(message.device);
+    if (!q) return false;
   }
   return q->push(std::move(message));  // outside the lock: it may block (backpressure)
+}
+
+bool LivePipeline::admit(const std::string& device) {
+  std::lock_guard lock(devices_mutex_);
+  return !draining_ && queue_for(device) != nullptr;
+}
+
+void LivePipeline::release(const std::string& device) {
+  std::lock_guard lock(devices_mutex_);
+  if (device_queues_.count(device)) released_.insert(device);
 }
 
 void LivePipeline::start() {
   if (running_.exchange(true)) return;
   thread_ = std::thread([this] { run(); });
-  const DeliverFn deliver = [this](base::core::DeviceMessage&& m) { return this->deliver(std::move(m)); };
+  DeviceSink sink;
+  sink.deliver = [this](base::core::DeviceMessage&& m) { return this->deliver(std::move(m)); };
+  sink.admit = [this](const std::string& device) { return this->admit(device); };
+  sink.release = [this](const std::string& device) { this->release(device); };
   for (auto& s : sources_) {
     spdlog::info("pipeline: starting source {}", s->name());
-    s->start(deliver);
+    s->start(sink);
   }
 }
 
@@ -69,14 +105,23 @@ void LivePipeline::run() {
         // recording still has the messages, and the daemon keeps running.
         ++store_errors_;
         spdlog::error("pipeline: {} messages not stored: {}", batch.size(), e.what());
+      } catch (const std::exception& e) {
+        // Whatever else went wrong with this batch (the core rejects bad messages one by one, so
+        // this is a fault of ours): rolled back and counted, never the end of the daemon.
+        ++store_errors_;
+        spdlog::error("pipeline: {} messages not processed: {}", batch.size(), e.what());
       }
     } else if (draining_) {
       bool all_empty = true;
       for (const auto& q : hub_->queues()) all_empty = all_empty && q->empty();
       if (all_empty) break;
     }
-    if (stats_callback_ && std::chrono::steady_clock::now() >= next_stats) {
-      stats_callback_(core_.counters(), counters());
+    if (std::chrono::steady_clock::now() >= next_stats) {
+      {
+        std::lock_guard lock(devices_mutex_);
+        reclaim_slots();
+      }
+      if (stats_callback_) stats_callback_(core_.counters(), counters());
       next_stats += options_.stats_interval;
     }
   }
@@ -102,6 +147,7 @@ LiveCounters LivePipeline::counters() const {
   LiveCounters c;
   c.refused_devices = refused_devices_;
   c.store_errors = store_errors_;
+  c.released_devices = released_devices_;
   std::lock_guard lock(devices_mutex_);
   for (const auto& [id, q] : device_queues_) c.queues[id] = q->counters();
   return c;

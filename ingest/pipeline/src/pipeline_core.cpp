@@ -1,6 +1,7 @@
 #include "ingest/pipeline/pipeline_core.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/image_header.hpp"
 #include "ave/base/geo/geoid.hpp"
 #include "ave/base/geo/magnetic_model.hpp"
 #include "ave/base/geo/world_frame.hpp"
@@ -36,12 +37,21 @@ namespace {
 
 bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
-bool image_magic_ok(const base::core::CameraFrame& f) {
-  const auto& d = f.data;
-  if (f.encoding == "jpeg") return d.size() >= 4 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF;
-  if (f.encoding == "png")
-    return d.size() >= 8 && d[0] == 0x89 && d[1] == 'P' && d[2] == 'N' && d[3] == 'G' && d[4] == 0x0D && d[5] == 0x0A;
-  return false;
+// "" when the frame's bytes are a whole image of its encoding and of the size it claims.
+std::string image_problem(const base::core::CameraFrame& f) {
+  if (f.encoding != "jpeg" && f.encoding != "png") return "encoding '" + f.encoding.substr(0, 16) + "' is not jpeg or png";
+  const auto h = base::core::read_image_header(f.data, f.encoding == "png" ? base::core::ImageFormat::png : base::core::ImageFormat::jpeg);
+  if (!h) return h.problem;
+  if (static_cast<int>(h.width_px) != f.width_px || static_cast<int>(h.height_px) != f.height_px)
+    return fmt::format("the image is {}x{}", h.width_px, h.height_px);
+  return "";
+}
+
+// Times a frame row is made of: within [0, max_device_time_ns], so that sums cannot overflow.
+bool frame_times_ok(const base::core::FrameTiming& t) {
+  const auto in_range = [](std::int64_t ns) { return ns >= 0 && ns <= base::core::max_device_time_ns; };
+  return in_range(t.exposure_start.device_ns) && in_range(t.exposure_start.host_ns) && t.exposure_ns >= 0 &&
+         t.exposure_ns <= 60'000'000'000LL;
 }
 
 // Decimal year of a UTC time (for the World Magnetic Model): 365.25-day years from 2000.0 are
@@ -159,11 +169,14 @@ void PipelineCore::store_frame(Device& device, const base::core::CameraFrame& fr
   auto& dc = counters_.devices[device.id];
   const bool dims_ok = frame.width_px > 0 && frame.height_px > 0 && frame.width_px <= base::core::max_frame_dimension_px &&
                        frame.height_px <= base::core::max_frame_dimension_px;
-  if (frame.data.empty() || frame.data.size() > base::core::max_frame_bytes || !dims_ok || !image_magic_ok(frame) ||
-      frame.timing.exposure_ns < 0) {
+  std::string problem;
+  if (frame.data.empty() || frame.data.size() > base::core::max_frame_bytes || !dims_ok) problem = "size or dimensions out of range";
+  else if (!frame_times_ok(frame.timing)) problem = "exposure times out of range";
+  else problem = image_problem(frame);
+  if (!problem.empty()) {
     ++dc.frames_rejected;
-    spdlog::warn("device {}: frame {} rejected ({} bytes, {}x{}, encoding '{}'): not a valid image", device.id,
-                 frame.timing.frame_id, frame.data.size(), frame.width_px, frame.height_px, frame.encoding);
+    spdlog::warn("device {}: frame {} rejected ({} bytes, {}x{}, encoding '{}'): {}", device.id, frame.timing.frame_id,
+                 frame.data.size(), frame.width_px, frame.height_px, frame.encoding.substr(0, 16), problem);
     return;
   }
   std::array<double, 4> k{frame.fx_px, frame.fy_px, frame.cx_px, frame.cy_px};
@@ -221,6 +234,7 @@ void PipelineCore::store_frame(Device& device, const base::core::CameraFrame& fr
   e.cy_px = k[3];
   if (!intrinsics_known) return;  // a pose without intrinsics cannot be projected: stored, not posed
   pending_frames_.emplace(inserted.frame_id, std::move(pending));
+  batch_frames_.push_back(inserted.frame_id);
   // Bound what waits for a pose: the estimator drops frames it cannot pose (too old, queue full).
   while (pending_frames_.size() > 4 * options_.estimator.max_pending_frames + 16) pending_frames_.erase(pending_frames_.begin());
 
@@ -309,15 +323,40 @@ void PipelineCore::handle(const base::core::DeviceMessage& message, std::vector<
   collect_poses(group.estimator->take_poses(), published);
 }
 
+void PipelineCore::handle_or_reject(const base::core::DeviceMessage& message, std::vector<PosedFrameEvent>& published) {
+  try {
+    handle(message, published);
+  } catch (const base::core::OutputError&) {
+    throw;  // the store cannot be written at all: the whole batch fails
+  } catch (const std::exception& e) {
+    // A failed statement undoes only itself; the transaction goes on unless SQLite ended it.
+    if (!store_.in_transaction()) throw base::core::OutputError(store_.database_path().string(), e.what());
+    ++counters_.messages_rejected;
+    const bool valid_id = !message.device.empty() && message.device.size() <= base::core::max_device_id_bytes;
+    const std::uint64_t n = valid_id ? ++counters_.devices[message.device].messages_rejected : counters_.messages_rejected;
+    if (n <= 3 || n % 1000 == 0)
+      spdlog::warn("device {}: message rejected ({} so far): {}", valid_id ? message.device.substr(0, 64) : "?", n, e.what());
+  }
+}
+
 void PipelineCore::process_batch(std::span<const base::core::DeviceMessage> batch) {
   if (finished_) throw std::logic_error("pipeline: process after finish()");
   if (recorder_) {
     for (const auto& m : batch) recorder_->record(m);
   }
   std::vector<PosedFrameEvent> published;
-  ingest::store::Transaction tx(store_);
-  for (const auto& m : batch) handle(m, published);
-  tx.commit();
+  const PipelineCounters before = counters_;
+  batch_frames_.clear();
+  try {
+    ingest::store::Transaction tx(store_);
+    for (const auto& m : batch) handle_or_reject(m, published);
+    tx.commit();
+  } catch (...) {
+    // Rolled back: the counters and the frames waiting for a pose must not name rows that are not there.
+    counters_ = before;
+    for (const std::int64_t id : batch_frames_) pending_frames_.erase(id);
+    throw;
+  }
   ++counters_.batches;
   for (const auto& e : published)
     for (auto* s : subscribers_) s->on_posed_frame(e);

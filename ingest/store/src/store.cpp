@@ -364,6 +364,8 @@ StoredImage Store::put_image(std::span<const std::uint8_t> bytes, std::string_vi
 }
 
 // ---- transactions -----------------------------------------------------------------------------
+bool Store::in_transaction() const { return sqlite3_get_autocommit(impl_->raw()) == 0; }
+
 Transaction::Transaction(Store& store) : store_(&store) {
   if (store.impl_->read_only) throw std::logic_error(store.impl_->name + ": the store is open read-only");
   if (sqlite3_get_autocommit(store.impl_->raw()) == 0) throw std::logic_error(store.impl_->name + ": nested Transaction");

@@ -78,8 +78,7 @@ TEST(FramingCodec, RoundTripEveryTypeBitExact) {
   }
   CameraFrameRecord png = sample_frame(3, 100, false);
   png.encoding = ImageEncoding::png;
-  const std::array<std::uint8_t, 8> sig{0x89, 0x50, 0x4E, 0x47, 0x0D, 0x0A, 0x1A, 0x0A};
-  std::copy(sig.begin(), sig.end(), png.image.begin());
+  png.image = fake_png(100, 3, png.width_px, png.height_px);
   EXPECT_EQ(std::get<CameraFrameRecord>(round_trip(png)), png);
 
   EXPECT_EQ(std::get<Heartbeat>(round_trip(Heartbeat{987654321})), Heartbeat{987654321});
@@ -226,7 +225,7 @@ TEST(FramingCodec, ToPacketFromDeviceMessagesRoundTrips) {
   frame.timing.exposure_ns = 20;
   frame.width_px = 640;
   frame.height_px = 480;
-  frame.data = fake_jpeg(50);
+  frame.data = fake_jpeg(50, 7, 640, 480);
   base::core::DeviceHello hello;
   hello.kind = "rig";
   hello.serial = "rig-01";

@@ -3,6 +3,9 @@
 #include "devices/framing/framing_decoder.hpp"
 #include "devices/framing/framing_protocol.hpp"
 
+#include <zlib.h>
+
+#include <algorithm>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -56,17 +59,50 @@ inline GnssFixRecord sample_gnss(bool velocity) {
   return g;
 }
 
-inline std::vector<std::uint8_t> fake_jpeg(std::size_t n, std::uint8_t seed = 7) {
-  std::vector<std::uint8_t> v(n);
+// n bytes (>= 64) shaped as a baseline JPEG of width x height: SOI, a frame header, a scan
+// header, pseudo-random scan data and EOI; what the protocol's image check reads is all real.
+inline std::vector<std::uint8_t> fake_jpeg(std::size_t n, std::uint8_t seed = 7, std::uint16_t width = 1920,
+                                           std::uint16_t height = 1080) {
+  std::vector<std::uint8_t> v(std::max<std::size_t>(n, 64));
   std::uint32_t x = seed * 2654435761U + 1;
   for (auto& b : v) {
     x = x * 1664525U + 1013904223U;
     b = static_cast<std::uint8_t>(x >> 24);
     if (b == 0x41) b = 0x42;  // no accidental magic starts inside test images
+    if (b == 0xFF) b = 0xFE;  // scan data without markers
   }
-  v[0] = 0xFF;
-  v[1] = 0xD8;
-  v[2] = 0xFF;
+  const std::uint8_t head[] = {0xFF, 0xD8,                                                    // SOI
+                               0xFF, 0xC0, 0x00, 0x11, 0x08, static_cast<std::uint8_t>(height >> 8),
+                               static_cast<std::uint8_t>(height), static_cast<std::uint8_t>(width >> 8),
+                               static_cast<std::uint8_t>(width), 0x03, 0x01, 0x22, 0x00, 0x02, 0x11, 0x01, 0x03,
+                               0x11, 0x01,                                                    // SOF0
+                               0xFF, 0xDA, 0x00, 0x0C, 0x03, 0x01, 0x00, 0x02, 0x11, 0x03, 0x11, 0x00, 0x3F, 0x00};  // SOS
+  std::copy(std::begin(head), std::end(head), v.begin());
+  v[v.size() - 2] = 0xFF;
+  v[v.size() - 1] = 0xD9;  // EOI
+  return v;
+}
+
+// n bytes (>= 64) shaped as a PNG of width x height: signature, IHDR, one IDAT of pseudo-random
+// bytes, IEND, every chunk with its CRC.
+inline std::vector<std::uint8_t> fake_png(std::size_t n, std::uint8_t seed, std::uint32_t width, std::uint32_t height) {
+  std::vector<std::uint8_t> v{0x89, 0x50, 0x4E, 0x47, 0x0D, 0x0A, 0x1A, 0x0A};
+  const auto chunk = [&v](const char* type, const std::vector<std::uint8_t>& data) {
+    for (int i = 3; i >= 0; --i) v.push_back(static_cast<std::uint8_t>(data.size() >> (8 * i)));
+    const std::size_t start = v.size();
+    v.insert(v.end(), type, type + 4);
+    v.insert(v.end(), data.begin(), data.end());
+    const auto crc = static_cast<std::uint32_t>(crc32(0L, v.data() + start, static_cast<uInt>(v.size() - start)));
+    for (int i = 3; i >= 0; --i) v.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
+  };
+  std::vector<std::uint8_t> ihdr;
+  for (const std::uint32_t x : {width, height})
+    for (int i = 3; i >= 0; --i) ihdr.push_back(static_cast<std::uint8_t>(x >> (8 * i)));
+  ihdr.insert(ihdr.end(), {8, 2, 0, 0, 0});
+  chunk("IHDR", ihdr);
+  std::vector<std::uint8_t> idat = fake_jpeg(std::max<std::size_t>(n, 64) - 8 - 25 - 12 - 12, seed);
+  chunk("IDAT", idat);
+  chunk("IEND", {});
   return v;
 }
 

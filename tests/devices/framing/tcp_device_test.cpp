@@ -241,7 +241,7 @@ TEST(TcpDevice, DisconnectMidPacketKeepsWhatCameBefore) {
   EXPECT_EQ(sink.message_count(), 6U);
 }
 
-TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHello) {
+TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHelloIsClosedUndelivered) {
   Sink sink;
   framing::TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
   framing::TcpDeviceClient a("127.0.0.1", server.port());
@@ -255,10 +255,18 @@ TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHello) {
   std::thread tb([&] {
     for (int i = 0; i < 100; ++i) b.send(sample_imu(i * 1000 + 7, 10, false));
   });
-  for (int i = 0; i < 10; ++i) anon.send(Packet(sample_imu(i, 1, true)));
+  // No HELLO first: closed, and nothing of it is delivered under any id.
+  try {
+    for (int i = 0; i < 10; ++i) anon.send(Packet(sample_imu(i, 1, true)));
+  } catch (const base::core::OutputError&) {  // the host may close before all of it is sent
+  }
   ta.join();
   tb.join();
-  ASSERT_TRUE(sink.wait_messages(2 + 2000 + 10));
+  ASSERT_TRUE(sink.wait_messages(2 + 2000));
+  const auto closed = sink.wait_disconnect();
+  ASSERT_TRUE(closed);
+  EXPECT_EQ(closed->reason, framing::DisconnectReason::not_authenticated);
+  EXPECT_EQ(closed->stats.messages_delivered, 0U);
   std::lock_guard lock(sink.mu);
   std::map<std::string, std::vector<std::int64_t>> times;
   for (const auto& m : sink.messages) {
@@ -271,7 +279,7 @@ TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHello) {
           m.payload));
     }
   }
-  ASSERT_EQ(times.size(), 3U);
+  ASSERT_EQ(times.size(), 2U);
   EXPECT_EQ(times["DEV-A"].size(), 1000U);
   EXPECT_EQ(times["DEV-B"].size(), 1000U);
   // Each device's samples arrive in the order that device sent them.
@@ -282,9 +290,6 @@ TEST(TcpDevice, TwoDevicesAtOnceAndAStreamWithoutHello) {
   }
   EXPECT_EQ(times["DEV-A"], want_a);
   EXPECT_EQ(times["DEV-B"], want_b);
-  const auto anon_id = std::find_if(times.begin(), times.end(), [](const auto& kv) { return kv.first.rfind("tcp:127.0.0.1:", 0) == 0; });
-  ASSERT_NE(anon_id, times.end());
-  EXPECT_EQ(anon_id->second.size(), 10U);
 }
 
 TEST(TcpDevice, ReconnectOfTheSameDeviceReplacesTheOldConnection) {
@@ -358,6 +363,9 @@ TEST(TcpDevice, ServerFullAndSendToAndStop) {
   first.send(sample_hello("ONLY-1"));
   expect_ack(first, HelloStatus::accepted);
   framing::TcpDeviceClient second("127.0.0.1", server->port());
+  // Told why at once (HELLO_ACK status 3), then closed.
+  const auto refused = expect_ack(second, HelloStatus::server_full);
+  EXPECT_NE(refused.message.find("server full"), std::string::npos) << refused.message;
   EXPECT_FALSE(second.receive(3s).has_value());
   EXPECT_TRUE(second.host_closed());
   EXPECT_EQ(server->counters().connections_refused, 1U);
@@ -412,6 +420,123 @@ TEST(TcpDevice, ClientReportsConnectFailures) {
     port = s.port();
   }
   EXPECT_THROW(framing::TcpDeviceClient("127.0.0.1", port, 1s), base::core::InputError);
+}
+
+} // namespace
+} // namespace ave::devices
+
+namespace ave::devices {
+namespace {
+
+using namespace framing;
+using namespace framing::test;
+using namespace std::chrono_literals;
+
+// A HELLO packet whose header and payload carry the given protocol versions (1 and 1: valid).
+std::vector<std::uint8_t> hello_packet(const Hello& h, std::uint8_t header_version, std::uint16_t payload_version) {
+  const auto valid = encode_packet(h, 0);
+  std::vector<std::uint8_t> payload(valid.begin() + 20, valid.end() - 4);
+  payload[0] = static_cast<std::uint8_t>(payload_version);
+  payload[1] = static_cast<std::uint8_t>(payload_version >> 8);
+  return frame_raw(0x01, 0, 0, payload, header_version);
+}
+
+struct RefusedHelloCase {
+  const char* name;
+  std::vector<std::uint8_t> bytes;
+  HelloStatus status;
+  DisconnectReason reason;
+};
+
+// Issue 14, cases 1 and 6: a HELLO the host will not take is answered (status 4 or 2), closed,
+// and nothing of it reaches the pipeline; the server goes on serving.
+TEST(TcpDevice, MalformedOrWrongVersionHellosAreAnsweredAndClosed) {
+  Hello deep = sample_hello("DEEP-1");
+  deep.config_json = std::string(2000, '[');
+  deep.config_json = "{\"a\":" + deep.config_json + std::string(2000, ']') + "}";
+  Hello bad_kind = sample_hello("KIND-1");
+  bad_kind.kind = "toaster";
+  const std::vector<RefusedHelloCase> cases{
+      {"config nested 2000 deep", encode_packet(deep, 0), HelloStatus::malformed_hello, DisconnectReason::malformed_hello},
+      {"unknown kind", encode_packet(bad_kind, 0), HelloStatus::malformed_hello, DisconnectReason::malformed_hello},
+      {"header version 2", hello_packet(sample_hello("V2-1"), 2, 1), HelloStatus::unsupported_version,
+       DisconnectReason::unsupported_version},
+      {"payload version 2", hello_packet(sample_hello("V2-2"), 1, 2), HelloStatus::unsupported_version,
+       DisconnectReason::unsupported_version},
+  };
+  Sink sink;
+  framing::TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event());
+  std::size_t disconnects = 0;
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    framing::TcpDeviceClient client("127.0.0.1", server.port());
+    client.send_raw(c.bytes);
+    const auto ack = expect_ack(client, c.status);
+    EXPECT_FALSE(ack.message.empty());
+    EXPECT_FALSE(client.receive(3s).has_value());
+    EXPECT_TRUE(client.host_closed());
+    const auto e = sink.wait_disconnect(++disconnects);
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->reason, c.reason);
+  }
+  EXPECT_EQ(sink.message_count(), 0U);
+  EXPECT_EQ(server.counters().hellos_rejected, cases.size());
+  framing::TcpDeviceClient good("127.0.0.1", server.port());
+  good.send(sample_hello("GOOD-3"));
+  expect_ack(good, HelloStatus::accepted);
+}
+
+// Issue 14, case 5: a slot needs a HELLO in time and data after it; heartbeats alone do not keep it.
+TEST(TcpDevice, SlotsNeedAHelloInTimeAndDataAfterIt) {
+  Sink sink;
+  auto o = loopback_options();
+  o.hello_timeout = 200ms;  // no token: the deadline holds all the same
+  o.data_timeout = 400ms;
+  framing::TcpDeviceServer server(o, sink.on_message(), sink.on_event());
+  framing::TcpDeviceClient silent("127.0.0.1", server.port());
+  const auto first = sink.wait_disconnect(1, 5s);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->reason, framing::DisconnectReason::hello_timeout);
+
+  framing::TcpDeviceClient idler("127.0.0.1", server.port());
+  idler.send(sample_hello("IDLE-1"));
+  expect_ack(idler, HelloStatus::accepted);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<framing::ConnectionEvent> second;
+  try {
+    while (!(second = sink.wait_disconnect(2, 100ms)) && std::chrono::steady_clock::now() - t0 < 5s)
+      idler.send(Heartbeat{1});
+  } catch (const base::core::OutputError&) {  // closed while sending
+  }
+  second = sink.wait_disconnect(2, 5s);
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->reason, framing::DisconnectReason::no_data);
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 400ms);
+}
+
+// Issue 14, case 2: the host tells a device it has no slot for (status 3) instead of taking its
+// data into nowhere.
+TEST(TcpDevice, ADeviceTheAdmitCallbackRefusesIsToldAndClosed) {
+  Sink sink;
+  std::vector<std::string> asked;
+  framing::TcpDeviceServer server(loopback_options(), sink.on_message(), sink.on_event(), [&](const std::string& device) {
+    asked.push_back(device);
+    return device != "FULL-1";
+  });
+  framing::TcpDeviceClient refused("127.0.0.1", server.port());
+  refused.send(sample_hello("FULL-1"));
+  expect_ack(refused, HelloStatus::server_full);
+  const auto e = sink.wait_disconnect();
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->reason, framing::DisconnectReason::refused_device);
+  framing::TcpDeviceClient taken("127.0.0.1", server.port());
+  taken.send(sample_hello("ROOM-1"));
+  expect_ack(taken, HelloStatus::accepted);
+  taken.send(sample_imu(0, 2, false));
+  ASSERT_TRUE(sink.wait_messages(3));
+  std::lock_guard lock(sink.mu);
+  for (const auto& m : sink.messages) EXPECT_EQ(m.device, "ROOM-1");
+  EXPECT_EQ(asked, (std::vector<std::string>{"FULL-1", "ROOM-1"}));
 }
 
 } // namespace

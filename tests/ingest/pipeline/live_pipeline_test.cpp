@@ -32,8 +32,8 @@ class ListSource final : public DeviceSource {
 public:
   explicit ListSource(std::vector<base::core::DeviceMessage> m) : messages_(std::move(m)) {}
   std::string name() const override { return "list " + (messages_.empty() ? std::string() : messages_.front().device); }
-  void start(DeliverFn deliver) override {
-    thread_ = std::thread([this, deliver] {
+  void start(DeviceSink sink) override {
+    thread_ = std::thread([this, deliver = sink.deliver] {
       for (auto& m : messages_)
         if (!deliver(base::core::DeviceMessage(m))) return;
       done_ = true;

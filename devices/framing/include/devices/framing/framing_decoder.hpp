@@ -60,6 +60,12 @@ struct DecodedPacket {
   std::string device;        // the device id in force when it was decoded
 };
 
+// A HELLO the decoder refused: what a host answers (HELLO_ACK status) and why.
+struct RejectedHello {
+  HelloStatus status = HelloStatus::malformed_hello;  // malformed_hello or unsupported_version
+  std::string reason;                                 // "hello.config_json", "protocol version 2", ...
+};
+
 class StreamDecoder {
 public:
   // `fallback_device_id` (e.g. "tcp:127.0.0.1:5555", "usb:1-2") names the device until a HELLO
@@ -77,6 +83,11 @@ public:
   // The next device message (append_device_messages of the decoded packets), or nullopt.
   std::optional<base::core::DeviceMessage> pop();
 
+  // The next HELLO refused (malformed, or of another protocol version: a framed packet of type
+  // HELLO whose header or payload version is not 1), or nullopt. A TCP host answers it with a
+  // HELLO_ACK of that status and closes (PROTOCOL.md §3.6). At most 16 are kept.
+  std::optional<RejectedHello> pop_rejected_hello();
+
   // The serial of the last HELLO, else the fallback id.
   const std::string& device_id() const { return device_id_; }
   const std::optional<Hello>& last_hello() const { return last_hello_; }
@@ -91,6 +102,7 @@ private:
   void accept(std::size_t at, std::uint8_t type, std::uint16_t flags, std::uint32_t seq,
               std::size_t payload_len);
   void track_sequence(std::uint8_t type, std::uint32_t seq);
+  void reject_hello(HelloStatus status, std::string reason);
 
   std::string fallback_;
   std::string device_id_;
@@ -101,6 +113,7 @@ private:
   std::optional<std::uint32_t> expected_seq_;
   std::optional<Hello> last_hello_;
   std::deque<DecodedPacket> packets_;
+  std::deque<RejectedHello> rejected_hellos_;
   std::vector<base::core::DeviceMessage> pending_;  // messages of one packet not yet popped, reversed
   DecoderCounters counters_;
 };

@@ -8,10 +8,13 @@
 // makes the phones wait: a blocking callback is the intended backpressure. Timeouts are checked
 // only after the pending reads, so time spent in the callback never closes a connection.
 //
-// Security: with a bind address other than loopback a token is mandatory (the constructor
-// refuses otherwise); the HELLO must carry it (compared in constant time) within hello_timeout,
-// else the connection is closed. Nothing a connection sends before its HELLO is delivered when
-// a token is required.
+// Security and bounds: with a bind address other than loopback a token is mandatory (the
+// constructor refuses otherwise); the HELLO must carry it (compared in constant time). Every
+// connection must open with an accepted HELLO within hello_timeout, else it is closed; a packet
+// before it closes the connection and nothing of it is delivered. A malformed HELLO, or one of
+// another protocol version, is answered with HELLO_ACK status 4 or 2 and closed; a connection
+// over max_connections, or a device the admit callback refuses, with status 3. A connection that
+// sends nothing but heartbeats for data_timeout is closed: a slot is for a device that streams.
 #include "ave/base/core/device_messages.hpp"
 #include "devices/framing/framing_decoder.hpp"
 
@@ -32,8 +35,10 @@ struct TcpDeviceServerOptions {
   std::string bind_address = "127.0.0.1";  // IPv4 dotted quad; "0.0.0.0" = every interface
   std::uint16_t port = 0;                  // 0 = an ephemeral port (see TcpDeviceServer::port())
   std::string required_token;              // empty = none; mandatory unless bind_address is loopback
-  // A connection must deliver an accepted HELLO within this (only when a token is required).
+  // A connection must deliver an accepted HELLO within this.
   std::chrono::milliseconds hello_timeout{5000};
+  // A connection whose last packet other than a heartbeat is older than this is closed.
+  std::chrono::milliseconds data_timeout{60000};
   // A connection with no complete packet for this long is closed: idle (phones send a
   // heartbeat at least every 2 s) or stuck in a partial packet (slowloris).
   std::chrono::milliseconds idle_timeout{15000};
@@ -50,7 +55,11 @@ enum class DisconnectReason {
   read_error,         // reset or other socket error
   bad_token,          // HELLO with a missing or wrong token
   hello_timeout,      // no accepted HELLO within hello_timeout
-  not_authenticated,  // a packet other than HELLO before the HELLO (token required)
+  not_authenticated,  // a packet other than HELLO before the accepted HELLO
+  malformed_hello,    // a HELLO that breaks the protocol's rules (HELLO_ACK status 4)
+  unsupported_version,  // a HELLO of another protocol version (HELLO_ACK status 2)
+  refused_device,     // the admit callback had no room for the device (HELLO_ACK status 3)
+  no_data,            // nothing but heartbeats for data_timeout
   idle_timeout,       // no complete packet within idle_timeout
   garbage,            // more than max_garbage_bytes of invalid bytes
   replaced,           // the same device (serial) connected again; the old connection is dropped
@@ -79,6 +88,7 @@ struct TcpDeviceServerCounters {
   std::uint64_t connections_accepted = 0;
   std::uint64_t connections_refused = 0;  // over max_connections
   std::uint64_t auth_failures = 0;        // bad_token, hello_timeout, not_authenticated
+  std::uint64_t hellos_rejected = 0;      // malformed_hello, unsupported_version, refused_device
   std::uint64_t messages_delivered = 0;
   std::uint64_t packets_rejected = 0;     // DecoderCounters::rejected_packets over all connections
 };
@@ -87,12 +97,17 @@ class TcpDeviceServer {
 public:
   using MessageCallback = std::function<void(base::core::DeviceMessage&&)>;
   using EventCallback = std::function<void(const ConnectionEvent&)>;
+  // Asked at each accepted HELLO whether the device (its id) may stream; false answers HELLO_ACK
+  // status 3 and closes. The device is told it has a slot only after this said yes.
+  using AdmitCallback = std::function<bool(const std::string& device)>;
 
-  // Binds, listens and starts the I/O thread. Both callbacks run on that thread, never
-  // concurrently with each other; `on_event` may be empty. Throws std::invalid_argument for bad
-  // options (a non-loopback bind without a token, an unparsable address) and
-  // ave::base::core::OutputError naming the address when the socket cannot be bound.
-  TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback on_message, EventCallback on_event = {});
+  // Binds, listens and starts the I/O thread. The callbacks run on that thread, never
+  // concurrently with each other; `on_event` and `admit` may be empty (every device admitted).
+  // Throws std::invalid_argument for bad options (a non-loopback bind without a token, an
+  // unparsable address) and ave::base::core::OutputError naming the address when the socket
+  // cannot be bound.
+  TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback on_message, EventCallback on_event = {},
+                  AdmitCallback admit = {});
   ~TcpDeviceServer();  // stop()
   TcpDeviceServer(const TcpDeviceServer&) = delete;
   TcpDeviceServer& operator=(const TcpDeviceServer&) = delete;

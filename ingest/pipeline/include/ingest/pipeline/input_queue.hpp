@@ -79,6 +79,8 @@ public:
   // Pops up to max_messages, always taking the queued message with the lowest host arrival time
   // next (ties: the queue added first), waiting up to `timeout` for the first one.
   std::vector<base::core::DeviceMessage> pop_batch(std::size_t max_messages, std::chrono::milliseconds timeout);
+  // Takes `queue` out of the merge (its device's slot is given back); pushes to it are refused.
+  void remove_queue(const std::shared_ptr<InputQueue>& queue);
   void notify();
   // Closes every queue (producers unblock) and wakes the pipeline thread.
   void close_all();

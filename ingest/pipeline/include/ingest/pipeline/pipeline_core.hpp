@@ -13,6 +13,9 @@
 //   5. poses that became ready are written as `poses` rows (source ekf), and published once the
 //      transaction that holds them has committed.
 // Writes are grouped: process_batch() is one transaction, so a batch is stored whole or not at all.
+// A message the store refuses (a constraint, a value it cannot hold) or that fails otherwise is
+// rejected alone, counted for its device, and the batch goes on: no device's message can stop
+// the pipeline.
 //
 // Determinism: nothing here reads a clock. Store rows' creation times are derived from the
 // session's clock anchor (UTC at a host time) and the message's host time, so two runs over the
@@ -97,6 +100,7 @@ struct DeviceCounters {
   std::uint64_t frames_stored = 0;
   std::uint64_t frames_rejected = 0;  // bad encoding, size or dimensions: recorded, not stored
   std::uint64_t samples_rejected = 0; // non-finite values
+  std::uint64_t messages_rejected = 0; // messages that failed as a whole (the store refused a row)
   std::uint64_t poses = 0;
 };
 
@@ -106,6 +110,7 @@ struct PipelineCounters {
   std::uint64_t frames_stored = 0;
   std::uint64_t poses_stored = 0;
   std::uint64_t recorder_errors = 0;
+  std::uint64_t messages_rejected = 0;  // over all devices (DeviceCounters::messages_rejected)
   std::map<std::string, DeviceCounters, std::less<>> devices;
 };
 
@@ -137,7 +142,8 @@ public:
   void add_subscriber(PosedFrameSubscriber* subscriber);                   // not owned
 
   // One transaction for the batch. Throws ave::base::core::OutputError when the store cannot be written
-  // (the batch's rows are rolled back; the store keeps everything committed before).
+  // (the batch's rows are rolled back, and so are the counters: they say what the store holds; the
+  // store keeps everything committed before).
   void process_batch(std::span<const base::core::DeviceMessage> batch);
   void process(const base::core::DeviceMessage& message) { process_batch(std::span<const base::core::DeviceMessage>(&message, 1)); }
 
@@ -159,6 +165,8 @@ private:
   Device& device_for(const base::core::DeviceMessage& message);
   Group& group_for(Device& device);
   void handle(const base::core::DeviceMessage& message, std::vector<PosedFrameEvent>& published);
+  // handle() that rejects and counts a failing message instead of failing the batch.
+  void handle_or_reject(const base::core::DeviceMessage& message, std::vector<PosedFrameEvent>& published);
   void store_frame(Device& device, const base::core::CameraFrame& frame);
   void collect_poses(const std::vector<fusion::navigation::FramePose>& poses, std::vector<PosedFrameEvent>& published);
 
@@ -171,6 +179,7 @@ private:
   std::map<std::string, std::unique_ptr<Device>, std::less<>> devices_;
   std::map<std::string, std::unique_ptr<Group>, std::less<>> groups_;
   std::map<std::int64_t, PendingFrame> pending_frames_;  // store frame id -> what the pose row needs
+  std::vector<std::int64_t> batch_frames_;  // frames stored by the batch in progress
   PipelineCounters counters_;
   std::optional<std::int64_t> last_host_ns_;
   bool finished_ = false;

@@ -250,6 +250,8 @@ public:
   ~Store();
 
   const std::filesystem::path& database_path() const;
+  // Whether a write transaction is open (false after SQLite ended one on an error).
+  bool in_transaction() const;
   const std::filesystem::path& images_dir() const;  // <db dir>/<db file name>.images
   int schema_version() const;
 

@@ -22,6 +22,12 @@ namespace ave::base::core {
 inline constexpr std::size_t max_device_id_bytes = 128;
 inline constexpr std::size_t max_device_text_bytes = 256;        // make, model, serial, strings
 inline constexpr std::size_t max_device_config_bytes = 64 * 1024;  // configuration JSON
+// Nesting of a device's configuration JSON (objects and arrays): far above any real
+// configuration, far below what breaks a recursive JSON reader (SQLite's json_valid stops at 1000).
+inline constexpr std::size_t max_device_config_depth = 32;
+// The latest device or host time a message may carry (2^62 ns, 146 years): far beyond any clock,
+// and far enough below INT64_MAX that a time plus an exposure or a window never overflows.
+inline constexpr std::int64_t max_device_time_ns = std::int64_t{1} << 62;
 inline constexpr std::size_t max_frame_bytes = 16 * 1024 * 1024;   // one encoded image
 inline constexpr int max_frame_dimension_px = 16384;
 
