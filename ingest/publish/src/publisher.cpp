@@ -177,6 +177,7 @@ Publisher::Publisher(PublisherOptions options) : impl_(std::make_unique<Impl>())
     throw base::core::InputError("publish.subscriber_queue_bytes", fmt::format("must be at least {} (one message)", max_message_bytes));
   if (o.replay_frames > 4096) throw base::core::InputError("publish.replay_frames", "must be at most 4096");
   if (o.max_subscribers < 1) throw base::core::InputError("publish.max_subscribers", "must be at least 1");
+  if (o.max_unauthenticated < 1) throw base::core::InputError("publish.max_unauthenticated", "must be at least 1");
   if (o.handshake_timeout_ms <= 0) throw base::core::InputError("publish.handshake_timeout_ms", "must be positive");
   if (o.token.size() > max_string_bytes) throw base::core::InputError("publish.token", fmt::format("longer than {} bytes", max_string_bytes));
   o.hello.protocol_version = protocol_version;
@@ -338,10 +339,17 @@ void Publisher::Impl::accept_all(int listener, bool is_tcp) {
     c->fd = std::move(fd);
     c->peer = is_tcp ? detail::peer_text(peer) : "unix";
     std::lock_guard lock(mutex);
-    if (clients.size() >= options.max_subscribers) {
+    const bool must_auth = is_tcp && tcp_needs_token;
+    const auto waiting = static_cast<std::size_t>(
+        std::count_if(clients.begin(), clients.end(), [](const std::unique_ptr<Client>& k) { return k->awaiting_auth; }));
+    const std::size_t subscribers = clients.size() - waiting;
+    if (must_auth ? waiting >= options.max_unauthenticated : subscribers >= options.max_subscribers) {
       ++counters.connections_refused_full;
-      spdlog::warn("publish: refusing {}: {} subscribers already", c->peer, clients.size());
-      close_with_error(*c, "full", fmt::format("the server has its {} subscribers", options.max_subscribers));
+      spdlog::warn("publish: refusing {}: {}", c->peer,
+                   must_auth ? fmt::format("{} connections waiting to authenticate already", waiting)
+                             : fmt::format("{} subscribers already", subscribers));
+      close_with_error(*c, "full", must_auth ? fmt::format("{} connections are waiting to authenticate", waiting)
+                                             : fmt::format("the server has its {} subscribers", options.max_subscribers));
       continue;
     }
     c->id = next_id++;
@@ -378,6 +386,15 @@ bool Publisher::Impl::handle(Client& c, const std::string& payload) {
       ++counters.auth_failures;
       spdlog::warn("publish: subscriber {} ({}): {}", c.id, c.peer, auth == nullptr ? "did not authenticate first" : "wrong token");
       close_with_error(c, "auth", auth == nullptr ? "authenticate first" : "wrong token");
+      return false;
+    }
+    std::lock_guard lock(mutex);
+    const auto subscribers = static_cast<std::size_t>(
+        std::count_if(clients.begin(), clients.end(), [](const std::unique_ptr<Client>& k) { return !k->awaiting_auth; }));
+    if (subscribers >= options.max_subscribers) {
+      ++counters.connections_refused_full;
+      spdlog::warn("publish: subscriber {} ({}) authenticated, but {} subscribers are connected already", c.id, c.peer, subscribers);
+      close_with_error(c, "full", fmt::format("the server has its {} subscribers", options.max_subscribers));
       return false;
     }
     c.awaiting_auth = false;

@@ -106,5 +106,45 @@ TEST(LivePipeline, DevicesBeyondTheLimitAreRefusedAndCounted) {
   EXPECT_EQ(core.counters().messages, 2u);
 }
 
+// Issue 14, case 2: connections that come and go (each a new id) give their slot back, so the
+// 71st device gets one as the first did, and its messages are processed.
+TEST(LivePipeline, SlotsOfReleasedDevicesAreGivenBack) {
+  test::ScratchDir dir;
+  auto store = ingest::store::Store::open(dir / "live.db");
+  PipelineOptions o;
+  o.world = test_util::add_test_world(store);
+  PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
+  LivePipelineOptions lo;
+  lo.max_devices = 4;
+  lo.stats_interval = std::chrono::milliseconds(20);
+  LivePipeline live(core, lo);
+  live.start();
+  // Admission waits (briefly) for the pipeline to drain a released device's queue.
+  const auto admit_soon = [&](const std::string& id) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (!live.admit(id))
+      if (std::chrono::steady_clock::now() > until) return false;
+    return true;
+  };
+  for (int d = 0; d < 70; ++d) {
+    const std::string id = "tcp:127.0.0.1:" + std::to_string(40000 + d);
+    ASSERT_TRUE(admit_soon(id)) << d;
+    base::core::GyroSample g;
+    g.t.host_ns = 1000 + d;
+    EXPECT_TRUE(live.deliver({id, g}));
+    live.release(id);
+  }
+  ASSERT_TRUE(admit_soon("REAL-PHONE"));
+  base::core::GyroSample g;
+  g.t.host_ns = 5000;
+  EXPECT_TRUE(live.deliver({"REAL-PHONE", g}));
+  live.stop();
+  EXPECT_GE(live.counters().released_devices, 66u);
+  EXPECT_EQ(core.counters().messages, 71u);
+  EXPECT_EQ(core.counters().devices.at("REAL-PHONE").gyro, 1u);
+  // A device holding its slot keeps it: the limit still holds for devices that stay.
+  EXPECT_LE(live.counters().queues.size(), 4u);
+}
+
 } // namespace
 } // namespace ave::ingest::pipeline

@@ -133,6 +133,44 @@ TEST(PipelineCore, MalformedFramesAndSamplesAreCountedAndTheRestGoesOn) {
   EXPECT_EQ(frames.size(), core_phone_log().truth.size() - 2);
 }
 
+// Issue 14, cases 1, 8 and 9, through the core itself (as a crafted log replays them): a HELLO
+// the store cannot hold, images that only start like a JPEG, a frame time that would overflow.
+// Each is rejected and counted for its device; the phone beside them loses nothing.
+TEST(PipelineCore, HostileMessagesAreRejectedOneByOneAndTheRestIsStored) {
+  auto messages = core_phone_log().messages;
+  const std::string dev = core_phone_log().device;
+  base::core::DeviceHello evil;
+  evil.kind = "phone";
+  evil.platform = "android";
+  evil.serial = "EVIL-1";
+  evil.config_json = "{\"a\":" + std::string(2000, '[') + std::string(2000, ']') + "}";
+  messages.insert(messages.begin() + 10, base::core::DeviceMessage{"EVIL-1", evil});
+  std::size_t spoiled = 0;
+  for (auto& m : messages) {
+    auto* f = std::get_if<base::core::CameraFrame>(&m.payload);
+    if (!f || spoiled >= 4) continue;
+    switch (spoiled++) {
+    case 0:  // random bytes after FF D8 FF
+      for (std::size_t i = 3; i < f->data.size(); ++i) f->data[i] = static_cast<std::uint8_t>(i * 2654435761U >> 13);
+      break;
+    case 1: f->data.resize(f->data.size() / 2); break;  // a truncated JPEG
+    case 2: f->width_px = f->height_px = 16384; break;  // a small image claiming to be huge
+    case 3: f->timing.exposure_start.device_ns = std::numeric_limits<std::int64_t>::max() - 1; break;
+    }
+  }
+  ASSERT_EQ(spoiled, 4u);
+  test::ScratchDir dir;
+  PipelineCounters counters;
+  std::vector<PosedFrameEvent> frames;
+  ASSERT_NO_THROW(frames = run(dir / "hostile.db", messages, 64, &counters));
+  EXPECT_EQ(counters.messages_rejected, 1u);
+  EXPECT_EQ(counters.devices.at("EVIL-1").messages_rejected, 1u);
+  EXPECT_EQ(counters.devices.at(dev).messages_rejected, 0u);
+  EXPECT_EQ(counters.devices.at(dev).frames_rejected, 4u);
+  EXPECT_EQ(frames.size(), core_phone_log().truth.size() - 4);
+  for (const auto& f : frames) EXPECT_GE(f.device_ns, 0);
+}
+
 TEST(PipelineCore, DevicesWithoutIntrinsicsAreStoredButNotPosed) {
   auto messages = core_phone_log().messages;
   for (auto& m : messages)

@@ -778,6 +778,45 @@ TEST(PublishServer, FiltersReplayAndSubscriberLimit) {
   EXPECT_EQ(server.stats().connections_refused_full, 1u);
 }
 
+// Issue 14, case 3: strangers on the network who never authenticate hold only the places kept
+// for that; local viewers still get in.
+TEST(PublishServer, UnauthenticatedTcpConnectionsDoNotLockOutLocalViewers) {
+  const ave::test::ScratchDir dir;
+  const fs::path sock = dir / "aved.sock";
+  pub::PublisherOptions o = unix_options(sock);
+  o.tcp = pub::TcpListenOptions{};
+  o.token = "correct horse battery staple";
+  o.max_subscribers = 2;
+  o.max_unauthenticated = 3;
+  pub::Publisher server(o);
+  std::vector<std::unique_ptr<RawClient>> strangers;
+  for (int i = 0; i < 3; ++i) strangers.push_back(std::make_unique<RawClient>(*server.tcp_port()));
+  ASSERT_TRUE(wait_until([&] { return server.stats().connections_accepted == 3; }));
+  RawClient fourth(*server.tcp_port());
+  std::string got;
+  EXPECT_TRUE(fourth.read_until_closed(got));
+  const auto msgs = messages_in(got);
+  ASSERT_EQ(msgs.size(), 1u);
+  EXPECT_EQ(std::get<pub::ErrorMessage>(msgs[0]).code, "full");
+  // Both local places are still free.
+  Collector a, b;
+  pub::Subscriber first(a.options(sock.string()));
+  pub::Subscriber second(b.options(sock.string()));
+  ASSERT_TRUE(wait_until([&] { return server.stats().subscribed == 2; }));
+  server.publish(make_frame(1));
+  ASSERT_TRUE(wait_until([&] { return a.frame_count() == 1 && b.frame_count() == 1; }));
+  // An authenticated TCP subscriber beyond max_subscribers is refused after its auth, not before.
+  Collector c;
+  pub::SubscriberOptions co = c.options("127.0.0.1:" + std::to_string(*server.tcp_port()));
+  co.token = o.token;
+  strangers.clear();  // their places are given back
+  pub::Subscriber third(co);
+  ASSERT_TRUE(wait_until([&] { return server.stats().connections_refused_full >= 2; }));
+  third.stop();
+  EXPECT_EQ(c.frame_count(), 0u);
+  EXPECT_EQ(server.stats().subscribed, 2u);
+}
+
 TEST(PublishClient, ReconnectsAfterTheServerRestarts) {
   const ave::test::ScratchDir dir;
   const fs::path sock = dir / "aved.sock";

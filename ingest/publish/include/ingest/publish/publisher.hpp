@@ -33,7 +33,11 @@ struct PublisherOptions {
   std::size_t subscriber_queue_messages = 512;         // per subscriber, >= 1
   std::size_t subscriber_queue_bytes = 8 * 1024 * 1024;  // per subscriber, >= max_message_bytes
   std::size_t replay_frames = 0;   // the last K frames a new subscriber gets first (0: none), <= 4096
-  std::size_t max_subscribers = 64;  // connections beyond are told "full" and closed, >= 1
+  // Subscribers (local, or TCP once authenticated) at once; one beyond is told "full" and closed,
+  // >= 1. A TCP connection still owing its "auth" does not count: it holds one of
+  // max_unauthenticated places instead, so strangers on the network cannot lock out local viewers.
+  std::size_t max_subscribers = 64;
+  std::size_t max_unauthenticated = 16;  // TCP connections waiting to authenticate, >= 1
   int handshake_timeout_ms = 10000;  // a TCP client with a token must auth within this, > 0
   Hello hello;  // what every subscriber gets first (protocol_version is set by the publisher)
 };
