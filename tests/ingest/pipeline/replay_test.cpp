@@ -10,6 +10,9 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+
+#include <csignal>
 #include <fstream>
 
 namespace ave::ingest::pipeline {
@@ -71,6 +74,53 @@ Replayed replay(const std::filesystem::path& log, const std::filesystem::path& d
   }
   r.store = digest_store(db);
   return r;
+}
+
+// Issue 14, case 4: a recording that hits a full disk resumes in a new log once there is room,
+// while nothing else stops. The full disk is a file-size limit (RLIMIT_FSIZE), lifted later.
+TEST(LogRecorder, ResumesInANewLogAfterAFullDisk) {
+  test::ScratchDir dir;
+  std::signal(SIGXFSZ, SIG_IGN);  // a write past the limit fails with EFBIG instead
+  ingest::recording::DeviceLogOptions o;
+  o.mcap.chunk_size_bytes = 16 * 1024;
+  const auto& messages = replay_phone_log().messages;
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  std::size_t i = 0;
+  std::uint64_t recorded_before = 0, recorded_after = 0;
+  {
+    LogRecorder rec(dir / "live.mcap", description(), o);
+    rlimit tight = saved;
+    tight.rlim_cur = 96 * 1024;
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &tight), 0);
+    for (; i < messages.size() && rec.failed() == 0; ++i) rec.record(messages[i]);
+    ASSERT_GT(rec.failed(), 0u);
+    const std::int64_t full_at_ns = base::core::host_time_ns(messages[i - 1].payload);
+    // Still full for two seconds of messages (the limit per file now below a new log's first
+    // bytes): nothing recorded, nothing thrown.
+    tight.rlim_cur = 64;
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &tight), 0);
+    for (; i < messages.size() && base::core::host_time_ns(messages[i].payload) < full_at_ns + 2'000'000'000; ++i)
+      rec.record(messages[i]);
+    EXPECT_EQ(rec.resumed(), 0u);
+    recorded_before = rec.recorded();
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &saved), 0);  // room again
+    for (; i < messages.size(); ++i) rec.record(messages[i]);
+    rec.close();
+    EXPECT_EQ(rec.resumed(), 1u);
+    ASSERT_EQ(rec.paths().size(), 2u);
+    EXPECT_EQ(rec.paths()[1], dir / "live.1.mcap");
+    EXPECT_GT(rec.failed(), 0u);
+    EXPECT_EQ(rec.recorded() + rec.failed(), messages.size());
+    EXPECT_GT(rec.recorded(), recorded_before);
+    recorded_after = rec.recorded();
+  }
+  // The new log is complete (its summary read) and holds every message recorded after the resume.
+  ingest::recording::DeviceLogReader reader;
+  reader.open(dir / "live.1.mcap");
+  std::size_t n = 0;
+  while (reader.next()) ++n;
+  EXPECT_EQ(n, recorded_after - recorded_before);
 }
 
 TEST(Replay, TwoReplaysOfOneLogAreBitIdenticalWhateverThePacing) {
