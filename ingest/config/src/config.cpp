@@ -575,6 +575,11 @@ DaemonConfig parse_daemon_config_text(std::string_view text, const std::string& 
   try {
     DuplicateKeyCheck dup(ctx);
     root = json::parse(text.begin(), text.end(), std::ref(dup));
+  } catch (const json::out_of_range& e) {
+    // A number JSON can write but not hold: 1e400.
+    std::string what = e.what();
+    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    ctx.fail("", "not valid JSON: " + what);
   } catch (const json::parse_error& e) {
     // e.what() is "[json.exception.parse_error.101] parse error at line 3, column 5: ..."
     std::string what = e.what();

@@ -172,7 +172,15 @@ int run_daemon(const RunArguments& args) {
 
   std::unique_ptr<ave::ingest::pipeline::LogRecorder> recorder;
   if (cfg.recording.enabled) {
-    std::filesystem::create_directories(cfg.recording.dir);
+    {
+      // A folder that is a file, a device or a symlink loop is a configuration mistake: say which key.
+      std::error_code ec;
+      std::filesystem::create_directories(cfg.recording.dir, ec);
+      if (ec || !std::filesystem::is_directory(cfg.recording.dir, ec))
+        throw ave::base::core::InputError(cfg.source.string(), fmt::format("recording.dir: '{}' is not a usable folder ({})",
+                                                                           cfg.recording.dir.string(),
+                                                                           ec ? ec.message() : "not a directory"));
+    }
     const auto path = cfg.recording.dir / ("aved-" + utc_stamp(session.clock_anchor.utc_ns) + ".mcap");
     ave::ingest::recording::DeviceLogOptions lo;
     using C = ave::ingest::config::Compression;

@@ -4,6 +4,7 @@
 #include "byte_io.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/regular_file.hpp"
 
 #include <fmt/format.h>
 
@@ -16,14 +17,9 @@
 namespace ave::ingest::recording::detail {
 
 FileSource::FileSource(const std::filesystem::path& path) : path_(path), name_(path.string()) {
-  fd_ = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd_ < 0) throw base::core::InputError(name_, std::string("cannot open: ") + std::strerror(errno));
+  fd_ = base::core::open_regular_file(path_);  // a FIFO is refused, not waited on
   struct stat st{};
-  if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd_);
-    fd_ = -1;
-    throw base::core::InputError(name_, "not a regular file");
-  }
+  ::fstat(fd_, &st);
   size_ = static_cast<std::uint64_t>(st.st_size);
 }
 

@@ -2,6 +2,8 @@
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
+
+#include <sys/stat.h>
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
@@ -177,6 +179,29 @@ TEST(Cli, LogInfoAndRecover) {
 
   std::ofstream(dir / "junk.mcap") << "not a log";
   EXPECT_EQ(ave_cli({"log", "info", (dir / "junk.mcap").string()}).exit_code, 3);
+}
+
+// Issue 14, case 7: a FIFO where a file is expected is refused at once (exit 3, naming it), never
+// waited on. `timeout` turns a hang into exit 124.
+TEST(Cli, FifosAreRefusedNotWaitedOn) {
+  ScratchDir dir;
+  const fs::path fifo = dir / "input.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  ASSERT_EQ(ave_cli({"world", "synth", "--out-dir", dir.path().string()}).exit_code, 0);
+  const std::vector<std::vector<std::string>> commands{
+      {"log", "info", fifo.string()},
+      {"log", "recover", fifo.string(), "--out", (dir / "fixed.mcap").string()},
+      {"world", "build", "--osm", (dir / "town.osm").string(), "--dem", fifo.string(), "--out", (dir / "w.glb").string()},
+      {"world", "build", "--osm", fifo.string(), "--out", (dir / "w2.glb").string()},
+  };
+  for (const auto& c : commands) {
+    std::vector<std::string> argv{"timeout", "20", AVE_CLI_PATH};
+    argv.insert(argv.end(), c.begin(), c.end());
+    const ProcessResult r = run_process(argv);
+    EXPECT_EQ(r.exit_code, 3) << c[0] << " " << c[1] << ": " << r.err;
+    EXPECT_NE(r.err.find("input.fifo"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("FIFO"), std::string::npos) << r.err;
+  }
 }
 
 } // namespace

@@ -295,6 +295,36 @@ TEST(Aved, ConfigurationErrorsNameTheKeyAndExitWithBadInput) {
   EXPECT_EQ(example.exit_code, 0) << example.err;
 }
 
+// Issue 14, cases 7 and 10: inputs that are not what they should be are bad input (exit 3) naming
+// them, never a hang or an internal error.
+TEST(Aved, OddInputsAreBadInputNamingThem) {
+  if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
+  test::ScratchDir dir;
+  const fs::path fifo = dir / "log.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const auto replay = test::run_process({"timeout", "20", aved_binary().string(), "replay", fifo.string(), "--db",
+                                         (dir / "r.db").string(), "--fast"});
+  EXPECT_EQ(replay.exit_code, 3) << replay.err;
+  EXPECT_NE(replay.err.find("log.fifo"), std::string::npos) << replay.err;
+  std::ofstream(dir / "huge.json") << R"({"queues": {"samples_capacity": 1e400}})";
+  const auto huge = test::run_process({aved_binary().string(), "run", "--check", "--config", (dir / "huge.json").string()});
+  EXPECT_EQ(huge.exit_code, 3) << huge.err;
+  EXPECT_NE(huge.err.find("huge.json"), std::string::npos) << huge.err;
+  if (geteuid() == 0 && !test::program_available("setpriv")) GTEST_SKIP() << "running as root without setpriv";
+  Daemon d;
+  fs::create_symlink(d.dir / "loop", d.dir / "loop");
+  for (const std::string& recording_dir : {std::string("/dev/zero"), (d.dir / "loop").string()}) {
+    nlohmann::json cfg = nlohmann::json::parse(slurp(d.config));
+    cfg["recording"]["dir"] = recording_dir;
+    std::ofstream(d.config) << cfg.dump(2);
+    std::vector<std::string> argv{"timeout", "20"};
+    for (auto& a : as_daemon_user({aved_binary().string(), "run", "--config", d.config.string()})) argv.push_back(a);
+    const auto r = test::run_process(argv);
+    EXPECT_TRUE(r.exit_code == 3 || r.exit_code == 4) << recording_dir << ": " << r.exit_code << " " << r.err;
+    EXPECT_NE(r.err.find("recording.dir"), std::string::npos) << r.err;
+  }
+}
+
 TEST(Aved, RefusesToRunAsRoot) {
   if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
   if (geteuid() != 0) GTEST_SKIP() << "not running as root";

@@ -2,6 +2,7 @@
 
 #include "ave/base/core/atomic_file.hpp"
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/regular_file.hpp"
 
 #include <fmt/format.h>
 #include <zlib.h>
@@ -419,11 +420,7 @@ struct FileBytes {
 // One read of the whole file: the cache is parsed from memory, which is what makes it fast.
 FileBytes read_file(const std::filesystem::path& path) {
   const std::string name = path.string();
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    const int err = errno;
-    throw base::core::InputError(name, fmt::format("cannot open: {}", errno_text(err)));
-  }
+  const int fd = base::core::open_regular_file(path);  // a FIFO is refused, not waited on
   struct FdCloser {
     int fd;
     ~FdCloser() { ::close(fd); }

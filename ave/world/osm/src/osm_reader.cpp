@@ -4,6 +4,7 @@
 #include "overpass_json.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/regular_file.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -560,8 +561,7 @@ OsmReadResult read_osm_buildings(const std::filesystem::path& file, const OsmRea
   const std::string name = file.string();
   if (options.bbox && !options.bbox->valid())
     throw base::core::InputError("bbox", "invalid box (want west <= east, south <= north, within lon/lat range)");
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) throw base::core::InputError(name, "no such file");
+  base::core::require_regular_file(file);  // a FIFO is refused, never waited on
   const Source source = detect_format(file);
 
   OsmReadResult result;

@@ -2,6 +2,7 @@
 #include "ave/world/terrain/terrain.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/regular_file.hpp"
 
 #include <cpl_error.h>
 #include <gdal_priv.h>
@@ -166,6 +167,9 @@ TerrainGrid load_terrain(const fs::path& dem, const base::geo::WorldFrame& frame
   // --- the DEM -----------------------------------------------------------------------------
   GDALAllRegister();  // idempotent
   GdalErrorScope gdal_errors;
+  // A local path must be a regular file (GDAL would wait forever on a FIFO); virtual paths
+  // (/vsizip/, /vsicurl/) are GDAL's to resolve.
+  if (name.rfind("/vsi", 0) != 0) base::core::require_regular_file(dem);
   GDALDatasetUniquePtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
   if (!ds) {
     // Checked only after GDAL failed, since GDAL also opens virtual paths (/vsizip/, /vsicurl/).
