@@ -28,15 +28,11 @@ struct TcpDeviceClient::Impl {
 
 TcpDeviceClient::TcpDeviceClient(const std::string& host, std::uint16_t port, std::chrono::milliseconds timeout)
     : impl_(std::make_unique<Impl>("tcp:" + host + ":" + std::to_string(port))) {
-  in_addr addr{};
-  if (inet_pton(AF_INET, host.c_str(), &addr) != 1) throw base::core::InputError(impl_->name, "not an IPv4 address");
-  impl_->fd = detail::Fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  detail::IpEndpoint endpoint;
+  if (!detail::parse_ip_endpoint(host, port, endpoint)) throw base::core::InputError(impl_->name, "not an IPv4 or IPv6 address");
+  impl_->fd = detail::Fd(::socket(endpoint.family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
   if (!impl_->fd) throw base::core::InputError(impl_->name, std::string("socket: ") + std::strerror(errno));
-  sockaddr_in sa{};
-  sa.sin_family = AF_INET;
-  sa.sin_port = htons(port);
-  sa.sin_addr = addr;
-  if (::connect(impl_->fd.get(), detail::as_sockaddr(&sa), sizeof sa) != 0) {
+  if (::connect(impl_->fd.get(), detail::as_sockaddr(&endpoint.storage), endpoint.length) != 0) {
     if (errno != EINPROGRESS) throw base::core::InputError(impl_->name, std::string("connect: ") + std::strerror(errno));
     pollfd p{impl_->fd.get(), POLLOUT, 0};
     const int r = ::poll(&p, 1, static_cast<int>(timeout.count()));

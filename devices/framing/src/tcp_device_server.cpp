@@ -131,11 +131,11 @@ TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback
   m.on_event = std::move(on_event);
   m.admit = std::move(admit);
   if (!m.on_message) throw std::invalid_argument("TcpDeviceServer: a message callback is required");
-  in_addr addr{};
-  if (inet_pton(AF_INET, m.opt.bind_address.c_str(), &addr) != 1) {
-    throw std::invalid_argument("TcpDeviceServer: bind address '" + m.opt.bind_address + "' is not an IPv4 address");
+  detail::IpEndpoint endpoint;
+  if (!detail::parse_ip_endpoint(m.opt.bind_address, m.opt.port, endpoint)) {
+    throw std::invalid_argument("TcpDeviceServer: bind address '" + m.opt.bind_address + "' is not an IPv4 or IPv6 address");
   }
-  const bool loopback = (ntohl(addr.s_addr) >> 24) == 127;
+  const bool loopback = endpoint.loopback;
   if (m.opt.required_token.size() > framing::max_token_bytes) {
     throw std::invalid_argument("TcpDeviceServer: the token is over 256 bytes");
   }
@@ -148,21 +148,20 @@ TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback
   m.read_buf.resize(m.opt.read_buffer_bytes);
 
   const std::string where = "tcp:" + m.opt.bind_address + ":" + std::to_string(m.opt.port);
-  m.listen_fd = detail::Fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  m.listen_fd = detail::Fd(::socket(endpoint.family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
   if (!m.listen_fd) throw base::core::OutputError(where, std::string("socket: ") + std::strerror(errno));
   const int one = 1;
   ::setsockopt(m.listen_fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  sockaddr_in sa{};
-  sa.sin_family = AF_INET;
-  sa.sin_port = htons(m.opt.port);
-  sa.sin_addr = addr;
-  if (::bind(m.listen_fd.get(), detail::as_sockaddr(&sa), sizeof sa) != 0) {
+  if (endpoint.family == AF_INET6) ::setsockopt(m.listen_fd.get(), IPPROTO_IPV6, IPV6_V6ONLY, &one, sizeof one);
+  if (::bind(m.listen_fd.get(), detail::as_sockaddr(&endpoint.storage), endpoint.length) != 0) {
     throw base::core::OutputError(where, std::string("bind: ") + std::strerror(errno));
   }
   if (::listen(m.listen_fd.get(), 16) != 0) throw base::core::OutputError(where, std::string("listen: ") + std::strerror(errno));
-  socklen_t len = sizeof sa;
-  ::getsockname(m.listen_fd.get(), detail::as_sockaddr(&sa), &len);
-  port_ = ntohs(sa.sin_port);
+  sockaddr_storage bound{};
+  socklen_t len = sizeof bound;
+  ::getsockname(m.listen_fd.get(), detail::as_sockaddr(&bound), &len);
+  port_ = bound.ss_family == AF_INET6 ? ntohs(reinterpret_cast<const sockaddr_in6*>(&bound)->sin6_port)
+                                      : ntohs(reinterpret_cast<const sockaddr_in*>(&bound)->sin_port);
   m.wake_fd = detail::Fd(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
   if (!m.wake_fd) throw base::core::OutputError(where, std::string("eventfd: ") + std::strerror(errno));
   spdlog::info("devices: framed-protocol server listening on {}:{}{}", m.opt.bind_address, port_,
@@ -254,13 +253,11 @@ void TcpDeviceServer::Impl::close(Connection& c, DisconnectReason reason) {
 
 void TcpDeviceServer::Impl::accept_new() {
   for (;;) {
-    sockaddr_in peer{};
+    sockaddr_storage peer{};
     socklen_t len = sizeof peer;
     detail::Fd fd(::accept4(listen_fd.get(), detail::as_sockaddr(&peer), &len, SOCK_NONBLOCK | SOCK_CLOEXEC));
     if (!fd) return;
-    char ip[INET_ADDRSTRLEN] = {};
-    ::inet_ntop(AF_INET, &peer.sin_addr, ip, sizeof ip);
-    const std::string peer_name = std::string(ip) + ":" + std::to_string(ntohs(peer.sin_port));
+    const std::string peer_name = detail::endpoint_text(peer);
     const auto open = static_cast<std::size_t>(
         std::count_if(conns.begin(), conns.end(), [](const auto& c) { return !c->closing; }));
     auto c = std::make_unique<Connection>(std::move(fd), peer_name, opt.read_buffer_bytes);

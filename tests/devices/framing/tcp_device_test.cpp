@@ -486,6 +486,29 @@ TEST(TcpDevice, MalformedOrWrongVersionHellosAreAnsweredAndClosed) {
   expect_ack(good, HelloStatus::accepted);
 }
 
+// Issue 14, case 11: an IPv6 bind address (the configuration takes one) serves as IPv4 does.
+TEST(TcpDevice, ServesOnIpv6Loopback) {
+  Sink sink;
+  auto o = loopback_options();
+  o.bind_address = "::1";
+  std::unique_ptr<framing::TcpDeviceServer> server;
+  try {
+    server = std::make_unique<framing::TcpDeviceServer>(o, sink.on_message(), sink.on_event());
+  } catch (const base::core::OutputError& e) {
+    GTEST_SKIP() << "no IPv6 loopback here: " << e.what();
+  }
+  framing::TcpDeviceClient c("::1", server->port());
+  c.send(sample_hello("V6-1"));
+  expect_ack(c, HelloStatus::accepted);
+  c.send(sample_imu(0, 3, false));
+  ASSERT_TRUE(sink.wait_messages(4));
+  const auto connections = server->connections();
+  ASSERT_EQ(connections.size(), 1u);
+  EXPECT_EQ(connections[0].peer.rfind("[::1]:", 0), 0u) << connections[0].peer;
+  o.bind_address = "::";  // every interface, not loopback: a token is required
+  EXPECT_THROW(framing::TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
+}
+
 // Issue 14, case 5: a slot needs a HELLO in time and data after it; heartbeats alone do not keep it.
 TEST(TcpDevice, SlotsNeedAHelloInTimeAndDataAfterIt) {
   Sink sink;

@@ -32,7 +32,7 @@
 namespace ave::devices::framing {
 
 struct TcpDeviceServerOptions {
-  std::string bind_address = "127.0.0.1";  // IPv4 dotted quad; "0.0.0.0" = every interface
+  std::string bind_address = "127.0.0.1";  // IPv4 or IPv6 literal; "0.0.0.0" / "::" = every interface
   std::uint16_t port = 0;                  // 0 = an ephemeral port (see TcpDeviceServer::port())
   std::string required_token;              // empty = none; mandatory unless bind_address is loopback
   // A connection must deliver an accepted HELLO within this.
