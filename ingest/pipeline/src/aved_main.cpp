@@ -32,7 +32,15 @@ int run_replay(const std::string& log, const std::string& db, double speed, bool
   // Only the detection (and world cache) sections of a configuration apply to a replay.
   std::optional<ave::ingest::config::DaemonConfig> cfg;
   if (!config.empty()) cfg = ave::ingest::config::load_daemon_config(config);
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(db, ec);
   auto store = ave::ingest::store::Store::open(db);
+  // A damaged store is refused before anything is written into it (`ave db check` says more).
+  if (existed) {
+    if (const std::string damage = store.quick_check(); !damage.empty())
+      throw ave::base::core::InputError(db, "the store is damaged, nothing was written into it (quick_check: " + damage +
+                                                "); `ave db check --db " + db + "` says more");
+  }
   auto geoid = geoid_grid.empty() ? std::make_shared<const ave::base::geo::Egm96Geoid>()
                                    : std::make_shared<const ave::base::geo::Egm96Geoid>(geoid_grid);
   std::vector<ave::ingest::pipeline::PosedFrameSubscriber*> subscribers;

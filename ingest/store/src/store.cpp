@@ -865,4 +865,22 @@ StoreInfo Store::info(bool verify_hashes) const {
   return info;
 }
 
+std::string Store::quick_check() const {
+  std::string found;
+  try {
+    auto qc = impl_->prepare("PRAGMA quick_check");
+    while (qc.step()) {
+      const std::string line = qc.text(0);
+      if (line != "ok") found += (found.empty() ? "" : "; ") + line;
+    }
+    auto fk = impl_->prepare("PRAGMA foreign_key_check");
+    std::int64_t violations = 0;
+    while (fk.step()) ++violations;
+    if (violations > 0) found += fmt::format("{}{} foreign key violations", found.empty() ? "" : "; ", violations);
+  } catch (const base::core::InputError& e) {
+    found += e.what();  // a page so damaged that the check itself fails
+  }
+  return found.substr(0, 2000);
+}
+
 } // namespace ave::ingest::store

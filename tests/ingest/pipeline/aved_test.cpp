@@ -295,6 +295,30 @@ TEST(Aved, ConfigurationErrorsNameTheKeyAndExitWithBadInput) {
   EXPECT_EQ(example.exit_code, 0) << example.err;
 }
 
+// Issue 14, case 12: a replay does not write into a store that `ave db check` would call damaged.
+TEST(Aved, ReplayRefusesADamagedStoreAndLeavesItAsItWas) {
+  if (!fs::exists(aved_binary())) GTEST_SKIP() << "aved is not built";
+  test::ScratchDir dir;
+  const fs::path log = test::source_dir() / "replay_logs/town-pan.mcap";
+  const fs::path db = dir / "replay.db";
+  const auto first = test::run_process({aved_binary().string(), "replay", log.string(), "--db", db.string(), "--fast"});
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const auto size = fs::file_size(db);
+  ASSERT_GT(size, 8u * 4096u);
+  {
+    std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(size / 2 / 4096 * 4096 + 8));  // inside a page in the middle, past its header
+    const std::string junk(1500, '\xA5');
+    f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+  }
+  const std::string before = slurp(db);
+  const auto again = test::run_process({aved_binary().string(), "replay", log.string(), "--db", db.string(), "--fast"});
+  EXPECT_EQ(again.exit_code, 3) << again.err;
+  EXPECT_NE(again.err.find("damaged"), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find(db.string()), std::string::npos) << again.err;
+  EXPECT_EQ(slurp(db), before);
+}
+
 // Issue 14, cases 7 and 10: inputs that are not what they should be are bad input (exit 3) naming
 // them, never a hang or an internal error.
 TEST(Aved, OddInputsAreBadInputNamingThem) {

@@ -303,6 +303,10 @@ public:
   // Counts, sessions, image store size, orphans, PRAGMA integrity_check and foreign_key_check.
   // With verify_hashes every image file is re-hashed (reads them all).
   StoreInfo info(bool verify_hashes = false) const;
+  // SQLite's quick_check (the structure of every page, not the indexes' contents) and the foreign
+  // keys: "" when both are clean, else what they found. Reads the whole file once. Run before
+  // writing into a store that already existed, so a damaged one is refused, not written into.
+  std::string quick_check() const;
 
   struct Impl;
 
