@@ -5,6 +5,7 @@
 #include "commands.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/terminal_text.hpp"
 #include "ave/perception/photo/photo_metadata.hpp"
 
 #include <fmt/format.h>
@@ -73,6 +74,7 @@ void run_exif(const ExifArgs& args) {
       any_error = true;
       out = args.json ? ave::base::core::json_text(perception::photo::exif_error_json(file, e.what())) + "\n" : fmt::format("{}\n  error          {}\n", file, e.what());
     }
+    if (!args.json) out = base::core::terminal_safe(out);  // Make, Model, lens: the file's own text
     std::fputs(out.c_str(), stdout);
     // Flush per file so a consumer of the JSON Lines sees each file as it is done.
     std::fflush(stdout);

@@ -4,6 +4,7 @@
 #include "commands.hpp"
 
 #include "ave/base/core/json_text.hpp"
+#include "ave/base/core/terminal_text.hpp"
 #include "ingest/recording/mcap_reader.hpp"
 #include "ingest/recording/recover.hpp"
 
@@ -75,16 +76,18 @@ nlohmann::json info_json(const ingest::recording::McapSummary& s, bool from_summ
 }
 
 void print_info(const nlohmann::json& j) {
+  // The log's own strings (library, topics, schemas) may carry terminal escapes: printed safe.
+  const auto text = [](const nlohmann::json& v) { return base::core::terminal_safe(v.get<std::string>()); };
   std::printf("log:         %s bytes, written by \"%s\"\n", std::to_string(j["file_bytes"].get<std::uint64_t>()).c_str(),
-              j["library"].get<std::string>().c_str());
+              text(j["library"]).c_str());
   if (j["summary_intact"].get<bool>())
     std::printf("summary:     intact\n");
   else
-    std::printf("summary:     MISSING (%s); figures from a linear scan\n", j["summary_problem"].get<std::string>().c_str());
+    std::printf("summary:     MISSING (%s); figures from a linear scan\n", text(j["summary_problem"]).c_str());
   if (j.contains("truncated"))
     std::printf("truncated:   at byte %s: %s (ave log recover salvages the rest)\n",
                 std::to_string(j["truncated"]["valid_bytes"].get<std::uint64_t>()).c_str(),
-                j["truncated"]["reason"].get<std::string>().c_str());
+                text(j["truncated"]["reason"]).c_str());
   std::printf("messages:    %s\n", std::to_string(j["messages"].get<std::uint64_t>()).c_str());
   std::printf("time range:  %s .. %s ns (%.3f s)\n", std::to_string(j["start_time_ns"].get<std::uint64_t>()).c_str(),
               std::to_string(j["end_time_ns"].get<std::uint64_t>()).c_str(), j["duration_s"].get<double>());
@@ -97,8 +100,8 @@ void print_info(const nlohmann::json& j) {
   std::printf("channels:\n");
   for (const auto& c : j["channels"])
     std::printf("  %-4s %-40s %10s  %s (%s)\n", std::to_string(c["id"].get<int>()).c_str(),
-                c["topic"].get<std::string>().c_str(), std::to_string(c["messages"].get<std::uint64_t>()).c_str(),
-                c["schema"].get<std::string>().c_str(), c["message_encoding"].get<std::string>().c_str());
+                text(c["topic"]).c_str(), std::to_string(c["messages"].get<std::uint64_t>()).c_str(), text(c["schema"]).c_str(),
+                text(c["message_encoding"]).c_str());
 }
 
 void run_info(const InfoArgs& args) {

@@ -204,4 +204,38 @@ TEST(Cli, FifosAreRefusedNotWaitedOn) {
   }
 }
 
+// A JPEG whose EXIF Make is `make`: SOI, APP1 with a one-entry IFD0, a frame and scan header, EOI.
+std::string jpeg_with_make(const std::string& make) {
+  std::string tiff("II*\0\x08\0\0\0", 8);
+  const auto u16 = [](std::string& s, unsigned v) { s += static_cast<char>(v & 0xff), s += static_cast<char>(v >> 8); };
+  const auto u32 = [&](std::string& s, unsigned v) { u16(s, v & 0xffff), u16(s, v >> 16); };
+  u16(tiff, 1);                                  // one entry
+  u16(tiff, 0x010F), u16(tiff, 2);               // Make, ASCII
+  u32(tiff, static_cast<unsigned>(make.size() + 1)), u32(tiff, 26);
+  u32(tiff, 0);                                  // no next IFD
+  tiff += make + '\0';
+  const std::string app1 = std::string("Exif\0\0", 6) + tiff;
+  std::string jpeg("\xFF\xD8\xFF\xE1", 4);
+  jpeg += static_cast<char>((app1.size() + 2) >> 8), jpeg += static_cast<char>((app1.size() + 2) & 0xff);
+  jpeg += app1;
+  jpeg += std::string("\xFF\xC0\x00\x0B\x08\x00\x10\x00\x10\x01\x01\x11\x00", 13);
+  jpeg += std::string("\xFF\xDA\x00\x08\x01\x01\x00\x00\x3F\x00", 10);
+  jpeg += std::string(64, '\x55') + "\xFF\xD9";
+  return jpeg;
+}
+
+// Issue 14, case 13: text a file carries is printed without its terminal escapes.
+TEST(Cli, ExifTextOutputEscapesTerminalControls) {
+  ScratchDir dir;
+  const fs::path photo = dir / "evil.jpg";
+  std::ofstream(photo, std::ios::binary) << jpeg_with_make("Evil\x1b]0;owned\x07\x1b[2JCam");
+  const ProcessResult r = ave_cli({"exif", photo.string()});
+  EXPECT_EQ(r.out.find('\x1b'), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find('\x07'), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Evil\\x1b]0;owned\\x07\\x1b[2JCam"), std::string::npos) << r.out << r.err;
+  // JSON output is escaped by JSON itself, and keeps the exact value.
+  const ProcessResult j = ave_cli({"exif", "--json", photo.string()});
+  EXPECT_EQ(j.out.find('\x1b'), std::string::npos) << j.out;
+}
+
 } // namespace

@@ -4,6 +4,7 @@
 #include "ave/base/core/image_header.hpp"
 #include "ave/base/core/regular_file.hpp"
 #include "ave/base/core/temp_dir.hpp"
+#include "ave/base/core/terminal_text.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -88,6 +89,15 @@ TEST(ImageHeader, WholeImagesGiveTheirSizeAndDamagedOnesAreNamed) {
   EXPECT_FALSE(read_image_header(jpeg, ImageFormat::png));
   EXPECT_FALSE(read_image_header({}, ImageFormat::jpeg));
   EXPECT_FALSE(read_image_header({}, ImageFormat::png));
+}
+
+TEST(TerminalText, ControlsAndBrokenUtf8AreEscapedPrintableTextIsKept) {
+  EXPECT_EQ(terminal_safe("Pixel 8 \xc3\xa9t\xc3\xa9\n\tok"), "Pixel 8 \xc3\xa9t\xc3\xa9\n\tok");  // UTF-8, newline, tab
+  EXPECT_EQ(terminal_safe("a\x1b[2Jb"), "a\\x1b[2Jb");
+  EXPECT_EQ(terminal_safe("\x07\x7f\r"), "\\x07\\x7f\\x0d");
+  EXPECT_EQ(terminal_safe("\xc2\x9b" "31m"), "\\xc2\\x9b31m");  // C1 CSI as UTF-8
+  EXPECT_EQ(terminal_safe("\xff\xc3"), "\\xff\\xc3");             // not UTF-8
+  EXPECT_EQ(terminal_safe("\xed\xa0\x80"), "\\xed\\xa0\\x80");     // a surrogate
 }
 
 } // namespace
