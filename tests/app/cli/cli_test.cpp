@@ -1,6 +1,7 @@
 // The `ave` program as a user runs it: exit codes, messages naming the input, outputs.
 #include "test_support.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
@@ -236,6 +237,36 @@ TEST(Cli, ExifTextOutputEscapesTerminalControls) {
   // JSON output is escaped by JSON itself, and keeps the exact value.
   const ProcessResult j = ave_cli({"exif", "--json", photo.string()});
   EXPECT_EQ(j.out.find('\x1b'), std::string::npos) << j.out;
+}
+
+// An OSM XML file with one square building (about 10 m) at each of `centres` (lat, lon).
+std::string osm_buildings(const std::vector<std::pair<double, double>>& centres) {
+  std::string nodes, ways;
+  int id = 1;
+  for (std::size_t b = 0; b < centres.size(); ++b) {
+    const auto [lat, lon] = centres[b];
+    std::string refs;
+    const int first = id;
+    for (const auto& [dlat, dlon] : std::vector<std::pair<double, double>>{{0, 0}, {0, 1e-4}, {1e-4, 1e-4}, {1e-4, 0}}) {
+      nodes += fmt::format("  <node id=\"{}\" version=\"1\" lat=\"{:.7f}\" lon=\"{:.7f}\"/>\n", id, lat + dlat, lon + dlon);
+      refs += fmt::format("    <nd ref=\"{}\"/>\n", id++);
+    }
+    refs += fmt::format("    <nd ref=\"{}\"/>\n", first);
+    ways += fmt::format("  <way id=\"{}\" version=\"1\">\n{}    <tag k=\"building\" v=\"yes\"/>\n  </way>\n", 1000 + b, refs);
+  }
+  return "<?xml version='1.0' encoding='UTF-8'?>\n<osm version=\"0.6\" generator=\"test\">\n" + nodes + ways + "</osm>\n";
+}
+
+// Issue 14, case 10: data no single UTM zone can hold is bad input naming the file, not a fault.
+TEST(Cli, BuildingsAcrossTheAntimeridianAreBadInput) {
+  ScratchDir dir;
+  const fs::path osm = dir / "fiji.osm";
+  std::ofstream(osm) << osm_buildings({{-16.7, 179.99}, {-16.7, -179.99}});
+  const ProcessResult r = ave_cli({"world", "build", "--osm", osm.string(), "--out", (dir / "w.glb").string()});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("fiji.osm"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("antimeridian"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "w.glb"));
 }
 
 } // namespace

@@ -250,6 +250,11 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
   if (options.anchor) anchor = *options.anchor;
   else if (options.bbox) anchor = {0.5 * (options.bbox->south_deg + options.bbox->north_deg), 0.5 * (options.bbox->west_deg + options.bbox->east_deg)};
   else anchor = {0.5 * (osm.bounds->south_deg + osm.bounds->north_deg), 0.5 * (osm.bounds->west_deg + osm.bounds->east_deg)};
+  if (osm.bounds && osm.bounds->east_deg - osm.bounds->west_deg > 12.0)
+    throw base::core::InputError(osm_name, fmt::format("its buildings span longitudes {:.3f} to {:.3f} ({:.1f} degrees: across the "
+                                                       "antimeridian, or wider than one UTM zone holds); give --bbox",
+                                                       osm.bounds->west_deg, osm.bounds->east_deg,
+                                                       osm.bounds->east_deg - osm.bounds->west_deg));
   const base::geo::WorldFrame frame(anchor);
   model::WorldAnchor& wa = result.world.anchor;
   wa.lat_deg = anchor.lat_deg;
@@ -264,8 +269,17 @@ WorldBuildResult build_world(const WorldBuildOptions& options, const BuildProgre
 
   const mesh::GeosContext geos;
   auto t_assemble = Clock::now();
-  std::vector<ProjectedFeature> buildings = project_and_repair(osm.buildings, frame, geos, options, stats);
-  std::vector<ProjectedFeature> parts = project_and_repair(osm.parts, frame, geos, options, stats);
+  // One UTM zone holds a few degrees of longitude: data across the antimeridian, or spread over a
+  // continent, is an input this world cannot be made of (say so, naming the file), not a fault.
+  std::vector<ProjectedFeature> buildings, parts;
+  try {
+    buildings = project_and_repair(osm.buildings, frame, geos, options, stats);
+    parts = project_and_repair(osm.parts, frame, geos, options, stats);
+  } catch (const std::invalid_argument& e) {
+    throw base::core::InputError(osm_name, fmt::format("its buildings cannot be placed in the UTM zone {} of the anchor "
+                                                       "({:.6f}, {:.6f}): {}; give --bbox to build a smaller area",
+                                                       wa.utm_zone, anchor.lat_deg, anchor.lon_deg, e.what()));
+  }
 
   // S3DB: a building with parts is drawn by its parts only. A part belongs to the smallest
   // building containing an interior point of it.
