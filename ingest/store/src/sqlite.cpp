@@ -85,6 +85,15 @@ std::string Statement::text(int col) const {
   if (t == nullptr) return {};
   return std::string(reinterpret_cast<const char*>(t), static_cast<std::size_t>(sqlite3_column_bytes(stmt_.get(), col)));
 }
+nlohmann::json Statement::json(int col) const {
+  try {
+    return nlohmann::json::parse(text(col));
+  } catch (const nlohmann::json::exception& e) {
+    const char* column = sqlite3_column_name(stmt_.get(), col);
+    throw base::core::InputError(*name_, fmt::format("column {} holds JSON that does not parse: {}", column ? column : "?", e.what()));
+  }
+}
+
 std::span<const std::uint8_t> Statement::blob(int col) const {
   const void* b = sqlite3_column_blob(stmt_.get(), col);
   const int n = sqlite3_column_bytes(stmt_.get(), col);

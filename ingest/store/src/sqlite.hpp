@@ -1,6 +1,7 @@
 #pragma once
 // Minimal RAII over the SQLite C API: owned handles, prepared statements with typed binds, and
 // errors that name the database.
+#include <nlohmann/json.hpp>
 #include <sqlite3.h>
 
 #include <cstdint>
@@ -50,6 +51,10 @@ public:
   std::int64_t int64(int col) const;
   double real(int col) const;
   std::string text(int col) const;
+  // The column's text parsed as JSON. Throws ave::base::core::InputError naming the database and the
+  // column when it does not parse (SQLite's json_valid takes some text nlohmann::json refuses,
+  // such as a raw control character in a string): a damaged row is bad input, not a fault.
+  nlohmann::json json(int col) const;
   std::span<const std::uint8_t> blob(int col) const;
   std::optional<std::int64_t> opt_int64(int col) const;
   std::optional<double> opt_real(int col) const;

@@ -146,7 +146,7 @@ FrameRecord read_frame(const sql::Statement& s) {
   if (!s.is_null(13)) f.width_px = static_cast<int>(s.int64(13));
   if (!s.is_null(14)) f.height_px = static_cast<int>(s.int64(14));
   if (!s.is_null(15)) f.intrinsics = FrameIntrinsics{s.real(15), s.real(16), s.real(17), s.real(18), s.text(19)};
-  f.meta = nlohmann::json::parse(s.text(20));
+  f.meta = s.json(20);
   f.created_utc_ns = s.int64(21);
   return f;
 }
@@ -671,7 +671,7 @@ std::vector<SurfaceTextureRecord> Store::surface_textures(std::int64_t world_id)
     t.colour_ext = st.text(6);
     t.sources_sha256 = st.text(7);
     t.sources_ext = st.text(8);
-    t.sources = nlohmann::json::parse(st.text(9));
+    t.sources = st.json(9);
     t.updated_utc_ns = st.int64(10);
     out.push_back(std::move(t));
   }
@@ -694,7 +694,7 @@ DetectionRecord read_detection(const sql::Statement& st) {
   d.y_min_px = st.real(6);
   d.x_max_px = st.real(7);
   d.y_max_px = st.real(8);
-  d.meta = nlohmann::json::parse(st.text(9));
+  d.meta = st.json(9);
   return d;
 }
 
@@ -705,7 +705,7 @@ std::vector<TrackRecord> read_tracks(sql::Statement& st) {
     t.id = st.int64(0);
     t.session_id = st.int64(1);
     t.label = st.text(2);
-    t.meta = nlohmann::json::parse(st.text(3));
+    t.meta = st.json(3);
     out.push_back(std::move(t));
   }
   return out;
@@ -755,7 +755,7 @@ std::vector<TrackPointRecord> Store::track_points(std::int64_t track_id) const {
     p.utc_ns = st.opt_int64(5);
     p.p_W_m = {st.real(6), st.real(7), st.real(8)};
     p.device_id = st.opt_int64(9);
-    p.meta = nlohmann::json::parse(st.text(10));
+    p.meta = st.json(10);
     out.push_back(std::move(p));
   }
   return out;
@@ -782,7 +782,7 @@ std::vector<GeoPoseRecord> Store::geo_poses_of_frame(std::int64_t frame_id) cons
     if (!st.is_null(10)) g.heading_true_north = st.text(10) == "true";
     g.pitch_deg = st.opt_real(11);
     g.roll_deg = st.opt_real(12);
-    g.meta = nlohmann::json::parse(st.text(13));
+    g.meta = st.json(13);
     out.push_back(g);
   }
   return out;

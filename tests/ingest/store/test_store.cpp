@@ -558,3 +558,33 @@ TEST(StoreTracks, DetectionsTracksAndPointsRoundTripInTimeOrder) {
 }
 
 } // namespace
+
+namespace {
+
+// Issue 14, case 10: a row whose JSON SQLite takes but a JSON reader refuses (a raw CR in a
+// string) is bad input naming the store and the column, not a fault that ends the program.
+TEST(StoreFrames, StoredJsonThatDoesNotParseIsBadInputNamingTheColumn) {
+  ave::test::ScratchDir dir;
+  {
+    Store store = Store::open(dir / "s.db");
+    const auto sid = new_session(store);
+    const StoredImage img = store.put_image(bytes_of("a photo"), "jpg");
+    Transaction tx(store);
+    store.add_frame(frame_with(img, sid));
+    tx.commit();
+  }
+  RawDb raw(dir / "s.db");
+  // As a damaged or hand-edited file would hold it: past the CHECK that guards writes.
+  raw.exec("PRAGMA ignore_check_constraints = ON");
+  raw.exec("UPDATE frames SET meta_json = '{\"make\": \"A' || char(13) || 'B\"}'");
+  const Store store = Store::open(dir / "s.db", {OpenMode::read_only});
+  try {
+    store.frames_after(0);
+    FAIL() << "read a row whose JSON does not parse";
+  } catch (const ave::base::core::InputError& e) {
+    EXPECT_EQ(e.input(), (dir / "s.db").string());
+    EXPECT_NE(std::string(e.what()).find("meta_json"), std::string::npos) << e.what();
+  }
+}
+
+} // namespace
