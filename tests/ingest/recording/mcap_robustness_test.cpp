@@ -204,6 +204,39 @@ TEST(McapRecover, TornLastChunkIsCutAndCounted) {
   expect_reference_accepts(dir / "fixed.mcap", rep.messages_kept);
 }
 
+long peak_rss_kib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss;
+}
+
+// Issue 14: a chunk that claims 1 GiB uncompressed in a small log costs what it holds, not what it
+// claims, in the reader and in recover: memory grows with the data as it decompresses.
+TEST(McapReader, AChunkClaimingAHugeSizeCostsOnlyWhatItHolds) {
+  for (const Compression c : {Compression::zstd, Compression::lz4}) {
+    SCOPED_TRACE(c == Compression::zstd ? "zstd" : "lz4");
+    ave::test::ScratchDir dir;
+    const auto file = dir / "small.mcap";
+    write_sample(file, opts(c, 4096), 400);
+    McapReader r(file);
+    const auto chunks = r.summary().chunks;
+    ASSERT_GE(chunks.size(), 2U);
+    auto bytes = read_bytes(file);
+    // The chunk record: opcode (1), length (8), then start, end time (8 each) and uncompressed size.
+    const std::size_t field = chunks[0].chunk_start_offset + 9 + 16;
+    for (int i = 0; i < 8; ++i) bytes[field + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>((std::uint64_t{1} << 30) >> (8 * i));
+    write_bytes(dir / "claims.mcap", bytes);
+    const long before = peak_rss_kib();
+    McapReaderOptions linear;
+    linear.path = ReadPath::linear;
+    EXPECT_THROW(read_all(dir / "claims.mcap", linear), base::core::InputError);
+    const RecoveryReport rep = recover(dir / "claims.mcap", dir / "fixed.mcap");
+    EXPECT_EQ(rep.chunks_cut, 1U);
+    EXPECT_EQ(rep.chunks_kept, chunks.size() - 1);
+    EXPECT_LT(peak_rss_kib() - before, 64 * 1024) << "peak RSS grew by " << (peak_rss_kib() - before) << " KiB";
+  }
+}
+
 TEST(McapRecover, DamagedMiddleChunkIsSkippedAndLaterChunksKept) {
   ave::test::ScratchDir dir;
   const auto file = dir / "full.mcap";
