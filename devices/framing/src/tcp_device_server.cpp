@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include <arpa/inet.h>
+#include <malloc.h>
 #include <cerrno>
 #include <cstring>
 #include <netinet/in.h>
@@ -432,6 +433,7 @@ void TcpDeviceServer::Impl::take_outgoing() {
 
 void TcpDeviceServer::Impl::run() {
   std::vector<pollfd> fds;
+  bool big_buffer_freed = false;
   while (!stopping) {
     fds.clear();
     fds.push_back({listen_fd.get(), POLLIN, 0});
@@ -477,7 +479,14 @@ void TcpDeviceServer::Impl::run() {
         ++counters.auth_failures;
       }
       emit(ConnectionEvent::Kind::disconnected, c, r);
+      big_buffer_freed = big_buffer_freed || c.decoder.buffer_capacity() > (1U << 20);
       it = conns.erase(it);
+    }
+    // A connection that held most of a 16 MiB frame leaves that much in malloc's free lists;
+    // hand it back to the system, so memory after an attack is what it was before.
+    if (big_buffer_freed) {
+      ::malloc_trim(0);
+      big_buffer_freed = false;
     }
     publish();
   }

@@ -8,10 +8,13 @@
 #include <gtest/gtest.h>
 
 #include <condition_variable>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <random>
 #include <thread>
+
+#include <unistd.h>
 
 namespace ave::devices {
 namespace {
@@ -507,6 +510,64 @@ TEST(TcpDevice, ServesOnIpv6Loopback) {
   EXPECT_EQ(connections[0].peer.rfind("[::1]:", 0), 0u) << connections[0].peer;
   o.bind_address = "::";  // every interface, not loopback: a token is required
   EXPECT_THROW(framing::TcpDeviceServer(o, sink.on_message()), std::invalid_argument);
+}
+
+// Resident memory of this process now, in MiB.
+double rss_mib() {
+  std::ifstream statm("/proc/self/statm");
+  std::size_t pages_total = 0, pages_resident = 0;
+  statm >> pages_total >> pages_resident;
+  return static_cast<double>(pages_resident) * static_cast<double>(::sysconf(_SC_PAGESIZE)) / (1 << 20);
+}
+
+// Issue 14: 16 connections each holding most of a 16 MiB frame hold about 16 x 16 MiB (the
+// documented bound: one partial packet per connection), and give it back when they go.
+TEST(TcpDevice, PartialFramesHoldTheirBoundAndMemoryReturnsAfter) {
+  Sink sink;
+  auto o = loopback_options();
+  o.idle_timeout = 60s;
+  framing::TcpDeviceServer server(o, sink.on_message(), sink.on_event());
+  const auto frame = encode_packet(sample_frame(1, base::core::max_frame_bytes, false), 1);
+  const std::span<const std::uint8_t> most = std::span<const std::uint8_t>(frame).first(frame.size() - 1024);
+  const double before = rss_mib();
+  double peak = before;
+  {
+    std::vector<std::unique_ptr<framing::TcpDeviceClient>> clients;
+    for (int i = 0; i < 16; ++i) {
+      clients.push_back(std::make_unique<framing::TcpDeviceClient>("127.0.0.1", server.port()));
+      clients.back()->send(sample_hello("BIG-" + std::to_string(i)));
+      clients.back()->send_raw(most);
+    }
+    // Wait until the server has read (nearly) all of it.
+    const auto until = std::chrono::steady_clock::now() + 20s;
+    while (std::chrono::steady_clock::now() < until) {
+      std::uint64_t held = 0;
+      for (const auto& c : server.connections()) held += c.decoder.bytes_received;
+      if (held >= 16 * (most.size() - 2 * o.read_buffer_bytes)) break;
+      std::this_thread::sleep_for(20ms);
+    }
+    peak = std::max(peak, rss_mib());
+    for (auto& c : clients) c->close();
+  }
+  ASSERT_TRUE(sink.wait_disconnect(16, 20s));
+  std::this_thread::sleep_for(200ms);
+  const double after = rss_mib();
+  std::printf("RSS: %.0f MiB before, %.0f MiB with 16 partial frames, %.0f MiB after they closed\n", before, peak, after);
+#if defined(__SANITIZE_ADDRESS__)
+#define AVE_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define AVE_UNDER_ASAN 1
+#endif
+#endif
+#ifdef AVE_UNDER_ASAN
+  // ASan's allocator keeps freed memory in quarantine and pads every block: RSS says nothing here.
+  std::printf("(memory bounds checked in the release build only)\n");
+#else
+  EXPECT_LT(peak - before, 16 * 17 + 64) << "more than one partial packet per connection is held";
+  EXPECT_LT(after - before, 48) << "memory did not return after the connections closed";
+#endif
+  EXPECT_EQ(sink.message_count(), 16u);  // the HELLOs; no partial frame is delivered
 }
 
 // Issue 14, case 5: a slot needs a HELLO in time and data after it; heartbeats alone do not keep it.
