@@ -454,6 +454,31 @@ TEST(TerrainVoids, SmallHolesFilledLargeGapsCounted) {
               rep.nodata_samples, *h, p.z(frame.origin_easting_m(), frame.origin_northing_m()));
 }
 
+// Issue 14: a post of 1e9 m (a damaged file) is no data, filled from its neighbours, not a spike
+// hundreds of kilometres high.
+TEST(TerrainVoids, ImplausiblePostsAreNoData) {
+  ave::test::ScratchDir dir;
+  const WorldFrame frame(kMonaco);
+  const PlaneDem p = plane_around(frame);
+  const int ac = static_cast<int>((frame.origin_easting_m() - p.e0) / p.px_m);
+  const int ar = static_cast<int>((p.n0 - frame.origin_northing_m()) / p.px_m);
+  const auto val = [&](int c, int r) {
+    if (c == ac && r == ar) return 1e9;
+    if (c == ac + 10 && r == ar) return -1e7;
+    return p.post(c, r);
+  };
+  const fs::path tif = dir / "spike.tif";
+  write_geotiff(tif, "EPSG:32632", p.gt(), p.w, p.h, GDT_Float64, val);
+  TerrainReport rep;
+  const TerrainGrid g = load_terrain(tif, frame, box(-500, -500, 500, 500), {.spacing_m = 5.0}, &rep);
+  EXPECT_EQ(rep.implausible_posts, 2u);
+  EXPECT_EQ(rep.filled_posts, 2u);
+  EXPECT_LT(rep.max_h_m, 9000.0);
+  const auto h = g.height_at_m({0.0, 0.0});
+  ASSERT_TRUE(h);
+  EXPECT_NEAR(*h, p.z(frame.origin_easting_m(), frame.origin_northing_m()), 1.0);
+}
+
 // --- footprints ----------------------------------------------------------------------------
 
 TEST(TerrainFootprint, MinimumOverSlopeAndBowl) {

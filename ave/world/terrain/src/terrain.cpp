@@ -21,6 +21,10 @@
 namespace ave::world::terrain {
 namespace {
 
+// Earth's relief, with margin: the Dead Sea shore is at -430 m, Everest at 8849 m.
+constexpr double kLowestGround_m = -500.0;
+constexpr double kHighestGround_m = 9000.0;
+
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -315,9 +319,15 @@ TerrainGrid load_terrain(const fs::path& dem, const base::geo::WorldFrame& frame
                                            GdalErrorScope::last()));
       for (std::size_t k = 0; k < static_cast<std::size_t>(ww) * rows; ++k) {
         const double raw = buf[k];
-        const bool none = !std::isfinite(raw) || (has_nodata != 0 && raw == nodata);
-        posts[static_cast<std::size_t>(r) * ww + k] = none ? std::numeric_limits<float>::quiet_NaN()
-                                                           : static_cast<float>(raw * scale + offset);
+        const double h = raw * scale + offset;
+        bool none = !std::isfinite(raw) || (has_nodata != 0 && raw == nodata);
+        // Below the Dead Sea shore by far or above Everest: a damaged post, not a mountain (one 1e9 m
+        // post would otherwise raise a spike hundreds of km high over the world).
+        if (!none && !(h >= kLowestGround_m && h <= kHighestGround_m)) {
+          none = true;
+          ++rep.implausible_posts;
+        }
+        posts[static_cast<std::size_t>(r) * ww + k] = none ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(h);
       }
     }
   }

@@ -59,6 +59,8 @@ struct TerrainReport {
                                     // "EGM96 height", or "converted from <vertical CRS> to EGM96"
   int dem_width = 0, dem_height = 0;  // the DEM raster size, posts
   std::size_t void_posts = 0;         // no-data posts in the part of the DEM that was read
+  std::size_t implausible_posts = 0;  // of those, posts whose height lies outside Earth's relief
+                                      // ([-500, 9000] m): a damaged file's spike, taken as no data
   std::size_t filled_posts = 0;       // of those, filled by inverse-distance interpolation
   std::size_t filled_samples = 0;     // output samples whose height uses a filled post
   std::size_t nodata_samples = 0;     // output samples left NaN (outside the DEM or in a large gap)
@@ -76,6 +78,7 @@ struct TerrainReport {
 // Heights: a DEM with no vertical CRS (SRTM, most GeoTIFFs) is taken as orthometric; one with a
 // vertical CRS other than EGM96, or a 3D CRS (ellipsoidal heights), is converted to EGM96 heights
 // by PROJ (needs its grids, e.g. egm96_15.gtx; InputError when the conversion is not available).
+// A post outside Earth's relief ([-500, 9000] m after scale and offset) is no data too (counted).
 // No-data holes of at most options.max_void_fill_posts posts are filled by inverse-distance
 // interpolation from the valid posts around them; larger gaps stay NaN. Both are counted in *report.
 // Throws ave::base::core::InputError naming `dem` when: it can't be opened or has no raster band; it has no
