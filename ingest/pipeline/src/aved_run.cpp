@@ -162,6 +162,13 @@ int run_daemon(const RunArguments& args) {
 
   ave::ingest::service::ServiceNotifier notifier;
   auto store = ave::ingest::store::Store::open(cfg.store.path);
+  {
+    // A daemon killed (kill -9, power loss) left its session open: end it at its last row.
+    ave::ingest::store::Transaction tx(store);
+    const std::int64_t ended = store.end_interrupted_sessions();
+    tx.commit();
+    if (ended > 0) spdlog::warn("store {}: ended {} session(s) an earlier aved left open (marked interrupted)", cfg.store.path.string(), ended);
+  }
   auto geoid = cfg.geoid_grid ? std::make_shared<const ave::base::geo::Egm96Geoid>(*cfg.geoid_grid)
                               : std::make_shared<const ave::base::geo::Egm96Geoid>();
   ave::ingest::pipeline::SessionDescription session;

@@ -408,6 +408,18 @@ void Store::end_session(std::int64_t session_id, std::int64_t ended_utc_ns) {
   if (sqlite3_changes(impl_->raw()) != 1) throw base::core::InputError(impl_->name, fmt::format("sessions: no session {}", session_id));
 }
 
+std::int64_t Store::end_interrupted_sessions() {
+  impl_->require_write_transaction();
+  auto st = impl_->prepare(
+      "UPDATE sessions SET ended_utc_ns = max(started_utc_ns, "
+      "  coalesce((SELECT max(utc_ns) FROM frames WHERE session_id = sessions.id), started_utc_ns), "
+      "  coalesce((SELECT max(utc_ns) FROM poses WHERE session_id = sessions.id), started_utc_ns)), "
+      "meta_json = json_set(meta_json, '$.interrupted', json('true')) "
+      "WHERE ended_utc_ns IS NULL AND kind = 'live'");
+  st.run();
+  return sqlite3_changes(impl_->raw());
+}
+
 std::int64_t Store::upsert_device(const DeviceRecord& d) {
   impl_->require_write_transaction();
   // DO UPDATE (a no-op on the key) rather than DO NOTHING so RETURNING yields the existing id too.

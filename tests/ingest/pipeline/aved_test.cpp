@@ -275,8 +275,26 @@ TEST(Aved, KillNineLeavesARecordingThatReplaysToItsLastChunk) {
   EXPECT_GT(digest.at("messages").get<std::size_t>(), 0u);
   EXPECT_FALSE(digest.at("log_complete").get<bool>());
   // The store the daemon wrote is intact too: SQLite's journal made every committed batch durable.
+  {
+    auto store = ingest::store::Store::open(d.dir / "ave.sqlite", {ingest::store::OpenMode::read_only});
+    const auto info = store.info();
+    EXPECT_TRUE(info.ok());
+    ASSERT_EQ(info.sessions.size(), 1u);
+    EXPECT_FALSE(info.sessions[0].ended_utc_ns);  // the killed daemon could not end it
+  }
+  // Issue 14: the next daemon ends the session the killed one left open, at its last frame.
+  Child next(as_daemon_user({aved_binary().string(), "run", "--config", d.config.string()}), d.dir / "out2.txt", d.dir / "err2.txt");
+  ASSERT_TRUE(d.connect()) << slurp(d.dir / "err2.txt");
+  next.signal(SIGTERM);
+  EXPECT_EQ(next.wait(), 0) << slurp(d.dir / "err2.txt");
   auto store = ingest::store::Store::open(d.dir / "ave.sqlite", {ingest::store::OpenMode::read_only});
-  EXPECT_TRUE(store.info().ok());
+  const auto info = store.info();
+  ASSERT_EQ(info.sessions.size(), 2u);
+  ASSERT_TRUE(info.sessions[0].ended_utc_ns);
+  ASSERT_TRUE(info.sessions[0].last_frame_utc_ns);
+  EXPECT_GE(*info.sessions[0].ended_utc_ns, *info.sessions[0].last_frame_utc_ns);
+  EXPECT_NE(slurp(d.dir / "err2.txt").find("left open"), std::string::npos);
+  EXPECT_TRUE(info.sessions[1].ended_utc_ns);
 }
 
 TEST(Aved, ConfigurationErrorsNameTheKeyAndExitWithBadInput) {

@@ -269,6 +269,10 @@ public:
   // the table; I/O failures ave::base::core::OutputError naming the database.
   std::int64_t add_session(const SessionRecord& session);
   void end_session(std::int64_t session_id, std::int64_t ended_utc_ns);
+  // Ends the live sessions a killed daemon left open (no end time): at their last frame's or
+  // pose's UTC time (their start when they have none), with "interrupted": true in their meta.
+  // Returns how many. Only the daemon that owns the store calls it, at its start. In a transaction.
+  std::int64_t end_interrupted_sessions();
   std::int64_t upsert_device(const DeviceRecord& device);  // existing id when already known
   // Inserts a frame; when its image_sha256 is already present, inserts nothing and returns the
   // existing frame with inserted = false. The image must have been put with put_image() first.
