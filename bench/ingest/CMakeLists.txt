@@ -7,4 +7,10 @@ if(TARGET ave_ingest_pipeline)
   target_link_libraries(bench_ingest PRIVATE ave_ingest_pipeline ave_devices_framing ave_ingest_synthetic ave_ingest_store ave_base_geo
                         CLI11::CLI11 fmt::fmt spdlog::spdlog Threads::Threads)
   ave_target_defaults(bench_ingest)
+  # The hostile-input soak of a real aved (docs/SECURITY.md):
+  #   build/release/bench/ingest/aved_soak --aved build/release/ingest/pipeline/aved [--minutes 10] [--phones 8]
+  add_executable(aved_soak soak.cpp)
+  target_link_libraries(aved_soak PRIVATE ave_devices_framing ave_ingest_recording ave_ingest_store ave_ingest_synthetic ave_base_core
+                        CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
+  ave_target_defaults(aved_soak)
 endif()
