@@ -412,7 +412,7 @@ TEST(WorldCache, SectionTable) {
 
 TEST(WorldCache, UnreadableInputsNameTheFile) {
   ave::test::ScratchDir dir;
-  EXPECT_THAT(expect_input_error(dir / "missing.avew"), HasSubstr("cannot open"));
+  EXPECT_THAT(expect_input_error(dir / "missing.avew"), HasSubstr("no such file"));
   EXPECT_THAT(expect_input_error(dir.path()), HasSubstr("not a regular file"));
   write_bytes(dir / "text.avew", Bytes{'h', 'e', 'l', 'l', 'o', ' ', 'w', 'o', 'r', 'l', 'd', ' ', 't', 'h', 'i',
                                        's', ' ', 'i', 's', ' ', 'n', 'o', 't', ' ', 'a', ' ', 'c', 'a', 'c', 'h', 'e'});

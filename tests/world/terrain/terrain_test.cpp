@@ -376,7 +376,7 @@ TEST(TerrainErrors, BadFilesAndAreas) {
   const fs::path missing = dir / "missing.tif";
   const std::string missing_msg = input_error_of([&] { load_terrain(missing, frame, area); });
   EXPECT_NE(missing_msg.find("missing.tif"), std::string::npos) << missing_msg;
-  EXPECT_NE(missing_msg.find("does not exist"), std::string::npos) << missing_msg;
+  EXPECT_NE(missing_msg.find("no such file"), std::string::npos) << missing_msg;
 
   const fs::path junk = dir / "junk.tif";
   {
