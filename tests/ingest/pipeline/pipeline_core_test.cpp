@@ -1,6 +1,7 @@
 #include "ingest/pipeline/pipeline_core.hpp"
 #include "ingest/pipeline/store_digest.hpp"
 
+#include "ave/base/core/error.hpp"
 #include "ave/base/geo/geoid.hpp"
 #include "ingest/synthetic/synthetic_phone.hpp"
 #include "pipeline_test_util.hpp"
@@ -9,7 +10,10 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+
 #include <cmath>
+#include <csignal>
 #include <numbers>
 
 namespace ave::ingest::pipeline {
@@ -180,6 +184,42 @@ TEST(PipelineCore, DevicesWithoutIntrinsicsAreStoredButNotPosed) {
   const auto frames = run(dir / "a.db", messages, 64, &counters);
   EXPECT_TRUE(frames.empty());
   EXPECT_EQ(counters.devices.at(core_phone_log().device).frames_stored, core_phone_log().truth.size());
+}
+
+// Issue 14, case 4: a batch the store cannot take (a full disk: here a file-size limit on the
+// store's files) is rolled back whole, and so are the counters: they never say a frame is stored
+// that the store does not hold.
+TEST(PipelineCore, ABatchTheStoreCannotTakeLeavesTheCountersAsTheStoreHolds) {
+  test::ScratchDir dir;
+  std::signal(SIGXFSZ, SIG_IGN);
+  auto store = ingest::store::Store::open(dir / "full.db");
+  PipelineOptions o;
+  o.world = test_util::add_test_world(store);
+  o.clock_anchor = {core_phone_log().utc_ns_at_host_epoch, core_phone_log().host_epoch_ns};
+  PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
+  const auto& messages = core_phone_log().messages;
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  std::size_t i = 0, failed_batches = 0;
+  constexpr std::size_t kBatch = 256;
+  for (; i < messages.size() / 3; i += kBatch)
+    core.process_batch(std::span<const base::core::DeviceMessage>(messages.data() + i, std::min(kBatch, messages.size() - i)));
+  const std::uint64_t stored_before = core.counters().frames_stored;
+  ASSERT_GT(stored_before, 0u);
+  rlimit tight = saved;
+  tight.rlim_cur = 4096;  // below the store's files: every write that grows one fails
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &tight), 0);
+  for (; i < messages.size(); i += kBatch) {
+    try {
+      core.process_batch(std::span<const base::core::DeviceMessage>(messages.data() + i, std::min(kBatch, messages.size() - i)));
+    } catch (const base::core::OutputError&) {
+      ++failed_batches;
+    }
+  }
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &saved), 0);
+  EXPECT_GT(failed_batches, 0u);
+  EXPECT_EQ(core.counters().frames_stored, static_cast<std::uint64_t>(store.frames_after(0).size()));
+  EXPECT_EQ(core.counters().poses_stored, static_cast<std::uint64_t>(store.poses_after(0).size()));
 }
 
 TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {

@@ -414,6 +414,9 @@ TEST(WorldCache, UnreadableInputsNameTheFile) {
   ave::test::ScratchDir dir;
   EXPECT_THAT(expect_input_error(dir / "missing.avew"), HasSubstr("no such file"));
   EXPECT_THAT(expect_input_error(dir.path()), HasSubstr("not a regular file"));
+  // Issue 14, case 7 (`ave render --world FIFO`): refused at once, never waited on.
+  ASSERT_EQ(::mkfifo((dir / "world.fifo").c_str(), 0600), 0);
+  EXPECT_THAT(expect_input_error(dir / "world.fifo"), HasSubstr("a FIFO"));
   write_bytes(dir / "text.avew", Bytes{'h', 'e', 'l', 'l', 'o', ' ', 'w', 'o', 'r', 'l', 'd', ' ', 't', 'h', 'i',
                                        's', ' ', 'i', 's', ' ', 'n', 'o', 't', ' ', 'a', ' ', 'c', 'a', 'c', 'h', 'e'});
   EXPECT_THAT(expect_input_error(dir / "text.avew"), HasSubstr("AVEWORLD magic"));
