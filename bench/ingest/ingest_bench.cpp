@@ -14,6 +14,7 @@
 #include "ingest/pipeline/live_pipeline.hpp"
 #include "ingest/pipeline/recording_sink.hpp"
 #include "ingest/pipeline/replay.hpp"
+#include "phone_stream.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -52,63 +53,18 @@ PhoneResult run_phone(std::uint16_t port, int index, double seconds, const std::
   hello.make = "AVE";
   hello.model = "bench phone";
   c.send(hello);
-  std::mt19937 rng(static_cast<unsigned>(index));
-  std::normal_distribution<double> noise(0.0, 0.01);
+  bench::PhoneStream phone(index, 30.0, jpegs, 640, 480);
   const auto start = Clock::now();
-  const std::int64_t device_epoch = 1'000'000'000;
-  std::uint64_t frame = 0, imu_tick = 0, fix = 0;
   for (std::int64_t tick = 0;; ++tick) {
     const auto due = start + std::chrono::milliseconds(20 * tick);
-    const double t_s = 0.02 * static_cast<double>(tick);
-    if (t_s >= seconds) break;
+    if (0.02 * static_cast<double>(tick) >= seconds) break;
     std::this_thread::sleep_until(due);
     r.max_lag_s = std::max(r.max_lag_s, std::chrono::duration<double>(Clock::now() - due).count());
-    devices::framing::ImuBatch batch;
-    batch.f64 = false;
-    for (int k = 0; k < 8; ++k, ++imu_tick) {
-      const std::int64_t dev_ns = device_epoch + static_cast<std::int64_t>(imu_tick) * 2'500'000;
-      batch.samples.push_back({devices::framing::ImuSensor::gyro, dev_ns, {noise(rng), noise(rng), noise(rng)}});
-      batch.samples.push_back({devices::framing::ImuSensor::accel, dev_ns, {noise(rng), 9.80665 + noise(rng), noise(rng)}});
-    }
-    c.send(batch);
-    r.imu_sent += batch.samples.size();
-    while (static_cast<double>(frame) / 30.0 <= t_s) {
-      devices::framing::CameraFrameRecord f;
-      f.exposure_start_device_ns = device_epoch + static_cast<std::int64_t>(static_cast<double>(frame) / 30.0 * 1e9);
-      f.exposure_ns = 10'000'000;
-      f.frame_number = frame;
-      f.width_px = 640;
-      f.height_px = 480;
-      f.has_intrinsics = true;
-      f.fx_px = f.fy_px = 600;
-      f.cx_px = 320;
-      f.cy_px = 240;
-      // A JPEG comment segment after SOI with the phone and frame number: every frame's bytes
-      // differ, as a camera's do, so the content-addressed store stores each one.
-      const auto& base = jpegs[(frame + static_cast<std::uint64_t>(index) * 7919) % jpegs.size()];
-      f.image.assign(base.begin(), base.begin() + 2);
-      const std::uint64_t tag = (static_cast<std::uint64_t>(index) << 40) | frame;
-      const std::uint8_t com[4] = {0xFF, 0xFE, 0x00, 0x0A};
-      f.image.insert(f.image.end(), com, com + 4);
-      for (int b = 0; b < 8; ++b) f.image.push_back(static_cast<std::uint8_t>(tag >> (8 * b)));
-      f.image.insert(f.image.end(), base.begin() + 2, base.end());
-      c.send(f);
-      ++frame;
-      ++r.frames_sent;
-    }
-    while (static_cast<double>(fix) / 10.0 <= t_s) {
-      devices::framing::GnssFixRecord g;
-      g.device_time_ns = device_epoch + static_cast<std::int64_t>(static_cast<double>(fix) / 10.0 * 1e9);
-      g.lat_deg = 43.7384 + 1e-6 * index;
-      g.lon_deg = 7.4246;
-      g.h_ellipsoid_m = 60;
-      g.horizontal_accuracy_m = 3;
-      g.vertical_accuracy_m = 5;
-      c.send(g);
-      ++fix;
-      ++r.gnss_sent;
-    }
+    phone.send_tick(c, tick);
   }
+  r.imu_sent = phone.counts().imu;
+  r.frames_sent = phone.counts().frames;
+  r.gnss_sent = phone.counts().gnss;
   c.shutdown_send();
   for (int i = 0; i < 100 && !c.host_closed(); ++i) c.receive(std::chrono::milliseconds(20));
   return r;

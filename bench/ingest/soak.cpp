@@ -12,6 +12,7 @@
 #include "ingest/recording/device_log.hpp"
 #include "ingest/store/store.hpp"
 #include "ingest/synthetic/synthetic_phone.hpp"
+#include "phone_stream.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -63,8 +64,7 @@ struct PhoneResult {
   std::string error;
 };
 
-// One phone, in real time: 20 ms ticks of 8 gyro + 8 accel samples, a frame every 200 ms, a fix
-// every 100 ms. Every message it sends becomes one DeviceMessage (a sample, a frame, a fix).
+// One phone in real time (phone_stream.hpp) at 5 fps, 320x240, after its HELLO was accepted.
 PhoneResult run_phone(std::uint16_t port, int index, double seconds, const std::vector<std::vector<std::uint8_t>>& jpegs) {
   PhoneResult r;
   try {
@@ -88,57 +88,14 @@ PhoneResult run_phone(std::uint16_t port, int index, double seconds, const std::
     if (!ack || !std::holds_alternative<devices::framing::HelloAck>(*ack) ||
         std::get<devices::framing::HelloAck>(*ack).status != devices::framing::HelloStatus::accepted)
       throw std::runtime_error("HELLO not accepted");
-    std::mt19937 rng(static_cast<unsigned>(index));
-    std::normal_distribution<double> noise(0.0, 0.01);
+    bench::PhoneStream phone(index, 5.0, jpegs, 320, 240);
     const auto start = Clock::now();
-    const std::int64_t epoch_ns = 1'000'000'000;
-    std::uint64_t frame = 0, imu = 0, fix = 0;
-    for (std::int64_t tick = 0;; ++tick) {
-      const double t_s = 0.02 * static_cast<double>(tick);
-      if (t_s >= seconds) break;
+    for (std::int64_t tick = 0; 0.02 * static_cast<double>(tick) < seconds; ++tick) {
       std::this_thread::sleep_until(start + std::chrono::milliseconds(20 * tick));
-      devices::framing::ImuBatch batch;
-      for (int k = 0; k < 8; ++k, ++imu) {
-        const std::int64_t ns = epoch_ns + static_cast<std::int64_t>(imu) * 2'500'000;
-        batch.samples.push_back({devices::framing::ImuSensor::gyro, ns, {noise(rng), noise(rng), noise(rng)}});
-        batch.samples.push_back({devices::framing::ImuSensor::accel, ns, {noise(rng), 9.80665 + noise(rng), noise(rng)}});
-      }
-      c.send(batch);
-      r.messages_sent += batch.samples.size();
-      while (static_cast<double>(frame) / 5.0 <= t_s) {
-        devices::framing::CameraFrameRecord f;
-        f.exposure_start_device_ns = epoch_ns + static_cast<std::int64_t>(static_cast<double>(frame) / 5.0 * 1e9);
-        f.exposure_ns = 10'000'000;
-        f.frame_number = frame;
-        f.width_px = 320;
-        f.height_px = 240;
-        f.has_intrinsics = true;
-        f.fx_px = f.fy_px = 300;
-        f.cx_px = 160;
-        f.cy_px = 120;
-        // A JPEG comment after SOI with the phone and frame number: every frame's bytes differ.
-        const auto& base = jpegs[(frame + static_cast<std::uint64_t>(index) * 7919) % jpegs.size()];
-        f.image.assign(base.begin(), base.begin() + 2);
-        const std::uint64_t tag = (static_cast<std::uint64_t>(index) << 40) | frame;
-        const std::uint8_t com[4] = {0xFF, 0xFE, 0x00, 0x0A};
-        f.image.insert(f.image.end(), com, com + 4);
-        for (int b = 0; b < 8; ++b) f.image.push_back(static_cast<std::uint8_t>(tag >> (8 * b)));
-        f.image.insert(f.image.end(), base.begin() + 2, base.end());
-        c.send(f);
-        ++frame, ++r.frames_sent, ++r.messages_sent;
-      }
-      while (static_cast<double>(fix) / 10.0 <= t_s) {
-        devices::framing::GnssFixRecord g;
-        g.device_time_ns = epoch_ns + static_cast<std::int64_t>(static_cast<double>(fix) / 10.0 * 1e9);
-        g.lat_deg = 43.7384 + 1e-6 * index;
-        g.lon_deg = 7.4246;
-        g.h_ellipsoid_m = 60;
-        g.horizontal_accuracy_m = 3;
-        g.vertical_accuracy_m = 5;
-        c.send(g);
-        ++fix, ++r.messages_sent;
-      }
+      phone.send_tick(c, tick);
     }
+    r.messages_sent += phone.counts().messages();
+    r.frames_sent = phone.counts().frames;
     c.shutdown_send();
     for (int i = 0; i < 100 && !c.host_closed(); ++i) c.receive(20ms);
   } catch (const std::exception& e) {

@@ -176,7 +176,7 @@ bool in(double v, double lo, double hi) { return v >= lo && v <= hi; }
 
 Finding check(const Hello& h) {
   if (h.protocol_version != protocol_version) return fail(Problem::out_of_range, "hello.protocol_version");
-  if (h.device_time_ns < 0) return fail(Problem::out_of_range, "hello.device_time_ns");
+  if (h.device_time_ns < 0 || h.device_time_ns > base::core::max_device_time_ns) return fail(Problem::out_of_range, "hello.device_time_ns");
   if (!one_of(h.kind, {"phone", "rig", "imu", "camera", "gnss"})) return fail(Problem::bad_text, "hello.kind");
   if (!plain_utf8(h.make) || h.make.size() > max_message_text_bytes) return fail(Problem::bad_text, "hello.make");
   if (!plain_utf8(h.model) || h.model.size() > max_message_text_bytes) return fail(Problem::bad_text, "hello.model");
@@ -201,8 +201,9 @@ Finding check(const GnssFixRecord& g) {
                       std::isfinite(g.horizontal_accuracy_m) && std::isfinite(g.vertical_accuracy_m) &&
                       (!g.has_velocity || (finite3(g.velocity_enu_m_s) && std::isfinite(g.speed_accuracy_m_s)));
   if (!finite) return fail(Problem::non_finite, "gnss_fix");
-  if (g.device_time_ns < 0) return fail(Problem::out_of_range, "gnss_fix.device_time_ns");
-  if (g.utc_ns < 0) return fail(Problem::out_of_range, "gnss_fix.utc_ns");
+  // Bounded far below INT64_MAX, so no sum of a time and a window or exposure overflows.
+  if (g.device_time_ns < 0 || g.device_time_ns > base::core::max_device_time_ns) return fail(Problem::out_of_range, "gnss_fix.device_time_ns");
+  if (g.utc_ns < 0 || g.utc_ns > base::core::max_device_time_ns) return fail(Problem::out_of_range, "gnss_fix.utc_ns");
   if (!in(g.lat_deg, -90, 90)) return fail(Problem::out_of_range, "gnss_fix.lat_deg");
   if (!in(g.lon_deg, -180, 180)) return fail(Problem::out_of_range, "gnss_fix.lon_deg");
   if (!in(g.h_ellipsoid_m, -2000, 100000)) return fail(Problem::out_of_range, "gnss_fix.h_ellipsoid_m");
@@ -278,7 +279,7 @@ Finding check(const StreamRequest& r) {
 
 Finding check_imu_sample(const ImuSampleRecord& s) {
   if (!finite3(s.value)) return fail(Problem::non_finite, "imu sample value");
-  if (s.device_time_ns < 0) return fail(Problem::out_of_range, "imu sample device_time_ns");
+  if (s.device_time_ns < 0 || s.device_time_ns > base::core::max_device_time_ns) return fail(Problem::out_of_range, "imu sample device_time_ns");
   switch (s.sensor) {
   case ImuSensor::gyro:
     return within3(s.value, max_abs_gyro_rad_s) ? Finding{} : fail(Problem::out_of_range, "gyro value");

@@ -61,7 +61,7 @@ TEST(FramingCodec, RoundTripEveryTypeBitExact) {
   }
   ImuBatch extremes;
   extremes.f64 = true;
-  extremes.samples.push_back({ImuSensor::gyro, std::numeric_limits<std::int64_t>::max(),
+  extremes.samples.push_back({ImuSensor::gyro, base::core::max_device_time_ns,  // the latest time a message may carry
                               {std::numeric_limits<double>::denorm_min(), -0.0, max_abs_gyro_rad_s}});
   extremes.samples.push_back({ImuSensor::mag, 0, {-max_abs_mag_uT, 1e-300, std::nextafter(1.0, 2.0)}});
   const auto back = std::get<ImuBatch>(round_trip(extremes));
@@ -383,6 +383,12 @@ TEST(FramingCodec, RejectionsAreCountedByReasonAndTheStreamGoesOn) {
       {"model control char", hello([](Hello& h) { h.model = "a\nb"; }), &DecoderCounters::bad_text},
       {"hello version 9", hello([](Hello& h) { h.protocol_version = 9; }), &DecoderCounters::out_of_range},
       {"lat 91", gnss([](GnssFixRecord& g) { g.lat_deg = 91; }), &DecoderCounters::out_of_range},
+      // Issue 14, case 8: times near INT64_MAX would overflow any sum with an exposure or window.
+      {"fix time past 2^62", gnss([](GnssFixRecord& g) { g.device_time_ns = std::numeric_limits<std::int64_t>::max(); }),
+       &DecoderCounters::out_of_range},
+      {"config nested 40 deep",
+       hello([](Hello& h) { h.config_json = "{\"a\":" + std::string(40, '[') + std::string(40, ']') + "}"; }),
+       &DecoderCounters::bad_text},
       {"hacc 0", gnss([](GnssFixRecord& g) { g.horizontal_accuracy_m = 0; }), &DecoderCounters::out_of_range},
       {"lon inf", gnss([](GnssFixRecord& g) { g.lon_deg = INFINITY; }), &DecoderCounters::non_finite},
       {"velocity nan", gnss([](GnssFixRecord& g) { g.velocity_enu_m_s[1] = NAN; }), &DecoderCounters::non_finite},
