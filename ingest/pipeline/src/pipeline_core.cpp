@@ -27,6 +27,7 @@ struct PipelineCore::Device {
 struct PipelineCore::Group {
   std::string name;
   std::unique_ptr<fusion::navigation::PoseEstimator> estimator;
+  std::int64_t last_host_ns = 0;  // of its last message (which group is idlest)
 };
 
 struct PipelineCore::PendingFrame {
@@ -123,8 +124,25 @@ PipelineCore::Device& PipelineCore::device_for(const base::core::DeviceMessage& 
   return ref;
 }
 
+void PipelineCore::evict_idlest_group(const std::string& keep) {
+  auto idlest = groups_.end();
+  for (auto it = groups_.begin(); it != groups_.end(); ++it)
+    if (it->first != keep && (idlest == groups_.end() || it->second->last_host_ns < idlest->second->last_host_ns)) idlest = it;
+  if (idlest == groups_.end()) return;
+  spdlog::warn("fusion group {}: forgotten ({} pose estimators at once, the limit); its device starts afresh if it returns",
+               idlest->first, groups_.size());
+  std::vector<PosedFrameEvent> scratch;
+  collect_poses(idlest->second->estimator->finish(), published_ ? *published_ : scratch);
+  for (auto it = devices_.begin(); it != devices_.end();) {
+    if (it->second->group == idlest->first) it = devices_.erase(it);
+    else ++it;
+  }
+  groups_.erase(idlest);
+}
+
 PipelineCore::Group& PipelineCore::group_for(Device& device) {
   if (auto it = groups_.find(device.group); it != groups_.end()) return *it->second;
+  if (groups_.size() >= std::max<std::size_t>(options_.max_groups, 1)) evict_idlest_group(device.group);
   auto g = std::make_unique<Group>();
   g->name = device.group;
   fusion::navigation::PoseEstimatorOptions po = options_.estimator;
@@ -282,12 +300,14 @@ void PipelineCore::handle(const base::core::DeviceMessage& message, std::vector<
     return;
   }
   Device& device = device_for(message);
-  auto& dc = counters_.devices[device.id];
+  const std::string device_id = device.id;  // `device` may be forgotten below (an evicted group)
+  auto& dc = counters_.devices[device_id];
   ++dc.messages;
   const std::int64_t host_ns = base::core::host_time_ns(message.payload);
   if (host_ns > 0 && (!last_host_ns_ || host_ns > *last_host_ns_)) last_host_ns_ = host_ns;
-  Group& group = group_for(device);
-  auto& est = *group.estimator;
+  // The group's estimator is made when something is given to it, not for a HELLO or rejected data.
+  const std::string group_name = device.group;
+  const auto estimator = [&]() -> fusion::navigation::PoseEstimator& { return *group_for(device).estimator; };
   std::visit(
       [&](const auto& p) {
         using T = std::decay_t<decltype(p)>;
@@ -296,15 +316,15 @@ void PipelineCore::handle(const base::core::DeviceMessage& message, std::vector<
         } else if constexpr (std::is_same_v<T, base::core::GyroSample>) {
           ++dc.gyro;
           if (!finite(p.omega_B_rad_s)) { ++dc.samples_rejected; return; }
-          est.add_gyro(device.id, p);
+          estimator().add_gyro(device_id, p);
         } else if constexpr (std::is_same_v<T, base::core::AccelSample>) {
           ++dc.accel;
           if (!finite(p.f_B_m_s2)) { ++dc.samples_rejected; return; }
-          est.add_accel(device.id, p);
+          estimator().add_accel(device_id, p);
         } else if constexpr (std::is_same_v<T, base::core::MagSample>) {
           ++dc.mag;
           if (!finite(p.m_B_uT)) { ++dc.samples_rejected; return; }
-          est.add_mag(device.id, p);
+          estimator().add_mag(device_id, p);
         } else if constexpr (std::is_same_v<T, base::core::GnssFix>) {
           ++dc.gnss;
           if (!std::isfinite(p.lat_deg) || !std::isfinite(p.lon_deg) || !std::isfinite(p.h_ellipsoid_m) ||
@@ -313,14 +333,17 @@ void PipelineCore::handle(const base::core::DeviceMessage& message, std::vector<
             ++dc.samples_rejected;
             return;
           }
-          est.add_gnss(device.id, p);
+          estimator().add_gnss(device_id, p);
         } else {
           ++dc.frames;
           store_frame(device, p);
         }
       },
       message.payload);
-  collect_poses(group.estimator->take_poses(), published);
+  if (const auto it = groups_.find(group_name); it != groups_.end()) {
+    it->second->last_host_ns = std::max(it->second->last_host_ns, host_ns);
+    collect_poses(it->second->estimator->take_poses(), published);
+  }
 }
 
 void PipelineCore::handle_or_reject(const base::core::DeviceMessage& message, std::vector<PosedFrameEvent>& published) {
@@ -347,11 +370,14 @@ void PipelineCore::process_batch(std::span<const base::core::DeviceMessage> batc
   std::vector<PosedFrameEvent> published;
   const PipelineCounters before = counters_;
   batch_frames_.clear();
+  published_ = &published;
   try {
     ingest::store::Transaction tx(store_);
     for (const auto& m : batch) handle_or_reject(m, published);
     tx.commit();
+    published_ = nullptr;
   } catch (...) {
+    published_ = nullptr;
     // Rolled back: the counters and the frames waiting for a pose must not name rows that are not there.
     counters_ = before;
     for (const std::int64_t id : batch_frames_) pending_frames_.erase(id);

@@ -222,6 +222,36 @@ TEST(PipelineCore, ABatchTheStoreCannotTakeLeavesTheCountersAsTheStoreHolds) {
   EXPECT_EQ(core.counters().poses_stored, static_cast<std::uint64_t>(store.poses_after(0).size()));
 }
 
+// Issue 14 (the soak): devices that come and go under new ids must not grow memory. A HELLO or
+// rejected data costs no pose estimator; beyond max_groups the idlest group is forgotten.
+TEST(PipelineCore, PoseEstimatorsAreMadeForDataAndBoundedInNumber) {
+  test::ScratchDir dir;
+  auto store = ingest::store::Store::open(dir / "groups.db");
+  PipelineOptions o;
+  o.world = test_util::add_test_world(store);
+  o.max_groups = 2;
+  PipelineCore core(o, store, std::make_shared<const base::geo::Egm96Geoid>());
+  base::core::DeviceHello hello;
+  hello.serial = "HELLO-ONLY";
+  core.process({"HELLO-ONLY", hello});
+  base::core::GyroSample bad;
+  bad.t.host_ns = 10;
+  bad.omega_B_rad_s = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  core.process({"NAN-ONLY", bad});
+  EXPECT_EQ(core.estimator("HELLO-ONLY"), nullptr);
+  EXPECT_EQ(core.estimator("NAN-ONLY"), nullptr);
+  for (const auto& [id, t] : std::vector<std::pair<std::string, std::int64_t>>{{"A", 100}, {"B", 200}, {"A", 300}, {"C", 400}}) {
+    base::core::GyroSample g;
+    g.t.host_ns = t;
+    g.t.device_ns = t;
+    core.process({id, g});
+  }
+  EXPECT_NE(core.estimator("A"), nullptr);  // used at 300: B was the idlest when C came
+  EXPECT_EQ(core.estimator("B"), nullptr);
+  EXPECT_NE(core.estimator("C"), nullptr);
+  EXPECT_EQ(core.counters().devices.at("B").gyro, 1u);  // what it sent is still counted
+}
+
 TEST(PipelineCore, ADeviceClockJumpIsCountedAndTheDaemonGoesOn) {
   // The phone reboots halfway: its clock restarts 100 s earlier (host time runs on).
   auto messages = core_phone_log().messages;

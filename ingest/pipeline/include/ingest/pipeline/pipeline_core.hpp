@@ -71,6 +71,11 @@ struct PipelineOptions {
   std::map<std::string, DeviceSettings, std::less<>> devices;
   fusion::navigation::PoseEstimatorOptions estimator;  // imu_device and extrinsics are set per group
   std::string recording_path;              // recorded in the session's meta, for people
+  // Pose estimators kept at once (about 1 MiB each). A group gets one with its first sample or
+  // stored frame (a HELLO alone, or rejected data, costs none); beyond this many, the group whose
+  // last message is oldest is finished (its poses written) and forgotten: devices that come and go
+  // under new ids cannot grow memory without bound.
+  std::size_t max_groups = 128;
 };
 
 // A frame whose pose was stored: what subscribers get (the image is in the store).
@@ -164,6 +169,8 @@ private:
 
   Device& device_for(const base::core::DeviceMessage& message);
   Group& group_for(Device& device);
+  // Finishes and forgets the group whose last message is oldest (not `keep`).
+  void evict_idlest_group(const std::string& keep);
   void handle(const base::core::DeviceMessage& message, std::vector<PosedFrameEvent>& published);
   // handle() that rejects and counts a failing message instead of failing the batch.
   void handle_or_reject(const base::core::DeviceMessage& message, std::vector<PosedFrameEvent>& published);
@@ -178,6 +185,7 @@ private:
   std::vector<PosedFrameSubscriber*> subscribers_;
   std::map<std::string, std::unique_ptr<Device>, std::less<>> devices_;
   std::map<std::string, std::unique_ptr<Group>, std::less<>> groups_;
+  std::vector<PosedFrameEvent>* published_ = nullptr;  // the batch in progress's, for evicted groups' poses
   std::map<std::int64_t, PendingFrame> pending_frames_;  // store frame id -> what the pose row needs
   std::vector<std::int64_t> batch_frames_;  // frames stored by the batch in progress
   PipelineCounters counters_;
