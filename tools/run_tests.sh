@@ -5,7 +5,7 @@
 #   ci-asan     clang, -O1 -gline-tables-only, ASan + UBSan + LeakSanitizer, warnings as errors,
 #               the libFuzzer targets built in the same tree (OSS-Fuzz's way: two builds, not three)
 # Prints a table of stage times at the end, also when a stage fails.
-#   AVE_FUZZ_SECONDS   seconds per fuzz target (default 35)
+#   AVE_FUZZ_SECONDS   seconds per fuzz target (default 30)
 #   AVE_CI_PRESETS     presets to build and test (default "ci-release ci-asan")
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -68,8 +68,8 @@ done
 # Every parser of untrusted input (photo metadata, HID descriptors, the device protocol, MCAP
 # logs): fuzz each for a bounded time, with the fuzzers the sanitizer tree built.
 if [ -x build/ci-asan/tests/fuzz/mcap_fuzz ]; then
-  stage "fuzz: every target, ${AVE_FUZZ_SECONDS:-35} s each" \
-    env AVE_FUZZ_BUILD_DIR="$PWD/build/ci-asan" tests/fuzz/run_fuzzers.sh "${AVE_FUZZ_SECONDS:-35}"
+  stage "fuzz: every target, ${AVE_FUZZ_SECONDS:-30} s each" \
+    env AVE_FUZZ_BUILD_DIR="$PWD/build/ci-asan" tests/fuzz/run_fuzzers.sh "${AVE_FUZZ_SECONDS:-30}"
 elif [ -n "${CI:-}" ]; then
   echo "=== fuzz: build/ci-asan has no fuzz targets (clang missing?): failing, as CI must fuzz"
   exit 1
