@@ -244,10 +244,13 @@ int main(int argc, char** argv) {
     threads.emplace_back([&, i] { results[static_cast<std::size_t>(i)] = run_phone(port, i, minutes * 60, jpegs); });
   std::map<std::string, std::uint64_t> attacks;
   std::thread attacker([&] { attacks = run_attacker(port, stop); });
-  const auto end = Clock::now() + std::chrono::duration<double>(minutes * 60);
-  while (Clock::now() < end) {
+  const auto begin = Clock::now();
+  const auto end = begin + std::chrono::duration<double>(minutes * 60);
+  for (int second = 1; Clock::now() < end; ++second) {
     std::this_thread::sleep_for(1s);
-    rss_peak = std::max(rss_peak, rss_mib(pid));
+    const double rss = rss_mib(pid);
+    rss_peak = std::max(rss_peak, rss);
+    if (second % 60 == 0) std::printf("  %3d min: aved RSS %.0f MiB\n", second / 60, rss), std::fflush(stdout);
   }
   for (auto& t : threads) t.join();
   stop = true;
