@@ -250,7 +250,10 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(1s);
     const double rss = rss_mib(pid);
     rss_peak = std::max(rss_peak, rss);
-    if (second % 60 == 0) std::printf("  %3d min: aved RSS %.0f MiB\n", second / 60, rss), std::fflush(stdout);
+    if (second % 60 == 0) {
+      std::printf("  %3d min: aved RSS %.0f MiB\n", second / 60, rss);
+      std::fflush(stdout);
+    }
   }
   for (auto& t : threads) t.join();
   stop = true;
