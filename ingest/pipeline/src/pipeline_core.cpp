@@ -300,13 +300,14 @@ void PipelineCore::handle(const base::core::DeviceMessage& message, std::vector<
     return;
   }
   Device& device = device_for(message);
-  const std::string device_id = device.id;  // `device` may be forgotten below (an evicted group)
+  // `device` stays valid below: evicting a group for a new one never evicts the device's own.
+  const std::string& device_id = device.id;
   auto& dc = counters_.devices[device_id];
   ++dc.messages;
   const std::int64_t host_ns = base::core::host_time_ns(message.payload);
   if (host_ns > 0 && (!last_host_ns_ || host_ns > *last_host_ns_)) last_host_ns_ = host_ns;
   // The group's estimator is made when something is given to it, not for a HELLO or rejected data.
-  const std::string group_name = device.group;
+  const std::string& group_name = device.group;
   const auto estimator = [&]() -> fusion::navigation::PoseEstimator& { return *group_for(device).estimator; };
   std::visit(
       [&](const auto& p) {

@@ -66,6 +66,9 @@ TEST(ImageHeader, WholeImagesGiveTheirSizeAndDamagedOnesAreNamed) {
   ASSERT_TRUE(h) << h.problem;
   EXPECT_EQ(h.width_px, 100u);
   EXPECT_EQ(h.height_px, 60u);
+  auto padded = jpeg;  // as a camera driver hands it over: zeros to the end of its buffer
+  padded.resize(jpeg.size() + 4096, 0x00);
+  EXPECT_TRUE(read_image_header(padded, ImageFormat::jpeg)) << read_image_header(padded, ImageFormat::jpeg).problem;
   const auto png = encoded(".png", 33, 17);
   const auto p = read_image_header(png, ImageFormat::png);
   ASSERT_TRUE(p) << p.problem;

@@ -52,13 +52,11 @@ ImageHeader jpeg_header(std::span<const std::uint8_t> b) {
     if (marker == 0xDA) break;  // SOS: entropy-coded data follows
   }
   if (!have_frame) return failed("JPEG has no frame header (SOF) before its scan");
-  // A complete JPEG ends with EOI; some encoders pad after it, so look at the last few bytes.
-  bool eoi = false;
-  for (std::size_t i = b.size(); i >= at + 2 && i + 16 >= b.size(); --i)
-    if (b[i - 2] == 0xFF && b[i - 1] == 0xD9) {
-      eoi = true;
-      break;
-    }
+  // A complete JPEG ends with EOI; camera drivers pad their buffers with zeros after it
+  // (devices/rig's jpeg_is_complete allows the same).
+  std::size_t end = b.size();
+  while (end > at && b[end - 1] == 0x00) --end;
+  const bool eoi = end >= at + 2 && b[end - 2] == 0xFF && b[end - 1] == 0xD9;
   if (!eoi) return failed("JPEG is truncated (no EOI marker at its end)");
   return h;
 }

@@ -175,12 +175,7 @@ TerrainGrid load_terrain(const fs::path& dem, const base::geo::WorldFrame& frame
   // (/vsizip/, /vsicurl/) are GDAL's to resolve.
   if (name.rfind("/vsi", 0) != 0) base::core::require_regular_file(dem);
   GDALDatasetUniquePtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
-  if (!ds) {
-    // Checked only after GDAL failed, since GDAL also opens virtual paths (/vsizip/, /vsicurl/).
-    std::error_code ec;
-    if (!fs::exists(dem, ec)) throw base::core::InputError(name, "DEM file does not exist");
-    throw base::core::InputError(name, "GDAL cannot open it as a raster: " + GdalErrorScope::last());
-  }
+  if (!ds) throw base::core::InputError(name, "GDAL cannot open it as a raster: " + GdalErrorScope::last());
   if (ds->GetRasterCount() < 1) throw base::core::InputError(name, "the DEM has no raster band");
   const int dem_w = ds->GetRasterXSize();
   const int dem_h = ds->GetRasterYSize();

@@ -4,7 +4,8 @@
 // truncated file, a 100×100 image claiming 16384×16384) before anything stores them.
 //
 // JPEG: the markers from SOI to the first SOS are walked (each segment's length must fit), the
-// frame header (SOF0..SOF15) gives the size, and the data must end with EOI (FF D9). PNG: the
+// frame header (SOF0..SOF15) gives the size, and the data must end with EOI (FF D9; zero bytes
+// after it, as camera drivers pad their buffers, are allowed). PNG: the
 // signature, IHDR as the first chunk (its CRC checked) gives the size, and the data must end with
 // the IEND chunk. Cost: a walk over the headers plus a look at the last bytes, no pixel decoded.
 #include <cstdint>
