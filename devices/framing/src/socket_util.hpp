@@ -3,8 +3,6 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <cstdint>
-#include <string>
 #include <utility>
 
 namespace ave::devices::framing::detail {
@@ -37,17 +35,5 @@ private:
 
 // sockaddr_in is layout-compatible with sockaddr by the socket API's own contract.
 template <class T> sockaddr* as_sockaddr(T* p) { return reinterpret_cast<sockaddr*>(p); }
-
-// An IPv4 or IPv6 address literal with a port, ready for bind() or connect().
-struct IpEndpoint {
-  sockaddr_storage storage{};
-  socklen_t length = 0;
-  int family = AF_UNSPEC;
-  bool loopback = false;  // 127.0.0.0/8, ::1 or ::ffff:127.x.y.z
-};
-// False when `address` is not an IPv4 or IPv6 literal.
-bool parse_ip_endpoint(const std::string& address, std::uint16_t port, IpEndpoint& out);
-// "a.b.c.d:port" or "[v6]:port" of a peer's address.
-std::string endpoint_text(const sockaddr_storage& address);
 
 } // namespace ave::devices::framing::detail

@@ -1,6 +1,7 @@
 #include "devices/framing/tcp_device_client.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/ip_address.hpp"
 #include "socket_util.hpp"
 
 #include <arpa/inet.h>
@@ -28,11 +29,11 @@ struct TcpDeviceClient::Impl {
 
 TcpDeviceClient::TcpDeviceClient(const std::string& host, std::uint16_t port, std::chrono::milliseconds timeout)
     : impl_(std::make_unique<Impl>("tcp:" + host + ":" + std::to_string(port))) {
-  detail::IpEndpoint endpoint;
-  if (!detail::parse_ip_endpoint(host, port, endpoint)) throw base::core::InputError(impl_->name, "not an IPv4 or IPv6 address");
-  impl_->fd = detail::Fd(::socket(endpoint.family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  const auto endpoint = base::core::parse_ip_endpoint(host, port);
+  if (!endpoint) throw base::core::InputError(impl_->name, "not an IPv4 or IPv6 address");
+  impl_->fd = detail::Fd(::socket(endpoint->family(), SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
   if (!impl_->fd) throw base::core::InputError(impl_->name, std::string("socket: ") + std::strerror(errno));
-  if (::connect(impl_->fd.get(), detail::as_sockaddr(&endpoint.storage), endpoint.length) != 0) {
+  if (::connect(impl_->fd.get(), reinterpret_cast<const sockaddr*>(&endpoint->storage), endpoint->length) != 0) {
     if (errno != EINPROGRESS) throw base::core::InputError(impl_->name, std::string("connect: ") + std::strerror(errno));
     pollfd p{impl_->fd.get(), POLLOUT, 0};
     const int r = ::poll(&p, 1, static_cast<int>(timeout.count()));

@@ -1,6 +1,7 @@
 #include "devices/framing/tcp_device_server.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/ip_address.hpp"
 #include "socket_util.hpp"
 
 #include <spdlog/spdlog.h>
@@ -132,11 +133,12 @@ TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback
   m.on_event = std::move(on_event);
   m.admit = std::move(admit);
   if (!m.on_message) throw std::invalid_argument("TcpDeviceServer: a message callback is required");
-  detail::IpEndpoint endpoint;
-  if (!detail::parse_ip_endpoint(m.opt.bind_address, m.opt.port, endpoint)) {
+  const auto parsed = base::core::parse_ip_endpoint(m.opt.bind_address, m.opt.port);
+  if (!parsed) {
     throw std::invalid_argument("TcpDeviceServer: bind address '" + m.opt.bind_address + "' is not an IPv4 or IPv6 address");
   }
-  const bool loopback = endpoint.loopback;
+  const base::core::IpEndpoint& endpoint = *parsed;
+  const bool loopback = base::core::is_loopback(endpoint.storage);
   if (m.opt.required_token.size() > framing::max_token_bytes) {
     throw std::invalid_argument("TcpDeviceServer: the token is over 256 bytes");
   }
@@ -149,12 +151,12 @@ TcpDeviceServer::TcpDeviceServer(TcpDeviceServerOptions options, MessageCallback
   m.read_buf.resize(m.opt.read_buffer_bytes);
 
   const std::string where = "tcp:" + m.opt.bind_address + ":" + std::to_string(m.opt.port);
-  m.listen_fd = detail::Fd(::socket(endpoint.family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  m.listen_fd = detail::Fd(::socket(endpoint.family(), SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
   if (!m.listen_fd) throw base::core::OutputError(where, std::string("socket: ") + std::strerror(errno));
   const int one = 1;
   ::setsockopt(m.listen_fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  if (endpoint.family == AF_INET6) ::setsockopt(m.listen_fd.get(), IPPROTO_IPV6, IPV6_V6ONLY, &one, sizeof one);
-  if (::bind(m.listen_fd.get(), detail::as_sockaddr(&endpoint.storage), endpoint.length) != 0) {
+  if (endpoint.family() == AF_INET6) ::setsockopt(m.listen_fd.get(), IPPROTO_IPV6, IPV6_V6ONLY, &one, sizeof one);
+  if (::bind(m.listen_fd.get(), reinterpret_cast<const sockaddr*>(&endpoint.storage), endpoint.length) != 0) {
     throw base::core::OutputError(where, std::string("bind: ") + std::strerror(errno));
   }
   if (::listen(m.listen_fd.get(), 16) != 0) throw base::core::OutputError(where, std::string("listen: ") + std::strerror(errno));
@@ -258,7 +260,7 @@ void TcpDeviceServer::Impl::accept_new() {
     socklen_t len = sizeof peer;
     detail::Fd fd(::accept4(listen_fd.get(), detail::as_sockaddr(&peer), &len, SOCK_NONBLOCK | SOCK_CLOEXEC));
     if (!fd) return;
-    const std::string peer_name = detail::endpoint_text(peer);
+    const std::string peer_name = base::core::endpoint_text(peer);
     const auto open = static_cast<std::size_t>(
         std::count_if(conns.begin(), conns.end(), [](const auto& c) { return !c->closing; }));
     auto c = std::make_unique<Connection>(std::move(fd), peer_name, opt.read_buffer_bytes);

@@ -3,10 +3,10 @@
 #include "ave/base/options/options_json.hpp"
 
 #include "ave/base/core/error.hpp"
+#include "ave/base/core/ip_address.hpp"
 #include "ave/base/core/edit_distance.hpp"
 #include "ave/base/core/json_text.hpp"
 
-#include <arpa/inet.h>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -82,26 +82,9 @@ std::string index_path(const std::string& base, std::size_t i) { return fmt::for
 // ---------------------------------------------------------------------------------------------
 // Validation helpers
 
-bool is_loopback(const std::string& addr) {
-  in_addr v4{};
-  if (inet_pton(AF_INET, addr.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
-  in6_addr v6{};
-  if (inet_pton(AF_INET6, addr.c_str(), &v6) == 1) {
-    static const in6_addr loop = IN6ADDR_LOOPBACK_INIT;
-    if (std::equal(std::begin(v6.s6_addr), std::end(v6.s6_addr), std::begin(loop.s6_addr))) return true;
-    // ::ffff:127.x.y.z
-    const bool mapped = std::all_of(v6.s6_addr, v6.s6_addr + 10, [](std::uint8_t b) { return b == 0; }) &&
-                        v6.s6_addr[10] == 0xff && v6.s6_addr[11] == 0xff;
-    return mapped && v6.s6_addr[12] == 127;
-  }
-  return false;
-}
+bool is_loopback(const std::string& addr) { return base::core::is_loopback_literal(addr); }
 
-bool is_ip_literal(const std::string& addr) {
-  in_addr v4{};
-  in6_addr v6{};
-  return inet_pton(AF_INET, addr.c_str(), &v4) == 1 || inet_pton(AF_INET6, addr.c_str(), &v6) == 1;
-}
+bool is_ip_literal(const std::string& addr) { return base::core::parse_ip_endpoint(addr, 0).has_value(); }
 
 bool valid_host_name(const std::string& h) {
   if (h.empty() || h.size() > 253) return false;

@@ -1,5 +1,7 @@
 #include "socket_util.hpp"
 
+#include "ave/base/core/ip_address.hpp"
+
 #include <array>
 #include <cerrno>
 #include <cstring>
@@ -47,20 +49,7 @@ const sockaddr* SocketAddress::get() const {
 }
 
 std::string peer_text(const SocketAddress& a) {
-  std::array<char, INET6_ADDRSTRLEN> buf{};
-  if (a.family() == AF_INET) {
-    sockaddr_in in{};
-    std::memcpy(&in, &a.storage, sizeof in);
-    ::inet_ntop(AF_INET, &in.sin_addr, buf.data(), buf.size());
-    return std::string(buf.data()) + ":" + std::to_string(ntohs(in.sin_port));
-  }
-  if (a.family() == AF_INET6) {
-    sockaddr_in6 in6{};
-    std::memcpy(&in6, &a.storage, sizeof in6);
-    ::inet_ntop(AF_INET6, &in6.sin6_addr, buf.data(), buf.size());
-    return "[" + std::string(buf.data()) + "]:" + std::to_string(ntohs(in6.sin6_port));
-  }
-  return "unix";
+  return a.family() == AF_UNIX ? std::string("unix") : base::core::endpoint_text(a.storage);
 }
 
 SocketAddress unix_address(const std::string& path) {
@@ -77,41 +66,15 @@ SocketAddress unix_address(const std::string& path) {
 }
 
 SocketAddress ip_address(const std::string& literal, std::uint16_t port) {
+  const auto e = base::core::parse_ip_endpoint(literal, port);
+  if (!e) throw std::invalid_argument("'" + literal + "' is not an IPv4 or IPv6 address");
   SocketAddress a;
-  sockaddr_in in{};
-  if (::inet_pton(AF_INET, literal.c_str(), &in.sin_addr) == 1) {
-    in.sin_family = AF_INET;
-    in.sin_port = htons(port);
-    std::memcpy(&a.storage, &in, sizeof in);
-    a.length = sizeof in;
-    return a;
-  }
-  sockaddr_in6 in6{};
-  if (::inet_pton(AF_INET6, literal.c_str(), &in6.sin6_addr) == 1) {
-    in6.sin6_family = AF_INET6;
-    in6.sin6_port = htons(port);
-    std::memcpy(&a.storage, &in6, sizeof in6);
-    a.length = sizeof in6;
-    return a;
-  }
-  throw std::invalid_argument("'" + literal + "' is not an IPv4 or IPv6 address");
+  a.storage = e->storage;
+  a.length = e->length;
+  return a;
 }
 
-bool is_loopback(const SocketAddress& a) {
-  if (a.family() == AF_INET) {
-    sockaddr_in in{};
-    std::memcpy(&in, &a.storage, sizeof in);
-    return (ntohl(in.sin_addr.s_addr) >> 24) == 127;
-  }
-  if (a.family() == AF_INET6) {
-    sockaddr_in6 in6{};
-    std::memcpy(&in6, &a.storage, sizeof in6);
-    if (IN6_IS_ADDR_LOOPBACK(&in6.sin6_addr)) return true;
-    // ::ffff:127.x.y.z
-    return IN6_IS_ADDR_V4MAPPED(&in6.sin6_addr) && in6.sin6_addr.s6_addr[12] == 127;
-  }
-  return a.family() == AF_UNIX;
-}
+bool is_loopback(const SocketAddress& a) { return a.family() == AF_UNIX || base::core::is_loopback(a.storage); }
 
 std::int64_t monotonic_ns() {
   timespec ts{};
